@@ -1,0 +1,31 @@
+"""Beacon maps, layout generators and beacon files."""
+
+from optiloc.beacons.io import CSV_COLUMNS, load_beacons, save_beacons
+from optiloc.beacons.layouts import (
+    LAYOUTS,
+    Area,
+    CellLayout,
+    cell_layout,
+    cell_side_m,
+    cell_vertices,
+    check_cell_layout,
+    grid_layout,
+    tessellation_layout,
+)
+from optiloc.beacons.map import BeaconMap
+
+__all__ = [
+    "CSV_COLUMNS",
+    "LAYOUTS",
+    "Area",
+    "BeaconMap",
+    "CellLayout",
+    "cell_layout",
+    "cell_side_m",
+    "cell_vertices",
+    "check_cell_layout",
+    "grid_layout",
+    "load_beacons",
+    "save_beacons",
+    "tessellation_layout",
+]

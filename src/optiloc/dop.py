@@ -1,0 +1,403 @@
+"""Dilution of precision (DOP) of angle-of-arrival positioning.
+
+``DOP = sqrt(tr((H^T H)^-1))`` and ``sigma_p = sigma_a * DOP`` (paper 001 eqs. (1), (4); paper 000
+eq. (7)), with ``H`` the geometric design matrix of the angle equations. Two noise conventions:
+
+``azimuth-polar`` (the papers')
+    Equal standard deviation ``sigma_a`` on each beacon's azimuth and polar angle; ``H`` stacks the
+    azimuth rows and the polar rows of paper 001 eq. (12). An azimuth error ``d_phi`` moves the bearing
+    by only ``sin(theta) * d_phi``, so this convention credits beacons near the zenith with more
+    information than a physical sensor gives them, and it is singular directly below a beacon (the
+    ``1/r`` terms). Use it to reproduce the papers, or for a receiver whose azimuth error really is
+    constant in angle (paper 001 Fig. 3 reports this for its microlens for ``theta > 3 deg``).
+``isotropic``
+    The bearing itself has an isotropic angular error ``sigma_a`` (two tangent-plane components per
+    beacon). ``H^T H = sum_i (I - u_i u_i^T) / R_i^2``; no singularity anywhere. ``sigma_a^2 (H^T H)^-1``
+    is the Cramer-Rao bound of any unbiased position estimator under that noise, so this is the
+    convention to compare solvers with, and the physical one for a camera whose centroid noise is
+    isotropic on the sensor.
+
+Beacons within :data:`AZIMUTH_POLAR_MIN_POLAR_RAD` of the receiver's zenith are left out of the
+``azimuth-polar`` DOP (their azimuth is undefined, paper 000 section III.C); every other point of
+that beacon's neighbourhood keeps the paper's formula.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from optiloc.beacons import BeaconMap
+from optiloc.errors import InputError
+from optiloc.geometry import FieldOfView, as_vectors, directions_and_ranges, global_to_body
+
+__all__ = [
+    "AZIMUTH_POLAR_MIN_POLAR_RAD",
+    "Convention",
+    "DopResult",
+    "as_convention",
+    "beacon_positions",
+    "design_matrix",
+    "dop",
+    "dop_per_point_loop",
+    "information_matrix",
+]
+
+AZIMUTH_POLAR_MIN_POLAR_RAD = 1e-6
+"""Polar angle [rad] below which a beacon's azimuth counts as undefined in the azimuth-polar DOP."""
+
+_DEGENERATE_RATIO = 1e-12
+"""``det(N) / (tr(N)/3)**3`` below which the geometry is degenerate (no unique position)."""
+
+_CHUNK_POINTS = 16384
+"""Points per block of the DOP kernel: keeps the (beacons x block) temporaries in cache."""
+
+FloatArray = NDArray[np.float64]
+
+
+class Convention(StrEnum):
+    """How angular noise enters the DOP (see the module notes)."""
+
+    AZIMUTH_POLAR = "azimuth-polar"
+    ISOTROPIC = "isotropic"
+
+
+def as_convention(name: str | Convention) -> Convention:
+    """Return the :class:`Convention` called ``name``, or raise :class:`InputError` listing the names."""
+    try:
+        return Convention(name)
+    except ValueError:
+        names = ", ".join(c.value for c in Convention)
+        raise InputError(f"unknown noise convention {name!r}; expected one of {names}") from None
+
+
+def beacon_positions(beacons: BeaconMap | ArrayLike) -> FloatArray:
+    """Beacon positions ``(n, 3)`` [m] from a :class:`BeaconMap` or an array."""
+    if isinstance(beacons, BeaconMap):
+        return np.asarray(beacons.positions)
+    positions = as_vectors(beacons, "beacon positions")
+    if positions.ndim != 2 or len(positions) == 0:
+        raise InputError(f"beacon positions: expected shape (n, 3) with n >= 1, got {positions.shape}")
+    return positions
+
+
+def design_matrix(
+    receiver: ArrayLike,
+    beacons: BeaconMap | ArrayLike,
+    convention: str | Convention = Convention.AZIMUTH_POLAR,
+) -> FloatArray:
+    """The geometric design matrix ``H``: derivatives of the measured angles by the receiver position.
+
+    Parameters
+    ----------
+    receiver : array_like, shape (..., 3)
+        Receiver positions [m].
+    beacons : BeaconMap or array_like, shape (n, 3)
+        Beacon positions [m].
+    convention : {"azimuth-polar", "isotropic"}
+        ``azimuth-polar``: rows ``d phi_i / d p`` for every beacon, then ``d theta_i / d p``.
+        ``isotropic``: two rows per beacon, ``-e_k / R_i``, with ``e_1``, ``e_2`` an orthonormal basis
+        of the plane perpendicular to the bearing ``u_i``: the derivative of the bearing's two
+        tangent-plane components.
+
+    Returns
+    -------
+    ndarray, shape (..., 2n, 3)
+        ``H`` [1/m].
+
+    Raises
+    ------
+    InputError
+        In the azimuth-polar convention, when a beacon is within
+        :data:`AZIMUTH_POLAR_MIN_POLAR_RAD` of the zenith or nadir (its azimuth is undefined).
+
+    Notes
+    -----
+    Paper 001 eq. (12) and paper 000 eq. (5). The polar rows there read ``|z_i - z| (x_i - x) /
+    (r_i R_i^2)``; differentiating eq. (6) gives ``|z_i - z| (x - x_i) / (r_i R_i^2)`` for a receiver
+    below the beacon, which is what this function returns (a finite-difference test checks it). The
+    sign flip is a similarity ``diag(1, 1, -1)`` of ``H^T H`` and leaves DOP unchanged.
+    """
+    kind = as_convention(convention)
+    p = as_vectors(receiver, "receiver positions")
+    b = beacon_positions(beacons)
+    d = b - p[..., None, :]
+    dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
+    if kind is Convention.ISOTROPIC:
+        u, ranges = directions_and_ranges(p, b)
+        e1, e2 = _tangent_basis(u)
+        rows = -np.stack([e1, e2], axis=-2) / ranges[..., None, None]
+        return rows.reshape(*rows.shape[:-3], -1, 3)
+    r2 = dx * dx + dy * dy
+    r = np.sqrt(r2)
+    range2 = r2 + dz * dz
+    if np.any(r <= np.sin(AZIMUTH_POLAR_MIN_POLAR_RAD) * np.sqrt(range2)):
+        raise InputError(
+            "azimuth-polar design matrix: a beacon is directly above or below the receiver, where its "
+            "azimuth is undefined; use the isotropic convention"
+        )
+    zeros = np.zeros_like(r2)
+    azimuth_rows = np.stack([dy / r2, -dx / r2, zeros], axis=-1)
+    height = np.abs(dz)
+    sign = np.sign(dz)
+    polar_rows = np.stack(
+        [-height * dx / (r * range2), -height * dy / (r * range2), sign * r / range2], axis=-1
+    )
+    return np.concatenate([azimuth_rows, polar_rows], axis=-2)
+
+
+def _tangent_basis(u: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Two unit vectors ``(..., 3)`` perpendicular to ``u`` and to each other.
+
+    The helper axis is z, or x for bearings within about 26 deg of the z axis.
+    """
+    helper = np.where(np.abs(u[..., 2:3]) < 0.9, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    e1 = np.cross(helper, u)
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
+    return e1, np.cross(u, e1)
+
+
+def _information_blocks(
+    points: FloatArray, beacons: FloatArray, weights: FloatArray | None, kind: Convention
+) -> tuple[FloatArray, ...]:
+    """The six distinct entries of ``N = H^T W H`` for points ``(P, 3)``; ``weights`` is ``(n, P)``.
+
+    Closed forms of the outer products of the rows of :func:`design_matrix`, summed over beacons.
+    """
+    dx = beacons[:, 0, None] - points[None, :, 0]
+    dy = beacons[:, 1, None] - points[None, :, 1]
+    dz = beacons[:, 2, None] - points[None, :, 2]
+    dx2, dy2, dz2 = dx * dx, dy * dy, dz * dz
+    r2 = dx2 + dy2
+    range2 = r2 + dz2
+    inv_range4 = 1.0 / (range2 * range2)
+    if weights is not None:
+        inv_range4 = inv_range4 * weights
+    if kind is Convention.ISOTROPIC:
+        xx = ((range2 - dx2) * inv_range4).sum(axis=0)
+        yy = ((range2 - dy2) * inv_range4).sum(axis=0)
+        zz = ((range2 - dz2) * inv_range4).sum(axis=0)
+        xy = -(dx * dy * inv_range4).sum(axis=0)
+        xz = -(dx * dz * inv_range4).sum(axis=0)
+        yz = -(dy * dz * inv_range4).sum(axis=0)
+        return xx, yy, zz, xy, xz, yz
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_r2 = np.where(r2 > 0.0, 1.0 / r2, 0.0)
+    azimuth_weight = inv_r2 * inv_r2 if weights is None else inv_r2 * inv_r2 * weights
+    polar_weight = dz2 * inv_r2 * inv_range4
+    xx = (dy2 * azimuth_weight + dx2 * polar_weight).sum(axis=0)
+    yy = (dx2 * azimuth_weight + dy2 * polar_weight).sum(axis=0)
+    xy = (dx * dy * (polar_weight - azimuth_weight)).sum(axis=0)
+    height_weight = dz * inv_range4
+    xz = -(dx * height_weight).sum(axis=0)
+    yz = -(dy * height_weight).sum(axis=0)
+    zz = (r2 * inv_range4).sum(axis=0)
+    return xx, yy, zz, xy, xz, yz
+
+
+def _trace_of_inverse(blocks: tuple[FloatArray, ...]) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """``tr(N^-1)`` of symmetric 3x3 matrices from their six entries, by cofactors; and a mask of the
+    non-degenerate ones."""
+    xx, yy, zz, xy, xz, yz = blocks
+    c_xx = yy * zz - yz * yz
+    c_yy = xx * zz - xz * xz
+    c_zz = xx * yy - xy * xy
+    c_xy = xz * yz - xy * zz
+    c_xz = xy * yz - yy * xz
+    det = xx * c_xx + xy * c_xy + xz * c_xz
+    scale = (xx + yy + zz) / 3.0
+    regular: NDArray[np.bool_] = det > _DEGENERATE_RATIO * scale * scale * scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        trace = np.where(regular, (c_xx + c_yy + c_zz) / det, np.nan)
+    return trace, regular
+
+
+def information_matrix(
+    receiver: ArrayLike,
+    beacons: BeaconMap | ArrayLike,
+    convention: str | Convention = Convention.AZIMUTH_POLAR,
+) -> FloatArray:
+    """``H^T H`` ``(..., 3, 3)`` [1/m^2] for every receiver position (all beacons used).
+
+    Equal to ``design_matrix(...).swapaxes(-1, -2) @ design_matrix(...)``, computed in closed form.
+    Divided by ``sigma_a**2`` it is the Fisher information of the position.
+    """
+    kind = as_convention(convention)
+    p = as_vectors(receiver, "receiver positions")
+    xx, yy, zz, xy, xz, yz = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), None, kind)
+    matrix = np.stack([xx, xy, xz, xy, yy, yz, xz, yz, zz], axis=-1).reshape(*p.shape[:-1], 3, 3)
+    return np.asarray(matrix)
+
+
+@dataclass(frozen=True)
+class DopResult:
+    """DOP at a set of receiver positions.
+
+    Attributes
+    ----------
+    dop : ndarray, shape (...)
+        ``sqrt(tr((H^T H)^-1))`` [m/rad]; NaN exactly where :attr:`available` is ``False``.
+    available : ndarray of bool, shape (...)
+        A fix exists: enough beacons in view and a non-degenerate geometry.
+    n_visible : ndarray of int, shape (...)
+        Beacons that entered the DOP (in the FOV, and for azimuth-polar not at the zenith).
+    convention : Convention
+        The noise convention used.
+    """
+
+    dop: FloatArray
+    available: NDArray[np.bool_]
+    n_visible: NDArray[np.int64]
+    convention: Convention
+
+    @property
+    def coverage(self) -> float:
+        """Fraction of the positions where a fix is available [-]."""
+        return float(np.mean(self.available)) if self.available.size else 0.0
+
+    def sigma_p(self, sigma_rad: float) -> FloatArray:
+        """Positioning error ``sigma_a * DOP`` [m] for an angular error ``sigma_rad`` [rad] (eq. (1))."""
+        if not math.isfinite(sigma_rad) or sigma_rad <= 0.0:
+            raise InputError(f"angular error sigma must be positive [rad], got {sigma_rad!r}")
+        return sigma_rad * self.dop
+
+
+def _visibility(
+    points: FloatArray,
+    beacons: FloatArray,
+    kind: Convention,
+    fov: FieldOfView | None,
+    orientation: Rotation | None,
+) -> NDArray[np.bool_] | None:
+    """``(n, P)`` mask of the beacons each point can use, or ``None`` when every beacon is usable."""
+    if fov is None and kind is Convention.ISOTROPIC:
+        return None
+    offsets = beacons[:, None, :] - points[None, :, :]
+    if orientation is not None:
+        offsets = global_to_body(orientation, offsets.reshape(-1, 3)).reshape(offsets.shape)
+    polar = np.arctan2(np.hypot(offsets[..., 0], offsets[..., 1]), offsets[..., 2])
+    visible = np.ones(polar.shape, dtype=bool)
+    if fov is not None:
+        tolerance = 1e-12
+        visible &= (polar <= fov.max_polar_rad + tolerance) & (polar >= fov.min_polar_rad - tolerance)
+    if kind is Convention.AZIMUTH_POLAR:
+        from_axis = np.minimum(polar, np.pi - polar)
+        visible &= from_axis >= AZIMUTH_POLAR_MIN_POLAR_RAD
+    return visible
+
+
+def _dop_block(
+    points: FloatArray,
+    beacons: FloatArray,
+    kind: Convention,
+    fov: FieldOfView | None,
+    orientation: Rotation | None,
+    min_beacons: int,
+) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64]]:
+    visible = _visibility(points, beacons, kind, fov, orientation)
+    if visible is None:
+        n_visible = np.full(len(points), len(beacons), dtype=np.int64)
+        weights = None
+    else:
+        n_visible = visible.sum(axis=0).astype(np.int64)
+        weights = visible.astype(np.float64)
+    trace, regular = _trace_of_inverse(_information_blocks(points, beacons, weights, kind))
+    available = regular & (n_visible >= min_beacons)
+    return (
+        np.where(available, np.sqrt(np.where(available, trace, 1.0)), np.nan),
+        available,
+        n_visible,
+    )
+
+
+def dop(
+    receiver: ArrayLike,
+    beacons: BeaconMap | ArrayLike,
+    *,
+    convention: str | Convention = Convention.AZIMUTH_POLAR,
+    fov: FieldOfView | None = None,
+    orientation: Rotation | None = None,
+    min_beacons: int = 2,
+) -> DopResult:
+    """DOP of angle-of-arrival positioning at every receiver position (orientation known).
+
+    Parameters
+    ----------
+    receiver : array_like, shape (..., 3)
+        Receiver positions [m]; any batch shape.
+    beacons : BeaconMap or array_like, shape (n, 3)
+        Beacon positions [m].
+    convention : {"azimuth-polar", "isotropic"}
+        The noise convention (module notes).
+    fov : FieldOfView, optional
+        Only beacons inside the receiver's field of view count. ``None``: every beacon is seen.
+    orientation : Rotation, optional
+        Receiver body-to-global rotation, for the FOV test (isotropic convention only: the
+        azimuth-polar convention is defined for the papers' level receiver); ``None`` is level.
+    min_beacons : int
+        Beacons a fix needs (2 for AOA with known orientation, 3 without); points that see fewer
+        are unavailable.
+
+    Returns
+    -------
+    DopResult
+
+    Notes
+    -----
+    Paper 001 eq. (4), paper 000 eq. (7): ``DOP = sqrt(tr[(H^T H)^-1])``. ``H^T H`` is formed in closed
+    form from the rows of :func:`design_matrix` and inverted by cofactors, vectorized over blocks of
+    points and run on all cores; no per-point Python loop.
+    """
+    kind = as_convention(convention)
+    p = as_vectors(receiver, "receiver positions")
+    b = beacon_positions(beacons)
+    if orientation is not None and kind is Convention.AZIMUTH_POLAR:
+        raise InputError(
+            "the azimuth-polar convention is the papers' level receiver; use the isotropic convention "
+            "for a tilted receiver"
+        )
+    if int(min_beacons) != min_beacons or min_beacons < 1:
+        raise InputError(f"min_beacons must be a positive integer, got {min_beacons!r}")
+    flat = p.reshape(-1, 3)
+    starts = range(0, len(flat), _CHUNK_POINTS)
+
+    def block(start: int) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64]]:
+        return _dop_block(flat[start : start + _CHUNK_POINTS], b, kind, fov, orientation, int(min_beacons))
+
+    if len(starts) > 1:
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            parts = list(pool.map(block, starts))
+    else:
+        parts = [block(0)] if len(flat) else []
+    shape = p.shape[:-1]
+    if not parts:
+        return DopResult(np.empty(shape), np.empty(shape, bool), np.empty(shape, np.int64), kind)
+    values, available, n_visible = (
+        np.concatenate(column).reshape(shape) for column in zip(*parts, strict=True)
+    )
+    return DopResult(values, available, n_visible, kind)
+
+
+def dop_per_point_loop(
+    receiver: ArrayLike,
+    beacons: BeaconMap | ArrayLike,
+    convention: str | Convention = Convention.AZIMUTH_POLAR,
+) -> FloatArray:
+    """Reference DOP ``(P,)`` by an explicit loop: ``H`` per point, ``inv(H^T H)``, trace.
+
+    The baseline :func:`dop` is benchmarked and tested against; every beacon is used.
+    """
+    p = as_vectors(receiver, "receiver positions").reshape(-1, 3)
+    b = beacon_positions(beacons)
+    out = np.empty(len(p))
+    for index, point in enumerate(p):
+        H = design_matrix(point, b, convention)
+        out[index] = math.sqrt(float(np.trace(np.linalg.inv(H.T @ H))))
+    return out

@@ -1,0 +1,42 @@
+"""The exceptions optiloc raises for bad input.
+
+Every error a user can cause (a malformed file, a NaN coordinate, a negative height, an impossible
+field of view) is an :class:`OptilocError`. The command line turns one into a single readable line
+and exit code 2; library users catch the class they care about.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["FileFormatError", "InputError", "OptilocError"]
+
+
+class OptilocError(Exception):
+    """Base class of every error optiloc raises on purpose."""
+
+
+class InputError(OptilocError, ValueError):
+    """A value is out of range, of the wrong shape, or inconsistent with another value."""
+
+
+class FileFormatError(InputError):
+    """A file cannot be read as what it claims to be.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    where : str
+        Where in the file: a line (``"line 4"``) or a field path (``"beacons[2].x_m"``); empty when
+        the problem concerns the whole file.
+    message : str
+        What is wrong and what was expected.
+    """
+
+    def __init__(self, path: str | Path, where: str, message: str) -> None:
+        self.path = str(path)
+        self.where = where
+        self.message = message
+        location = f"{self.path}: {where}" if where else self.path
+        super().__init__(f"{location}: {message}")

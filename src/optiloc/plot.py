@@ -1,0 +1,157 @@
+"""Every matplotlib figure optiloc draws. Functions take ``ax=None``, return the Axes, never show."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from functools import partial
+from pathlib import Path
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+from numpy.typing import NDArray
+
+from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
+
+__all__ = [
+    "LAYOUT_COLOURS",
+    "new_figure",
+    "plot_height_ratio_sweep",
+    "plot_room_map",
+    "save_figure",
+]
+
+LAYOUT_COLOURS = {"triangle": "tab:red", "square": "tab:green", "hexagon": "tab:blue"}
+"""Paper 001 Fig. 6 colours."""
+
+
+def new_figure(
+    n_columns: int = 1, width_in: float = 5.0, height_in: float = 4.2
+) -> tuple[Figure, list[Axes]]:
+    """A figure with ``n_columns`` side-by-side Axes, built without pyplot (no global state)."""
+    figure = Figure(figsize=(width_in * n_columns, height_in), layout="constrained")
+    axes = [figure.add_subplot(1, n_columns, k + 1) for k in range(n_columns)]
+    return figure, axes
+
+
+def save_figure(figure: Figure, path: str | Path, dpi: int = 130) -> Path:
+    """Write ``figure`` to ``path`` (the suffix picks the format) and return the path."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(target, dpi=dpi)
+    return target
+
+
+def _cm_to_dop(sigma_rad: float, centimetres: NDArray[np.float64]) -> NDArray[np.float64]:
+    return centimetres / (100.0 * sigma_rad)
+
+
+def _dop_to_cm(sigma_rad: float, dop_values: NDArray[np.float64]) -> NDArray[np.float64]:
+    return dop_values * 100.0 * sigma_rad
+
+
+def _axes(ax: Axes | None) -> Axes:
+    return new_figure()[1][0] if ax is None else ax
+
+
+def plot_room_map(
+    room: RoomMap,
+    ax: Axes | None = None,
+    *,
+    quantity: str = "sigma_p",
+    title: str | None = None,
+    vmax: float | None = None,
+) -> Axes:
+    """Heat map of ``sigma_p`` [cm] (or DOP) over a room or cell, beacons as hollow circles.
+
+    Points without a fix (too few beacons in view) are left blank and the coverage is in the title.
+    A map with a :attr:`~optiloc.planning.RoomMap.region` (a cell) is clipped to it, as in paper 001
+    Fig. 5.
+    """
+    axes = _axes(ax)
+    if quantity == "sigma_p":
+        values, label = 100.0 * room.sigma_p_m(), r"$\sigma_p$ [cm]"
+    elif quantity == "dop":
+        values, label = room.result.dop, "DOP [m/rad]"
+    else:
+        raise ValueError(f"quantity must be 'sigma_p' or 'dop', got {quantity!r}")
+    masked = np.ma.masked_invalid(values)
+    shown = masked[room.in_region()]
+    vmin = float(shown.min()) if shown.count() else None
+    if vmax is None and shown.count():
+        vmax = float(shown.max())
+    cmap = mpl.colormaps["viridis"].copy()
+    cmap.set_bad("white")
+    image = axes.pcolormesh(
+        room.x_m, room.y_m, masked, shading="nearest", cmap=cmap, vmin=vmin, vmax=vmax, rasterized=True
+    )
+    if room.region is not None:
+        patch = Polygon(room.region, closed=True, fill=False, edgecolor="black", linewidth=1.2)
+        axes.add_patch(patch)
+        image.set_clip_path(patch)
+    positions = room.beacons.positions
+    axes.scatter(
+        positions[:, 0],
+        positions[:, 1],
+        s=60,
+        facecolors="none",
+        edgecolors="black",
+        linewidths=1.4,
+        zorder=3,
+    )
+    pad = 0.04 * max(room.x_m[-1] - room.x_m[0], room.y_m[-1] - room.y_m[0])
+    axes.set_xlim(room.x_m[0] - pad, room.x_m[-1] + pad)
+    axes.set_ylim(room.y_m[0] - pad, room.y_m[-1] + pad)
+    axes.set_aspect("equal")
+    axes.set_xlabel("x [m]")
+    axes.set_ylabel("y [m]")
+    colourbar = axes.figure.colorbar(image, ax=axes, shrink=0.85)
+    colourbar.set_label(label)
+    stats = room.statistics
+    heading = title or "AOA positioning error"
+    subtitle = f"mean {100 * stats.mean_sigma_p_m:.2f} cm, std {100 * stats.std_sigma_p_m:.3f} cm"
+    if stats.coverage < 1.0:
+        subtitle += f", coverage {100 * stats.coverage:.1f}%"
+    axes.set_title(f"{heading}\n{subtitle}", fontsize=10)
+    return axes
+
+
+def plot_height_ratio_sweep(
+    sweeps: Sequence[HeightRatioSweep],
+    axes: Sequence[Axes] | None = None,
+    *,
+    min_ratios: Mapping[str, float] | None = None,
+    fov_label: str = "",
+) -> list[Axes]:
+    """Paper 001 Fig. 6: mean (left) and standard deviation (right) of ``sigma_p`` and DOP vs h/a.
+
+    The optimal window 0.5-2.0 is shaded; ``min_ratios`` (layout -> h/a) draws the minimum-h/a
+    markers for a receiver's FOV.
+    """
+    if axes is None:
+        axes = new_figure(2, width_in=5.2)[1]
+    mean_ax, std_ax = axes[0], axes[1]
+    sigma = sweeps[0].sigma_rad if sweeps else math.radians(1.0)
+    for sweep in sweeps:
+        colour = LAYOUT_COLOURS.get(sweep.layout)
+        mean_ax.plot(sweep.ratios, 100 * sweep.mean_sigma_p_m, color=colour, label=sweep.layout)
+        std_ax.plot(sweep.ratios, 100 * sweep.std_sigma_p_m, color=colour, label=sweep.layout)
+    for ax, what in ((mean_ax, "mean"), (std_ax, "standard deviation")):
+        ax.axvspan(*PAPER_FIG6_OPTIMAL_WINDOW, color="0.9", zorder=0, label="optimal window")
+        for layout, ratio in (min_ratios or {}).items():
+            ax.axvline(ratio, color=LAYOUT_COLOURS.get(layout, "black"), linestyle="--", linewidth=1.0)
+        ax.set_xlabel("h / a")
+        ax.set_ylabel(rf"{what} of $\sigma_p$ [cm]")
+        ax.secondary_yaxis(
+            "right", functions=(partial(_cm_to_dop, sigma), partial(_dop_to_cm, sigma))
+        ).set_ylabel(f"{what} of DOP [m/rad]")
+        ax.grid(alpha=0.3)
+    heading = rf"$\sigma_a$ = {math.degrees(sigma):g} deg, a = {sweeps[0].a_m if sweeps else 1:g} m"
+    if min_ratios:
+        heading += f"; dashed: minimum h/a{fov_label}"
+    mean_ax.set_title(heading, fontsize=10)
+    mean_ax.legend(loc="upper left", fontsize=9)
+    return [mean_ax, std_ax]
