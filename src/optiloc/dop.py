@@ -50,11 +50,16 @@ __all__ = [
     "information_matrix",
 ]
 
-AZIMUTH_POLAR_MIN_POLAR_RAD = 1e-6
-"""Polar angle [rad] below which a beacon's azimuth counts as undefined in the azimuth-polar DOP."""
+AZIMUTH_POLAR_MIN_POLAR_RAD = 1e-4
+"""Polar angle [rad] below which a beacon's azimuth counts as undefined in the azimuth-polar DOP.
 
-_DEGENERATE_RATIO = 1e-12
-"""``det(N) / (tr(N)/3)**3`` below which the geometry is degenerate (no unique position)."""
+0.1 mm off the vertical at 1 m. Closer, the paper's ``1/r^2`` azimuth information outgrows the rest of
+``H^T H`` by more than 1e8 and its inverse loses digits; no receiver resolves an azimuth there anyway."""
+
+_SIN2_MIN_POLAR = math.sin(AZIMUTH_POLAR_MIN_POLAR_RAD) ** 2
+_MAX_CONDITION = 1e12
+"""``tr(N) tr(N^-1)`` above which the geometry is degenerate (no unique position); the product lies
+between the condition number of ``N`` and nine times it."""
 
 _CHUNK_POINTS = 16384
 """Points per block of the DOP kernel: keeps the (beacons x block) temporaries in cache."""
@@ -123,7 +128,9 @@ def design_matrix(
     Paper 001 eq. (12) and paper 000 eq. (5). The polar rows there read ``|z_i - z| (x_i - x) /
     (r_i R_i^2)``; differentiating eq. (6) gives ``|z_i - z| (x - x_i) / (r_i R_i^2)`` for a receiver
     below the beacon, which is what this function returns (a finite-difference test checks it). The
-    sign flip is a similarity ``diag(1, 1, -1)`` of ``H^T H`` and leaves DOP unchanged.
+    sign flip is a similarity ``diag(1, 1, -1)`` of ``H^T H`` and leaves DOP unchanged. Above a
+    beacon, the rows are the derivative of optiloc's polar angle ``arccos(u_z)`` rather than of the
+    paper's angle from the vertical; the two differ by a sign per row, which DOP ignores.
     """
     kind = as_convention(convention)
     p = as_vectors(receiver, "receiver positions")
@@ -145,11 +152,7 @@ def design_matrix(
         )
     zeros = np.zeros_like(r2)
     azimuth_rows = np.stack([dy / r2, -dx / r2, zeros], axis=-1)
-    height = np.abs(dz)
-    sign = np.sign(dz)
-    polar_rows = np.stack(
-        [-height * dx / (r * range2), -height * dy / (r * range2), sign * r / range2], axis=-1
-    )
+    polar_rows = np.stack([-dz * dx / (r * range2), -dz * dy / (r * range2), r / range2], axis=-1)
     return np.concatenate([azimuth_rows, polar_rows], axis=-2)
 
 
@@ -188,8 +191,10 @@ def _information_blocks(
         xz = -(dx * dz * inv_range4).sum(axis=0)
         yz = -(dy * dz * inv_range4).sum(axis=0)
         return xx, yy, zz, xy, xz, yz
+    # Beacons at the zenith or nadir carry no azimuth: they are excluded (module notes).
+    usable = r2 > _SIN2_MIN_POLAR * range2
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv_r2 = np.where(r2 > 0.0, 1.0 / r2, 0.0)
+        inv_r2 = np.where(usable, 1.0 / r2, 0.0)
     azimuth_weight = inv_r2 * inv_r2 if weights is None else inv_r2 * inv_r2 * weights
     polar_weight = dz2 * inv_r2 * inv_range4
     xx = (dy2 * azimuth_weight + dx2 * polar_weight).sum(axis=0)
@@ -212,11 +217,10 @@ def _trace_of_inverse(blocks: tuple[FloatArray, ...]) -> tuple[FloatArray, NDArr
     c_xy = xz * yz - xy * zz
     c_xz = xy * yz - yy * xz
     det = xx * c_xx + xy * c_xy + xz * c_xz
-    scale = (xx + yy + zz) / 3.0
-    regular: NDArray[np.bool_] = det > _DEGENERATE_RATIO * scale * scale * scale
-    with np.errstate(divide="ignore", invalid="ignore"):
-        trace = np.where(regular, (c_xx + c_yy + c_zz) / det, np.nan)
-    return trace, regular
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        trace = (c_xx + c_yy + c_zz) / det
+        regular: NDArray[np.bool_] = (det > 0.0) & (trace * (xx + yy + zz) < _MAX_CONDITION)
+    return np.where(regular, trace, np.nan), regular
 
 
 def information_matrix(
@@ -282,14 +286,13 @@ def _visibility(
     offsets = beacons[:, None, :] - points[None, :, :]
     if orientation is not None:
         offsets = global_to_body(orientation, offsets.reshape(-1, 3)).reshape(offsets.shape)
-    polar = np.arctan2(np.hypot(offsets[..., 0], offsets[..., 1]), offsets[..., 2])
-    visible = np.ones(polar.shape, dtype=bool)
+    horizontal2 = offsets[..., 0] * offsets[..., 0] + offsets[..., 1] * offsets[..., 1]
+    visible = np.ones(horizontal2.shape, dtype=bool)
     if fov is not None:
-        tolerance = 1e-12
-        visible &= (polar <= fov.max_polar_rad + tolerance) & (polar >= fov.min_polar_rad - tolerance)
+        visible &= fov.contains_polar(np.arctan2(np.sqrt(horizontal2), offsets[..., 2]))
     if kind is Convention.AZIMUTH_POLAR:
-        from_axis = np.minimum(polar, np.pi - polar)
-        visible &= from_axis >= AZIMUTH_POLAR_MIN_POLAR_RAD
+        # the same test as in _information_blocks, so both agree to the last bit
+        visible &= horizontal2 > _SIN2_MIN_POLAR * (horizontal2 + offsets[..., 2] * offsets[..., 2])
     return visible
 
 

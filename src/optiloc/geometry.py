@@ -235,7 +235,12 @@ class FieldOfView:
 
     def contains(self, directions_body: ArrayLike) -> NDArray[np.bool_]:
         """``True`` for body-frame directions ``(..., 3)`` inside the field of view (edges included)."""
-        _, polar = azimuth_polar(directions_body)
+        return self.contains_polar(azimuth_polar(directions_body)[1])
+
+    def contains_polar(self, polar_rad: ArrayLike) -> NDArray[np.bool_]:
+        """``True`` for polar angles [rad] inside the field of view (edges included, to 1e-12 rad)."""
+        polar = np.asarray(polar_rad, dtype=np.float64)
         tolerance = 1e-12
-        inside = (polar <= self.max_polar_rad + tolerance) & (polar >= self.min_polar_rad - tolerance)
-        return np.asarray(inside)
+        return np.asarray(
+            (polar <= self.max_polar_rad + tolerance) & (polar >= self.min_polar_rad - tolerance)
+        )

@@ -68,6 +68,8 @@ def plot_room_map(
     """Heat map of ``sigma_p`` [cm] (or DOP) over a room or cell, beacons as hollow circles.
 
     Points without a fix (too few beacons in view) are left blank and the coverage is in the title.
+    Unless ``vmax`` is given, the colour scale ends at the 99th percentile so that a few extreme points
+    (a corner that sees two beacons) do not wash out the rest; the colour bar then shows an arrow.
     A map with a :attr:`~optiloc.planning.RoomMap.region` (a cell) is clipped to it, as in paper 001
     Fig. 5.
     """
@@ -79,12 +81,13 @@ def plot_room_map(
     else:
         raise ValueError(f"quantity must be 'sigma_p' or 'dop', got {quantity!r}")
     masked = np.ma.masked_invalid(values)
-    shown = masked[room.in_region()]
-    vmin = float(shown.min()) if shown.count() else None
-    if vmax is None and shown.count():
-        vmax = float(shown.max())
-    cmap = mpl.colormaps["viridis"].copy()
-    cmap.set_bad("white")
+    shown = masked[room.in_region()].compressed()
+    vmin = float(shown.min()) if shown.size else None
+    extend = "neither"
+    if vmax is None and shown.size:
+        vmax = float(np.percentile(shown, 99.0))
+        extend = "max" if shown.max() > vmax * (1 + 1e-9) else "neither"
+    cmap = mpl.colormaps["viridis"].with_extremes(bad="white")
     image = axes.pcolormesh(
         room.x_m, room.y_m, masked, shading="nearest", cmap=cmap, vmin=vmin, vmax=vmax, rasterized=True
     )
@@ -108,7 +111,7 @@ def plot_room_map(
     axes.set_aspect("equal")
     axes.set_xlabel("x [m]")
     axes.set_ylabel("y [m]")
-    colourbar = axes.figure.colorbar(image, ax=axes, shrink=0.85)
+    colourbar = axes.figure.colorbar(image, ax=axes, shrink=0.85, extend=extend)
     colourbar.set_label(label)
     stats = room.statistics
     heading = title or "AOA positioning error"

@@ -1,0 +1,202 @@
+import json
+
+import pytest
+
+from optiloc import __version__
+from optiloc.beacons import grid_layout, load_beacons, save_beacons
+from optiloc.cli import main
+
+COMMANDS = [
+    [],
+    ["dop"],
+    ["dop", "cell"],
+    ["dop", "table"],
+    ["dop", "sweep"],
+    ["dop", "min-ratio"],
+    ["dop", "map"],
+    ["beacons"],
+    ["beacons", "cell"],
+    ["beacons", "tessellate"],
+    ["beacons", "grid"],
+    ["beacons", "check"],
+    ["demo"],
+    ["bench"],
+]
+
+
+def run(capsys, *args):
+    """Run the CLI; return (exit code, stdout, stderr)."""
+    try:
+        main(list(args))
+        code = 0
+    except SystemExit as stop:
+        code = stop.code if isinstance(stop.code, int) else 1
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_json(capsys, *args):
+    code, out, err = run(capsys, *args, "--json")
+    assert code == 0, err
+    return json.loads(out)
+
+
+def test_version(capsys):
+    code, out, _ = run(capsys, "--version")
+    assert code == 0
+    assert out.strip() == f"optiloc {__version__}"
+
+
+@pytest.mark.parametrize("command", COMMANDS, ids=lambda c: " ".join(c) or "root")
+def test_help_on_every_command(capsys, command):
+    code, out, _ = run(capsys, *command, "--help")
+    assert code == 0
+    assert "Usage" in out
+
+
+def test_dop_cell_json(capsys, tmp_path):
+    document = run_json(capsys, "dop", "cell", "--layout", "hexagon", "--plot", str(tmp_path / "cell.png"))
+    for key in ("layout", "mean_sigma_p_m", "std_sigma_p_m", "mean_dop", "std_dop", "coverage"):
+        assert key in document
+    assert document["layout"] == "hexagon"
+    assert document["mean_sigma_p_m"] == pytest.approx(0.0187, rel=0.02)
+    assert (tmp_path / "cell.png").stat().st_size > 10_000
+    narrow = run_json(
+        capsys, "dop", "cell", "--layout", "triangle", "--height", "0.5", "--fov-deg", "120", "--step", "0.02"
+    )
+    assert narrow["coverage"] < 1.0
+
+
+def test_dop_cell_human_output(capsys):
+    code, out, _ = run(capsys, "dop", "cell", "--layout", "square", "--step", "0.02")
+    assert code == 0
+    assert "square cell" in out and "2.25" in out
+
+
+def test_dop_table_json(capsys):
+    rows = run_json(capsys, "dop", "table", "--step", "0.02")
+    assert [row["layout"] for row in rows] == ["triangle", "square", "hexagon"]
+    for row in rows:
+        for key in ("mean_sigma_p_m", "std_sigma_p_m", "paper_mean_m", "paper_std_m"):
+            assert isinstance(row[key], float)
+        assert row["mean_sigma_p_m"] == pytest.approx(row["paper_mean_m"], rel=0.02)
+
+
+def test_dop_sweep_json_and_plot(capsys, tmp_path):
+    plot = tmp_path / "fig6.png"
+    document = run_json(
+        capsys, "dop", "sweep", "--ratios", "0.5:1.5:0.25", "--step", "0.04", "--plot", str(plot)
+    )
+    assert [sweep["layout"] for sweep in document["sweeps"]] == ["triangle", "square", "hexagon"]
+    assert document["sweeps"][0]["ratios"] == [0.5, 0.75, 1.0, 1.25, 1.5]
+    assert document["sweeps"][2]["min_ratio"] == pytest.approx(1.1547, abs=1e-4)
+    assert plot.exists()
+    one = run_json(capsys, "dop", "sweep", "--layout", "square", "--ratios", "1:1:1")
+    assert len(one["sweeps"]) == 1 and len(one["sweeps"][0]["mean_dop"]) == 1
+
+
+def test_dop_min_ratio_json(capsys):
+    document = run_json(capsys, "dop", "min-ratio", "--fov-deg", "120")
+    assert {key: round(document[key], 2) for key in ("triangle", "square", "hexagon")} == {
+        "triangle": 0.58,
+        "square": 0.82,
+        "hexagon": 1.15,
+    }
+    geometric = run_json(capsys, "dop", "min-ratio", "--fov-deg", "60", "--rule", "geometric")
+    assert geometric["rule"] == "geometric"
+    assert round(geometric["paper"]["hexagon"], 2) == 3.46
+
+
+def test_dop_map_with_plot_and_csv(capsys, tmp_path):
+    beacons = save_beacons(grid_layout(3, 3, 1.0, 2.5, center=(1.5, 1.5)), tmp_path / "room.csv")
+    plot, table = tmp_path / "map.png", tmp_path / "map.csv"
+    document = run_json(
+        capsys,
+        "dop", "map", "--beacons", str(beacons), "--height-m", "0.8", "--area", "0,0,3,3", "--step", "0.05",
+        "--fov-deg", "90", "--convention", "isotropic", "--plot", str(plot), "--csv", str(table),
+    )  # fmt: skip
+    assert document["grid"] == [61, 61]
+    assert document["n_beacons"] == 9
+    assert 0.0 < document["coverage"] <= 1.0
+    lines = table.read_text().splitlines()
+    assert lines[0] == "x_m,y_m,dop,sigma_p_m"
+    assert len(lines) == 1 + 61 * 61
+    assert plot.exists()
+
+
+def test_beacon_commands(capsys, tmp_path):
+    made = run_json(
+        capsys,
+        "beacons",
+        "tessellate",
+        "--layout",
+        "square",
+        "--area",
+        "0,0,4,3",
+        "-o",
+        str(tmp_path / "t.yaml"),
+    )
+    assert made["n_beacons"] == len(load_beacons(tmp_path / "t.yaml"))
+    grid = run_json(
+        capsys, "beacons", "grid", "--nx", "3", "--ny", "3", "--spacing", "0.5", "-o", str(tmp_path / "g.csv")
+    )
+    assert grid["n_beacons"] == 9
+    cell = run_json(capsys, "beacons", "cell", "--layout", "hexagon", "-o", str(tmp_path / "h.json"))
+    assert cell["ids"] == [f"H{k}" for k in range(1, 7)]
+    checked = run_json(capsys, "beacons", "check", str(tmp_path / "h.json"))
+    assert checked["n_beacons"] == 6
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["dop", "map", "--beacons", "{tmp}/absent.yaml"], "absent.yaml: no such file"),
+        (["dop", "map", "--beacons", "{tmp}/bad.yaml"], "bad.yaml: beacons[1].id: duplicate id 'A'"),
+        (["dop", "cell", "--height", "-1"], "height_m must be a positive number"),
+        (["dop", "cell", "--fov-deg", "0"], "field of view"),
+        (["dop", "cell", "--sigma-deg", "0"], "--sigma-deg"),
+        (["dop", "sweep", "--ratios", "1:0.5"], "--ratios"),
+        (["dop", "sweep", "--ratios", "2:1:0.1"], "--ratios"),
+        (["dop", "min-ratio", "--fov-deg", "400"], "field of view"),
+        (["dop", "map", "--beacons", "{tmp}/bad.yaml", "--area", "0,0,1"], "bad.yaml"),
+        (["beacons", "grid", "--nx", "0", "-o", "{tmp}/g.yaml"], "grid size"),
+        (["beacons", "tessellate", "--area", "1,1,0,0", "-o", "{tmp}/t.yaml"], "area must be"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, args, message):
+    (tmp_path / "bad.yaml").write_text(
+        "beacons:\n  - {id: A, x_m: 0, y_m: 0, z_m: 1}\n  - {id: A, x_m: 1, y_m: 0, z_m: 1}\n"
+    )
+    code, out, err = run(capsys, *[arg.format(tmp=tmp_path) for arg in args])
+    assert code == 2
+    assert out == ""
+    assert message in err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_usage_errors_exit_2(capsys):
+    code, _, err = run(capsys, "dop", "cell", "--layout", "pentagon")
+    assert code == 2
+    assert "pentagon" in err
+
+
+def test_demo_writes_its_files(capsys, tmp_path):
+    document = run_json(capsys, "demo", "--out", str(tmp_path / "demo"))
+    names = sorted(path.rsplit("/", 1)[-1] for path in document["files"])
+    assert names == ["cells.png", "height_ratio.png", "room_hexagon.png", "room_hexagon.yaml", "table_i.json"]
+    for name in names:
+        assert (tmp_path / "demo" / name).stat().st_size > 0
+    assert [row["layout"] for row in document["table"]] == ["triangle", "square", "hexagon"]
+    assert 0.0 < document["room_coverage"] <= 1.0
+
+
+def test_bench_json(capsys):
+    rows = run_json(capsys, "bench", "--repeats", "1", "--only", "dop")
+    assert {row["name"].split(",")[0] for row in rows} == {"dop azimuth-polar", "dop isotropic"}
+    for row in rows:
+        assert set(row) == {"name", "value", "unit", "baseline", "baseline_name", "ratio"}
+        assert row["unit"] == "points/s"
+        assert row["ratio"] == pytest.approx(row["value"] / row["baseline"])
+    code, _, err = run(capsys, "bench", "--only", "nothing")
+    assert code == 2 and "unknown benchmark" in err

@@ -1,0 +1,219 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from optiloc.beacons import cell_layout
+from optiloc.dop import (
+    AZIMUTH_POLAR_MIN_POLAR_RAD,
+    Convention,
+    as_convention,
+    design_matrix,
+    dop,
+    dop_per_point_loop,
+    information_matrix,
+)
+from optiloc.errors import InputError
+from optiloc.geometry import FieldOfView, azimuth_polar, directions_and_ranges
+
+RNG = np.random.default_rng(42)
+BEACONS = np.array([[0.3, -0.2, 2.0], [-0.8, 0.4, 2.2], [0.9, 0.7, 1.8], [-0.1, -1.1, 2.1]])
+
+
+def _angles(receiver, beacons):
+    """Azimuth and polar of each receiver-to-beacon direction, stacked as H's rows are."""
+    phi, theta = azimuth_polar(beacons - receiver)
+    return np.concatenate([phi, theta])
+
+
+@pytest.mark.parametrize("receiver", [[0.05, 0.1, 0.0], [1.5, -0.7, 0.4], [-2.0, 1.0, 3.0]])
+def test_azimuth_polar_design_matrix_is_the_jacobian_of_the_angles(receiver):
+    p = np.asarray(receiver, dtype=float)
+    H = design_matrix(p, BEACONS, "azimuth-polar")
+    assert H.shape == (2 * len(BEACONS), 3)
+    step = 1e-6
+    numeric = np.column_stack(
+        [(_angles(p + step * e, BEACONS) - _angles(p - step * e, BEACONS)) / (2 * step) for e in np.eye(3)]
+    )
+    np.testing.assert_allclose(H, numeric, rtol=1e-6, atol=1e-8)
+
+
+def test_isotropic_design_matrix_is_the_jacobian_of_the_tangent_components():
+    p = np.array([0.2, -0.4, 0.1])
+    H = design_matrix(p, BEACONS, "isotropic").reshape(len(BEACONS), 2, 3)
+    u0, ranges = directions_and_ranges(p, BEACONS)
+    basis = -H * ranges[:, None, None]  # the rows are -e_k / R: recover e_1, e_2 per beacon
+    np.testing.assert_allclose(np.einsum("nkj,nj->nk", basis, u0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.einsum("nkj,nlj->nkl", basis, basis), np.broadcast_to(np.eye(2), (4, 2, 2)), atol=1e-12
+    )
+    step = 1e-6
+    for axis, e in enumerate(np.eye(3)):
+        du = (
+            directions_and_ranges(p + step * e, BEACONS)[0] - directions_and_ranges(p - step * e, BEACONS)[0]
+        ) / (2 * step)
+        np.testing.assert_allclose(H[:, :, axis], np.einsum("nkj,nj->nk", basis, du), rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("convention", list(Convention))
+def test_information_matrix_is_h_transpose_h_and_dop_matches_the_reference_loop(convention):
+    points = np.column_stack([RNG.uniform(-1.5, 1.5, (200, 2)), RNG.uniform(-0.5, 0.5, 200)])
+    H = design_matrix(points, BEACONS, convention)
+    np.testing.assert_allclose(
+        information_matrix(points, BEACONS, convention), np.swapaxes(H, -1, -2) @ H, rtol=1e-12
+    )
+    result = dop(points, BEACONS, convention=convention)
+    assert result.available.all()
+    np.testing.assert_allclose(result.dop, dop_per_point_loop(points, BEACONS, convention), rtol=1e-10)
+
+
+def _ring(n, polar, distance):
+    """n beacons evenly around the zenith of a receiver at the origin, all at one polar angle."""
+    azimuths = 2 * math.pi * np.arange(n) / n + 0.3
+    return distance * np.column_stack(
+        [math.sin(polar) * np.cos(azimuths), math.sin(polar) * np.sin(azimuths), np.full(n, math.cos(polar))]
+    )
+
+
+@pytest.mark.parametrize(("n", "polar_deg", "distance"), [(3, 30.0, 2.0), (4, 45.0, 1.0), (6, 60.0, 3.5)])
+def test_closed_form_dop_for_a_ring_of_beacons(n, polar_deg, distance):
+    # Hand derivation: sum u u^T = n diag(s^2/2, s^2/2, c^2) for a symmetric ring (n >= 3).
+    polar = math.radians(polar_deg)
+    s, c = math.sin(polar), math.cos(polar)
+    beacons = _ring(n, polar, distance)
+    iso = distance**2 / n * (2.0 / (1.0 - s * s / 2.0) + 1.0 / (s * s))
+    r, h = distance * s, distance * c
+    lateral = n / (2 * r * r) + n * h * h / (2 * distance**4)
+    vertical = n * r * r / distance**4
+    paper = 2.0 / lateral + 1.0 / vertical
+    origin = np.zeros(3)
+    assert dop(origin, beacons, convention="isotropic").dop == pytest.approx(math.sqrt(iso), rel=1e-12)
+    assert dop(origin, beacons, convention="azimuth-polar").dop == pytest.approx(math.sqrt(paper), rel=1e-12)
+
+
+def test_directly_below_a_beacon():
+    beacons = cell_layout("square", 1.0, 1.0).positions
+    below = beacons[0] - np.array([0.0, 0.0, 1.0])
+    with pytest.raises(InputError, match="azimuth is undefined"):
+        design_matrix(below, beacons, "azimuth-polar")
+    paper = dop(below, beacons, convention="azimuth-polar")
+    assert paper.available and np.isfinite(paper.dop)
+    assert paper.n_visible == 3
+    assert paper.dop == pytest.approx(dop(below, beacons[1:], convention="azimuth-polar").dop)
+    iso = dop(below, beacons, convention="isotropic")
+    assert iso.n_visible == 4 and np.isfinite(iso.dop)
+    # just off the axis the paper's formula applies again
+    near = below + np.array([math.tan(10 * AZIMUTH_POLAR_MIN_POLAR_RAD), 0.0, 0.0])
+    assert dop(near, beacons, convention="azimuth-polar").n_visible == 4
+
+
+def test_field_of_view_and_coverage():
+    beacons = cell_layout("square", 1.0, 1.0).positions
+    points = np.array([[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [3.0, 3.0, 0.0]])
+    narrow = FieldOfView.from_degrees(100.0)
+    result = dop(points, beacons, convention="isotropic", fov=narrow)
+    # at the centre all four beacons are 35 deg off axis; in a corner the far ones are beyond 50 deg;
+    # far away no beacon is in view
+    np.testing.assert_array_equal(result.n_visible, [4, 3, 0])
+    np.testing.assert_array_equal(result.available, [True, True, False])
+    assert np.isnan(result.dop[2])
+    assert result.coverage == pytest.approx(2 / 3)
+    assert dop(points[1], beacons, convention="isotropic", fov=narrow, min_beacons=4).available == np.False_
+
+
+def test_degenerate_geometry_is_unavailable():
+    collinear = np.array([[1.0, 0.0, 1.0], [2.0, 0.0, 2.0]])
+    result = dop([0.0, 0.0, 0.0], collinear, convention="isotropic")
+    assert not result.available and np.isnan(result.dop)
+    assert result.n_visible == 2
+
+
+def test_tilted_receiver_sees_other_beacons():
+    beacons = cell_layout("square", 1.0, 1.0).positions
+    fov = FieldOfView.from_degrees(80.0)  # beacons are 35.3 deg off the vertical
+    tilt = Rotation.from_euler("y", 35, degrees=True)  # optical axis leans towards +x
+    level = dop([0.0, 0.0, 0.0], beacons, convention="isotropic", fov=fov)
+    tilted = dop([0.0, 0.0, 0.0], beacons, convention="isotropic", fov=fov, orientation=tilt)
+    assert level.n_visible == 4
+    assert tilted.n_visible == 2
+    with pytest.raises(InputError, match="level receiver"):
+        dop([0.0, 0.0, 0.0], beacons, convention="azimuth-polar", orientation=tilt)
+
+
+def test_shapes_and_sigma_p():
+    beacons = cell_layout("hexagon").positions
+    points = np.zeros((3, 5, 3))
+    points[..., 0] = np.linspace(-0.5, 0.5, 5)
+    result = dop(points, beacons)
+    assert result.dop.shape == result.available.shape == result.n_visible.shape == (3, 5)
+    np.testing.assert_allclose(result.sigma_p(math.radians(2.0)), math.radians(2.0) * result.dop)
+    with pytest.raises(InputError, match="sigma"):
+        result.sigma_p(-1.0)
+    empty = dop(np.empty((0, 3)), beacons)
+    assert empty.dop.shape == (0,)
+    assert empty.coverage == 0.0
+
+
+def test_large_batches_are_split_and_joined_in_order():
+    beacons = cell_layout("triangle").positions
+    points = np.column_stack([RNG.uniform(-0.5, 0.5, (40_000, 2)), np.zeros(40_000)])
+    whole = dop(points, beacons).dop
+    np.testing.assert_allclose(whole[-100:], dop(points[-100:], beacons).dop, rtol=1e-14)
+    np.testing.assert_allclose(whole[:100], dop(points[:100], beacons).dop, rtol=1e-14)
+
+
+def test_bad_inputs():
+    with pytest.raises(InputError, match="unknown noise convention 'gaussian'"):
+        as_convention("gaussian")
+    with pytest.raises(InputError, match="NaN"):
+        dop([np.nan, 0.0, 0.0], BEACONS)
+    with pytest.raises(InputError, match=r"expected shape \(n, 3\)"):
+        dop([0.0, 0.0, 0.0], np.empty((0, 3)))
+    with pytest.raises(InputError, match="min_beacons"):
+        dop([0.0, 0.0, 0.0], BEACONS, min_beacons=0)
+
+
+# ---------------------------------------------------------------------------------- invariants
+
+finite = st.floats(-3.0, 3.0, allow_nan=False)
+conventions = st.sampled_from(list(Convention))
+
+
+@given(st.tuples(finite, finite, st.floats(-1.0, 0.5)), st.tuples(finite, finite, finite), conventions)
+def test_dop_is_invariant_under_translation(receiver, shift, convention):
+    p = np.asarray(receiver)
+    before = dop(p, BEACONS, convention=convention).dop
+    after = dop(p + shift, BEACONS + np.asarray(shift), convention=convention).dop
+    assert after == pytest.approx(before, rel=1e-7)
+
+
+@given(st.tuples(finite, finite, st.floats(-1.0, 0.5)), st.floats(0.0, 2 * math.pi), conventions)
+def test_dop_is_invariant_under_rotation_about_z(receiver, angle, convention):
+    rotation = Rotation.from_euler("z", angle)
+    p = np.asarray(receiver)
+    before = dop(p, BEACONS, convention=convention).dop
+    after = dop(rotation.apply(p), rotation.apply(BEACONS), convention=convention).dop
+    assert after == pytest.approx(before, rel=1e-7)
+
+
+@given(st.tuples(finite, finite, st.floats(-1.0, 0.5)), st.floats(0.01, 100.0), conventions)
+def test_scaling_the_scene_scales_dop(receiver, scale, convention):
+    p = np.asarray(receiver)
+    before = dop(p, BEACONS, convention=convention).dop
+    after = dop(scale * p, scale * BEACONS, convention=convention).dop
+    assert after == pytest.approx(scale * before, rel=1e-7)
+
+
+@given(
+    st.tuples(finite, finite, st.floats(-1.0, 0.5)),
+    st.tuples(finite, finite, st.floats(1.0, 4.0)),
+    conventions,
+)
+def test_another_beacon_never_raises_dop(receiver, extra, convention):
+    p = np.asarray(receiver)
+    before = dop(p, BEACONS, convention=convention).dop
+    after = dop(p, np.vstack([BEACONS, extra]), convention=convention).dop
+    assert after <= before * (1 + 1e-7)
