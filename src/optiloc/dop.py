@@ -168,11 +168,13 @@ def _tangent_basis(u: FloatArray) -> tuple[FloatArray, FloatArray]:
 
 
 def _information_blocks(
-    points: FloatArray, beacons: FloatArray, weights: FloatArray | None, kind: Convention
-) -> tuple[FloatArray, ...]:
-    """The six distinct entries of ``N = H^T W H`` for points ``(P, 3)``; ``weights`` is ``(n, P)``.
+    points: FloatArray, beacons: FloatArray, visible: NDArray[np.bool_] | None, kind: Convention
+) -> tuple[tuple[FloatArray, ...], NDArray[np.int64]]:
+    """The six distinct entries of ``N = H^T H`` for points ``(P, 3)``, and the beacons used per point.
 
-    Closed forms of the outer products of the rows of :func:`design_matrix`, summed over beacons.
+    Closed forms of the outer products of the rows of :func:`design_matrix`, summed over the beacons
+    in ``visible`` (``(n, P)``; ``None``: all), less, in the azimuth-polar convention, those at the
+    zenith or nadir (module notes).
     """
     dx = beacons[:, 0, None] - points[None, :, 0]
     dy = beacons[:, 1, None] - points[None, :, 1]
@@ -180,9 +182,16 @@ def _information_blocks(
     dx2, dy2, dz2 = dx * dx, dy * dy, dz * dz
     r2 = dx2 + dy2
     range2 = r2 + dz2
+    used = visible
+    if kind is Convention.AZIMUTH_POLAR:
+        off_axis = r2 > _SIN2_MIN_POLAR * range2
+        used = off_axis if used is None else used & off_axis
     inv_range4 = 1.0 / (range2 * range2)
-    if weights is not None:
-        inv_range4 = inv_range4 * weights
+    if used is None:
+        n_used = np.full(len(points), len(beacons), dtype=np.int64)
+    else:
+        inv_range4 = np.where(used, inv_range4, 0.0)
+        n_used = used.sum(axis=0, dtype=np.int64)
     if kind is Convention.ISOTROPIC:
         xx = ((range2 - dx2) * inv_range4).sum(axis=0)
         yy = ((range2 - dy2) * inv_range4).sum(axis=0)
@@ -190,12 +199,11 @@ def _information_blocks(
         xy = -(dx * dy * inv_range4).sum(axis=0)
         xz = -(dx * dz * inv_range4).sum(axis=0)
         yz = -(dy * dz * inv_range4).sum(axis=0)
-        return xx, yy, zz, xy, xz, yz
-    # Beacons at the zenith or nadir carry no azimuth: they are excluded (module notes).
-    usable = r2 > _SIN2_MIN_POLAR * range2
+        return (xx, yy, zz, xy, xz, yz), n_used
+    assert used is not None  # the azimuth-polar convention always sets it above
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv_r2 = np.where(usable, 1.0 / r2, 0.0)
-    azimuth_weight = inv_r2 * inv_r2 if weights is None else inv_r2 * inv_r2 * weights
+        inv_r2 = np.where(used, 1.0 / r2, 0.0)
+    azimuth_weight = inv_r2 * inv_r2
     polar_weight = dz2 * inv_r2 * inv_range4
     xx = (dy2 * azimuth_weight + dx2 * polar_weight).sum(axis=0)
     yy = (dx2 * azimuth_weight + dy2 * polar_weight).sum(axis=0)
@@ -204,7 +212,7 @@ def _information_blocks(
     xz = -(dx * height_weight).sum(axis=0)
     yz = -(dy * height_weight).sum(axis=0)
     zz = (r2 * inv_range4).sum(axis=0)
-    return xx, yy, zz, xy, xz, yz
+    return (xx, yy, zz, xy, xz, yz), n_used
 
 
 def _trace_of_inverse(blocks: tuple[FloatArray, ...]) -> tuple[FloatArray, NDArray[np.bool_]]:
@@ -235,7 +243,7 @@ def information_matrix(
     """
     kind = as_convention(convention)
     p = as_vectors(receiver, "receiver positions")
-    xx, yy, zz, xy, xz, yz = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), None, kind)
+    (xx, yy, zz, xy, xz, yz), _ = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), None, kind)
     matrix = np.stack([xx, xy, xz, xy, yy, yz, xz, yz, zz], axis=-1).reshape(*p.shape[:-1], 3, 3)
     return np.asarray(matrix)
 
@@ -273,27 +281,16 @@ class DopResult:
         return sigma_rad * self.dop
 
 
-def _visibility(
-    points: FloatArray,
-    beacons: FloatArray,
-    kind: Convention,
-    fov: FieldOfView | None,
-    orientation: Rotation | None,
+def _in_view(
+    points: FloatArray, beacons: FloatArray, fov: FieldOfView | None, orientation: Rotation | None
 ) -> NDArray[np.bool_] | None:
-    """``(n, P)`` mask of the beacons each point can use, or ``None`` when every beacon is usable."""
-    if fov is None and kind is Convention.ISOTROPIC:
+    """``(n, P)`` mask of the beacons inside each point's field of view; ``None`` without a FOV."""
+    if fov is None:
         return None
     offsets = beacons[:, None, :] - points[None, :, :]
     if orientation is not None:
         offsets = global_to_body(orientation, offsets.reshape(-1, 3)).reshape(offsets.shape)
-    horizontal2 = offsets[..., 0] * offsets[..., 0] + offsets[..., 1] * offsets[..., 1]
-    visible = np.ones(horizontal2.shape, dtype=bool)
-    if fov is not None:
-        visible &= fov.contains_polar(np.arctan2(np.sqrt(horizontal2), offsets[..., 2]))
-    if kind is Convention.AZIMUTH_POLAR:
-        # the same test as in _information_blocks, so both agree to the last bit
-        visible &= horizontal2 > _SIN2_MIN_POLAR * (horizontal2 + offsets[..., 2] * offsets[..., 2])
-    return visible
+    return fov.contains_polar(np.arctan2(np.hypot(offsets[..., 0], offsets[..., 1]), offsets[..., 2]))
 
 
 def _dop_block(
@@ -304,14 +301,10 @@ def _dop_block(
     orientation: Rotation | None,
     min_beacons: int,
 ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64]]:
-    visible = _visibility(points, beacons, kind, fov, orientation)
-    if visible is None:
-        n_visible = np.full(len(points), len(beacons), dtype=np.int64)
-        weights = None
-    else:
-        n_visible = visible.sum(axis=0).astype(np.int64)
-        weights = visible.astype(np.float64)
-    trace, regular = _trace_of_inverse(_information_blocks(points, beacons, weights, kind))
+    blocks, n_visible = _information_blocks(
+        points, beacons, _in_view(points, beacons, fov, orientation), kind
+    )
+    trace, regular = _trace_of_inverse(blocks)
     available = regular & (n_visible >= min_beacons)
     return (
         np.where(available, np.sqrt(np.where(available, trace, 1.0)), np.nan),
