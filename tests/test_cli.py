@@ -153,6 +153,10 @@ def test_beacon_commands(capsys, tmp_path):
         (["dop", "map", "--beacons", "{tmp}/absent.yaml"], "absent.yaml: no such file"),
         (["dop", "map", "--beacons", "{tmp}/bad.yaml"], "bad.yaml: beacons[1].id: duplicate id 'A'"),
         (["dop", "cell", "--height", "-1"], "height_m must be a positive number"),
+        (
+            ["dop", "map", "--beacons", "{tmp}/one.csv", "--area", "0,0,1,1"],
+            "at least 2 beacons; the map has 1",
+        ),
         (["dop", "cell", "--fov-deg", "0"], "field of view"),
         (["dop", "cell", "--sigma-deg", "0"], "--sigma-deg"),
         (["dop", "sweep", "--ratios", "1:0.5"], "--ratios"),
@@ -164,6 +168,7 @@ def test_beacon_commands(capsys, tmp_path):
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, tmp_path, args, message):
+    (tmp_path / "one.csv").write_text("id,x_m,y_m,z_m\nA,0,0,1\n")
     (tmp_path / "bad.yaml").write_text(
         "beacons:\n  - {id: A, x_m: 0, y_m: 0, z_m: 1}\n  - {id: A, x_m: 1, y_m: 0, z_m: 1}\n"
     )

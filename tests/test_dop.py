@@ -174,6 +174,16 @@ def test_bad_inputs():
         dop([0.0, 0.0, 0.0], np.empty((0, 3)))
     with pytest.raises(InputError, match="min_beacons"):
         dop([0.0, 0.0, 0.0], BEACONS, min_beacons=0)
+    with pytest.raises(InputError, match="at least 2 beacons; the map has 1"):
+        dop([0.0, 0.0, 0.0], BEACONS[:1])
+
+
+@pytest.mark.parametrize("convention", list(Convention))
+def test_a_beacon_at_the_receiver_position_is_left_out_without_warnings(convention):
+    result = dop(np.vstack([BEACONS[0], [0.0, 0.0, 0.0]]), BEACONS, convention=convention)
+    np.testing.assert_array_equal(result.available, [True, True])
+    np.testing.assert_array_equal(result.n_visible, [3, 4])
+    assert result.dop[0] == pytest.approx(dop(BEACONS[0], BEACONS[1:], convention=convention).dop)
 
 
 # ---------------------------------------------------------------------------------- invariants

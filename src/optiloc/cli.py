@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -37,7 +38,10 @@ from optiloc.geometry import FieldOfView
 
 __all__ = ["app", "main"]
 
-stdout = Console(highlight=False, markup=False)
+# Piped or redirected output gets 120 columns so that tables are not truncated at rich's default 80.
+stdout = Console(
+    highlight=False, markup=False, width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else 120
+)
 stderr = Console(stderr=True, highlight=False, markup=False)
 
 app = typer.Typer(
@@ -182,6 +186,13 @@ def _save_plot(path: Path | None, draw: Callable[[], Any]) -> str | None:
     return str(save_figure(draw(), path))
 
 
+def _print_written(document: dict[str, Any]) -> None:
+    """Name the files a command wrote (its ``csv`` and ``plot`` entries)."""
+    for key in ("csv", "plot"):
+        if document.get(key):
+            stdout.print(f"{key}: {document[key]}")
+
+
 def _cm(metres: float) -> str:
     return "n/a" if not math.isfinite(metres) else f"{100.0 * metres:.3f}"
 
@@ -305,8 +316,7 @@ def dop_cell(
             f"{stats.std_dop:.4f}",
         )
         stdout.print(table)
-        if document["plot"]:
-            stdout.print(f"plot: {document['plot']}")
+        _print_written(document)
 
     _emit(as_json, document, render)
 
@@ -407,8 +417,7 @@ def dop_sweep(
                 cells += [_cm(sweep.mean_sigma_p_m[index]), _cm(sweep.std_sigma_p_m[index])]
             table.add_row(*cells)
         stdout.print(table)
-        if document["plot"]:
-            stdout.print(f"plot: {document['plot']}")
+        _print_written(document)
 
     _emit(as_json, document, render)
 
@@ -534,9 +543,7 @@ def dop_map(
             f"{stats.mean_dop:.4f}",
         )
         stdout.print(table)
-        for key in ("csv", "plot"):
-            if document[key]:
-                stdout.print(f"{key}: {document[key]}")
+        _print_written(document)
 
     _emit(as_json, document, render)
 
@@ -683,16 +690,17 @@ def bench(
             rows += run_benchmarks(repeats, [name])
 
     def render() -> None:
-        table = Table(title=f"optiloc bench (median of {repeats})")
-        for column in ("benchmark", "value", "unit", "baseline", "ratio"):
-            table.add_column(column, justify="right" if column != "benchmark" else "left")
+        table = Table(title=f"optiloc bench (median of {repeats} repeats)")
+        for column in ("benchmark", "value", "baseline", "unit", "ratio", "baseline is"):
+            table.add_column(column, justify="left" if column in ("benchmark", "baseline is") else "right")
         for row in rows:
             table.add_row(
                 row.name,
                 f"{row.value:.4g}",
+                f"{row.baseline:.4g}",
                 row.unit,
-                f"{row.baseline:.4g} ({row.baseline_name})",
                 f"{row.ratio:.1f}x",
+                row.baseline_name,
             )
         stdout.print(table)
 

@@ -173,8 +173,8 @@ def _information_blocks(
     """The six distinct entries of ``N = H^T H`` for points ``(P, 3)``, and the beacons used per point.
 
     Closed forms of the outer products of the rows of :func:`design_matrix`, summed over the beacons
-    in ``visible`` (``(n, P)``; ``None``: all), less, in the azimuth-polar convention, those at the
-    zenith or nadir (module notes).
+    in ``visible`` (``(n, P)``; ``None``: all), less a beacon at the receiver's position and, in the
+    azimuth-polar convention, those at the zenith or nadir (module notes).
     """
     dx = beacons[:, 0, None] - points[None, :, 0]
     dy = beacons[:, 1, None] - points[None, :, 1]
@@ -186,7 +186,11 @@ def _information_blocks(
     if kind is Convention.AZIMUTH_POLAR:
         off_axis = r2 > _SIN2_MIN_POLAR * range2
         used = off_axis if used is None else used & off_axis
-    inv_range4 = 1.0 / (range2 * range2)
+    elif not range2.all():  # a beacon at the receiver's position gives no bearing
+        apart = range2 > 0.0
+        used = apart if used is None else used & apart
+    with np.errstate(divide="ignore"):
+        inv_range4 = 1.0 / (range2 * range2)
     if used is None:
         n_used = np.full(len(points), len(beacons), dtype=np.int64)
     else:
@@ -339,11 +343,17 @@ def dop(
         azimuth-polar convention is defined for the papers' level receiver); ``None`` is level.
     min_beacons : int
         Beacons a fix needs (2 for AOA with known orientation, 3 without); points that see fewer
-        are unavailable.
+        are unavailable. A beacon at the receiver's own position gives no bearing and is left out.
 
     Returns
     -------
     DopResult
+
+    Raises
+    ------
+    InputError
+        Fewer beacons in the map than ``min_beacons``, NaN positions, wrong shapes, an unknown
+        convention, or an orientation with the azimuth-polar convention.
 
     Notes
     -----
@@ -361,6 +371,8 @@ def dop(
         )
     if int(min_beacons) != min_beacons or min_beacons < 1:
         raise InputError(f"min_beacons must be a positive integer, got {min_beacons!r}")
+    if len(b) < min_beacons:
+        raise InputError(f"a fix needs at least {min_beacons} beacons; the map has {len(b)}")
     flat = p.reshape(-1, 3)
     starts = range(0, len(flat), _CHUNK_POINTS)
 
