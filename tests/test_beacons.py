@@ -112,6 +112,18 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
         ("top.yaml", "beacons: []\nroom: 5\n", "room", "Extra"),
         ("empty.yaml", "beacons: []\n", "beacons", "empty"),
         ("text.yaml", "beacons:\n  - {id: A, x_m: one, y_m: 0, z_m: 1}\n", "beacons[0].x_m", "number"),
+        (
+            "quoted.json",
+            '{"beacons": [{"id": "A", "x_m": "1", "y_m": 0, "z_m": 1}]}',
+            "beacons[0].x_m",
+            "number",
+        ),
+        (
+            "bool.json",
+            '{"beacons": [{"id": "A", "x_m": 0, "y_m": true, "z_m": 1}]}',
+            "beacons[0].y_m",
+            "number",
+        ),
         ("list.yaml", "- 1\n- 2\n", "", "'beacons' list"),
         ("syntax.yaml", "beacons:\n  - {id: A, x_m: 0\n", "line 3", "invalid YAML"),
         ("syntax.json", '{"beacons": [\n  {"id": "A",}\n]}', "line 2", "invalid JSON"),
@@ -231,3 +243,14 @@ def test_grid_layout_of_paper_000():
     np.testing.assert_allclose(beacons.positions[0], [0.0, 0.0, 1.0])
     np.testing.assert_allclose(beacons.positions[4], [0.5, 0.5, 1.0])
     np.testing.assert_allclose(beacons.positions[8], [1.0, 1.0, 1.0])
+
+
+def test_csv_with_a_byte_order_mark_loads(tmp_path):
+    path = tmp_path / "excel.csv"
+    path.write_bytes("id,x_m,y_m,z_m\r\nA,0,0,1\r\nB,1,0,1\r\n".encode("utf-8-sig"))
+    assert load_beacons(path).ids == ("A", "B")
+
+
+def test_tessellation_size_is_capped():
+    with pytest.raises(InputError, match="at most"):
+        tessellation_layout("hexagon", 0.01, 1.0, (0.0, 0.0, 1000.0, 1000.0))

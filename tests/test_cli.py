@@ -205,3 +205,80 @@ def test_bench_json(capsys):
         assert row["ratio"] == pytest.approx(row["value"] / row["baseline"])
     code, _, err = run(capsys, "bench", "--only", "nothing")
     assert code == 2 and "unknown benchmark" in err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["dop", "cell", "--layout", "pentagon"], "'pentagon' is not one of"),
+        (["dop", "map"], "Missing option '--beacons'"),
+        (["dop", "cell", "--bogus"], "No such option: --bogus"),
+        (["dop", "nonsense"], "No such command 'nonsense'"),
+        (["dop", "cell", "--a", "wide"], "Invalid value for '--a'"),
+    ],
+)
+def test_usage_errors_are_one_line(capsys, args, message):
+    code, out, err = run(capsys, *args)
+    assert code == 2
+    assert out == ""
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_bare_group_shows_help(capsys):
+    code, out, err = run(capsys, "dop")
+    assert "Usage" in out
+    assert err == ""
+    assert code in (0, 2)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["dop", "cell", "--plot", "{tmp}/figure.xyz"], "expected a figure file ending in .png"),
+        (["dop", "cell", "--plot", "{tmp}"], "expected a figure file ending in .png"),
+        (["dop", "map", "--beacons", "{tmp}/room.csv", "--csv", "{tmp}"], "is a folder"),
+        (["beacons", "cell", "-o", "{tmp}"], "unknown beacon file type"),
+    ],
+)
+def test_output_errors_are_one_line(capsys, tmp_path, args, message):
+    save_beacons(grid_layout(3, 3, 1.0, 2.5), tmp_path / "room.csv")
+    code, out, err = run(capsys, *[arg.format(tmp=tmp_path) for arg in args])
+    assert code == 2
+    assert out == ""
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_min_ratio_reports_sigma_p_at_the_minimum(capsys):
+    document = run_json(capsys, "dop", "min-ratio", "--fov-deg", "120")
+    paper = document["mean_sigma_p_m"]
+    geometric = document["geometric"]["mean_sigma_p_m"]
+    # paper 001: "a similar mean ... of about 1.8 cm" at the minimum ratios for a 120 deg FOV
+    for means in (paper, geometric):
+        assert set(means) == {"triangle", "square", "hexagon"}
+    assert all(abs(value / 0.018 - 1.0) < 0.06 for value in geometric.values())
+    assert max(geometric.values()) - min(geometric.values()) < max(paper.values()) - min(paper.values())
+    assert all(0.0004 < value < 0.0007 for value in document["std_sigma_p_m"].values())
+
+
+def test_sweep_markers_follow_the_fov(capsys):
+    document = run_json(
+        capsys, "dop", "sweep", "--layout", "square", "--ratios", "2:3:0.5", "--fov-deg", "60"
+    )
+    assert document["marker_fov_deg"] == 60.0
+    assert document["sweeps"][0]["min_ratio"] == pytest.approx(2.449, abs=1e-3)
+    assert document["fov_deg"] == 60.0
+
+
+def test_map_reports_points_below_a_beacon(capsys, tmp_path):
+    beacons = save_beacons(grid_layout(2, 2, 1.0, 1.0, center=(0.5, 0.5)), tmp_path / "square.csv")
+    paper = run_json(capsys, "dop", "map", "--beacons", str(beacons), "--step", "0.05")
+    assert paper["n_undefined"] == 4  # the four corners of the area are below the beacons
+    assert paper["coverage"] == pytest.approx(1 - 4 / 21**2)
+    iso = run_json(
+        capsys, "dop", "map", "--beacons", str(beacons), "--step", "0.05", "--convention", "isotropic"
+    )
+    assert iso["n_undefined"] == 0 and iso["coverage"] == 1.0
+    code, out, _ = run(capsys, "dop", "map", "--beacons", str(beacons), "--step", "0.05")
+    assert code == 0 and "4 grid points lie directly below a beacon" in out

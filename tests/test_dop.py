@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
@@ -99,15 +99,44 @@ def test_directly_below_a_beacon():
     below = beacons[0] - np.array([0.0, 0.0, 1.0])
     with pytest.raises(InputError, match="azimuth is undefined"):
         design_matrix(below, beacons, "azimuth-polar")
+    with pytest.raises(InputError, match="azimuth is undefined"):
+        information_matrix(below, beacons, "azimuth-polar")
+    # the paper's DOP does not exist there: flagged, NaN, not available
     paper = dop(below, beacons, convention="azimuth-polar")
-    assert paper.available and np.isfinite(paper.dop)
-    assert paper.n_visible == 3
-    assert paper.dop == pytest.approx(dop(below, beacons[1:], convention="azimuth-polar").dop)
+    assert paper.undefined
+    assert not paper.available
+    assert np.isnan(paper.dop)
+    # the isotropic DOP does, and is continuous through the point
     iso = dop(below, beacons, convention="isotropic")
-    assert iso.n_visible == 4 and np.isfinite(iso.dop)
+    assert iso.available and iso.n_visible == 4 and not iso.undefined
+    nearby = dop(below + np.array([1e-7, 0.0, 0.0]), beacons, convention="isotropic").dop
+    assert iso.dop == pytest.approx(nearby, rel=1e-6)
     # just off the axis the paper's formula applies again
     near = below + np.array([math.tan(10 * AZIMUTH_POLAR_MIN_POLAR_RAD), 0.0, 0.0])
-    assert dop(near, beacons, convention="azimuth-polar").n_visible == 4
+    off_axis = dop(near, beacons, convention="azimuth-polar")
+    assert off_axis.available and off_axis.n_visible == 4 and not off_axis.undefined
+
+
+def test_beacons_behind_the_receiver_are_not_seen():
+    beacons = cell_layout("square", 1.0, 1.0).positions
+    above = dop([0.1, 0.0, 2.0], beacons, convention="isotropic")
+    assert above.n_visible == 0 and not above.available
+    level = dop([0.1, 0.0, 1.0], beacons, convention="isotropic")
+    assert level.n_visible == 4  # at the horizon, inside the hemisphere's edge
+    everything = dop([0.1, 0.0, 2.0], beacons, convention="isotropic", fov=FieldOfView.from_degrees(360.0))
+    assert everything.n_visible == 4 and everything.available
+    # a receiver facing the floor sees the beacons only when turned over
+    flipped = Rotation.from_euler("x", 180, degrees=True)
+    assert dop([0.1, 0.0, 2.0], beacons, convention="isotropic", orientation=flipped).n_visible == 4
+
+
+def test_minimum_polar_angle_excludes_the_beacons_overhead():
+    beacons = cell_layout("square", 1.0, 1.0).positions
+    below_one = beacons[0] + np.array([0.03, 0.0, -1.0])  # 1.7 deg off that beacon's vertical
+    blind = FieldOfView.from_degrees(120.0, min_polar_deg=3.0)
+    result = dop(below_one, beacons, convention="isotropic", fov=blind)
+    assert result.n_visible == 3
+    assert result.dop == pytest.approx(dop(below_one, beacons[1:], convention="isotropic").dop)
 
 
 def test_field_of_view_and_coverage():
@@ -131,16 +160,34 @@ def test_degenerate_geometry_is_unavailable():
     assert result.n_visible == 2
 
 
-def test_tilted_receiver_sees_other_beacons():
-    beacons = cell_layout("square", 1.0, 1.0).positions
-    fov = FieldOfView.from_degrees(80.0)  # beacons are 35.3 deg off the vertical
-    tilt = Rotation.from_euler("y", 35, degrees=True)  # optical axis leans towards +x
-    level = dop([0.0, 0.0, 0.0], beacons, convention="isotropic", fov=fov)
-    tilted = dop([0.0, 0.0, 0.0], beacons, convention="isotropic", fov=fov, orientation=tilt)
-    assert level.n_visible == 4
-    assert tilted.n_visible == 2
+def test_tilted_receiver_sees_the_beacons_its_axis_leans_to():
+    beacons = np.array([[2.0, 0.0, 1.0], [-2.0, 0.0, 1.0], [0.0, 2.0, 1.0], [0.3, 0.3, 3.0]])
+    fov = FieldOfView.from_degrees(60.0)  # 30 deg half angle
+    level = dop([0.0, 0.0, 0.0], beacons, convention="isotropic", fov=fov, min_beacons=1)
+    assert level.n_visible == 1  # only the high beacon near the zenith
+    towards_plus_x = Rotation.from_euler("y", 63.4, degrees=True)  # body +z towards (2, 0, 1)
+    tilted = dop(
+        [0.0, 0.0, 0.0],
+        beacons[:2],
+        convention="isotropic",
+        fov=fov,
+        orientation=towards_plus_x,
+        min_beacons=1,
+    )
+    assert tilted.n_visible == 1
+    inverse = dop(
+        [0.0, 0.0, 0.0],
+        beacons[1:2],
+        convention="isotropic",
+        fov=fov,
+        orientation=towards_plus_x,
+        min_beacons=1,
+    )
+    assert inverse.n_visible == 0  # the beacon at -x is behind the tilted axis
     with pytest.raises(InputError, match="level receiver"):
-        dop([0.0, 0.0, 0.0], beacons, convention="azimuth-polar", orientation=tilt)
+        dop([0.0, 0.0, 0.0], beacons, convention="azimuth-polar", orientation=towards_plus_x)
+    with pytest.raises(InputError, match="one orientation"):
+        dop([0.0, 0.0, 0.0], beacons, convention="isotropic", orientation=Rotation.random(2, random_state=1))
 
 
 def test_shapes_and_sigma_p():
@@ -180,10 +227,12 @@ def test_bad_inputs():
 
 @pytest.mark.parametrize("convention", list(Convention))
 def test_a_beacon_at_the_receiver_position_is_left_out_without_warnings(convention):
-    result = dop(np.vstack([BEACONS[0], [0.0, 0.0, 0.0]]), BEACONS, convention=convention)
+    lowest = BEACONS[2]  # every other beacon is above it
+    result = dop(np.vstack([lowest, [0.0, 0.0, 0.0]]), BEACONS, convention=convention)
     np.testing.assert_array_equal(result.available, [True, True])
     np.testing.assert_array_equal(result.n_visible, [3, 4])
-    assert result.dop[0] == pytest.approx(dop(BEACONS[0], BEACONS[1:], convention=convention).dop)
+    others = np.delete(BEACONS, 2, axis=0)
+    assert result.dop[0] == pytest.approx(dop(lowest, others, convention=convention).dop)
 
 
 # ---------------------------------------------------------------------------------- invariants
@@ -225,5 +274,6 @@ def test_scaling_the_scene_scales_dop(receiver, scale, convention):
 def test_another_beacon_never_raises_dop(receiver, extra, convention):
     p = np.asarray(receiver)
     before = dop(p, BEACONS, convention=convention).dop
-    after = dop(p, np.vstack([BEACONS, extra]), convention=convention).dop
-    assert after <= before * (1 + 1e-7)
+    after = dop(p, np.vstack([BEACONS, extra]), convention=convention)
+    assume(not after.undefined)  # the new beacon at the zenith: the azimuth-polar DOP does not exist
+    assert after.dop <= before * (1 + 1e-7)

@@ -55,12 +55,12 @@ def test_default_step_is_converged(layout):
 
 def test_cell_points_lie_inside_the_cell_and_fill_it():
     for layout in LAYOUTS:
-        points = cell_points(layout, 2.0, 0.02, z_m=0.3)
+        points = cell_points(layout, 2.0, 0.01, z_m=0.3)
         np.testing.assert_allclose(points[:, 2], 0.3)
         vertices = cell_vertices(layout, 2.0)
         x, y = vertices.T
         area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)
-        assert len(points) * 0.02**2 == pytest.approx(area, rel=0.01)
+        assert len(points) * 0.01**2 == pytest.approx(area, rel=0.01)
         assert np.max(np.hypot(points[:, 0], points[:, 1])) < np.max(np.hypot(x, y))
 
 

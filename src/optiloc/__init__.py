@@ -1,13 +1,14 @@
 """optiloc: optical (visible-light) indoor positioning.
 
 Beacon maps and layouts (:mod:`optiloc.beacons`), angle conventions (:mod:`optiloc.geometry`),
-dilution of precision (:mod:`optiloc.dop`) and room design (:mod:`optiloc.planning`).
+dilution of precision (:mod:`optiloc.dop`, whose main function is ``optiloc.dop.dop``) and room
+design (:mod:`optiloc.planning`).
 """
 
 from importlib.metadata import PackageNotFoundError, version
 
 from optiloc.beacons import BeaconMap, load_beacons, save_beacons
-from optiloc.dop import Convention, DopResult, design_matrix, dop
+from optiloc.dop import Convention, DopResult
 from optiloc.errors import FileFormatError, InputError, OptilocError
 from optiloc.geometry import FieldOfView, azimuth_polar, direction_from_azimuth_polar
 
@@ -26,9 +27,7 @@ __all__ = [
     "OptilocError",
     "__version__",
     "azimuth_polar",
-    "design_matrix",
     "direction_from_azimuth_polar",
-    "dop",
     "load_beacons",
     "save_beacons",
 ]

@@ -6,6 +6,7 @@ nothing else. Bad input prints one line on stderr and exits with code 2.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -23,6 +24,7 @@ from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from optiloc import __version__
+from optiloc._files import write_text
 from optiloc.beacons import (
     LAYOUTS,
     BeaconMap,
@@ -150,7 +152,7 @@ def _progress(enabled: bool = True) -> Iterator[Callable[[str], None]]:
 
 def _fov(fov_deg: float | None, min_polar_deg: float) -> FieldOfView | None:
     if fov_deg is None:
-        return None if min_polar_deg == 0.0 else FieldOfView(math.pi, math.radians(min_polar_deg))
+        return None if min_polar_deg == 0.0 else FieldOfView(math.pi / 2.0, math.radians(min_polar_deg))
     return FieldOfView.from_degrees(fov_deg, min_polar_deg)
 
 
@@ -324,12 +326,13 @@ def dop_cell(
 @dop_app.command("table")
 def dop_table(
     step_m: StepOption = None,
+    convention: ConventionOption = Convention.AZIMUTH_POLAR,
     as_json: JsonOption = False,
 ) -> None:
     """Paper 001 Table I (h = a = 1 m, sigma_a = 1 deg) beside the published values."""
     from optiloc.planning import table_i
 
-    rows = table_i(step_m)
+    rows = table_i(step_m, convention)
 
     _emit(as_json, [row.as_dict() for row in rows], lambda: stdout.print(_table_i(rows)))
 
@@ -357,9 +360,11 @@ def dop_sweep(
     fov_deg: FovOption = None,
     min_polar_deg: MinPolarOption = 0.0,
     marker_fov_deg: Annotated[
-        float,
-        typer.Option("--marker-fov-deg", help="FOV [deg] whose minimum h/a is marked (paper: 120)."),
-    ] = 120.0,
+        float | None,
+        typer.Option(
+            "--marker-fov-deg", help="FOV [deg] whose minimum h/a is marked; default --fov-deg, else 120."
+        ),
+    ] = None,
     plot: PlotOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -370,7 +375,8 @@ def dop_sweep(
     chosen = [layout.value for layout in layouts] if layouts else list(LAYOUTS)
     sigma = _sigma_rad(sigma_deg)
     fov = _fov(fov_deg, min_polar_deg)
-    marker_fov = FieldOfView.from_degrees(marker_fov_deg)
+    marker_deg = marker_fov_deg if marker_fov_deg is not None else (fov_deg if fov_deg is not None else 120.0)
+    marker_fov = FieldOfView.from_degrees(marker_deg)
     with _progress(not as_json) as step:
         sweeps = []
         for layout in chosen:
@@ -393,13 +399,16 @@ def dop_sweep(
 
         figure, axes = new_figure(2, width_in=5.4)
         plot_height_ratio_sweep(
-            sweeps, axes, min_ratios=minimum, fov_label=f" for a {marker_fov_deg:g} deg FOV"
+            sweeps, axes, min_ratios=minimum, fov_label=f" for a {marker_deg:g} deg FOV (paper's formulas)"
         )
         return figure
 
     document = {
         "sweeps": [{**sweep.as_dict(), "min_ratio": minimum[sweep.layout]} for sweep in sweeps],
-        "marker_fov_deg": marker_fov_deg,
+        "step_m": step_m,
+        "fov_deg": fov_deg,
+        "min_polar_deg": min_polar_deg,
+        "marker_fov_deg": marker_deg,
         "plot": _save_plot(plot, draw),
     }
 
@@ -434,23 +443,68 @@ def dop_min_ratio(
     ] = RuleName.PAPER,
     as_json: JsonOption = False,
 ) -> None:
-    """Minimum beacon height over side length h/a for a receiver FOV (paper 001 section III)."""
-    from optiloc.planning import min_height_ratio
+    """Minimum beacon height over side length h/a for a receiver FOV (paper 001 section III).
+
+    Beside each ratio: the mean and standard deviation of sigma_p over the cell at that ratio
+    (a = 1 m, sigma_a = 1 deg); paper 001 reports about 1.8 cm and 0.05 cm for all three at 120 deg.
+    """
+    from optiloc.planning import cell_statistics, min_height_ratio
 
     fov = FieldOfView.from_degrees(fov_deg)
-    values = {layout: min_height_ratio(layout, fov, rule.value) for layout in LAYOUTS}
     other = RuleName.GEOMETRIC if rule is RuleName.PAPER else RuleName.PAPER
-    others = {layout: min_height_ratio(layout, fov, other.value) for layout in LAYOUTS}
+    ratios: dict[RuleName, dict[str, float]] = {
+        name: {layout: min_height_ratio(layout, fov, name.value) for layout in LAYOUTS} for name in RuleName
+    }
+    stats: dict[RuleName, dict[str, Any]] = {
+        name: {layout: cell_statistics(layout, height_m=ratios[name][layout]) for layout in LAYOUTS}
+        if ratios[name]["triangle"] > 0.0
+        else {}
+        for name in RuleName
+    }
+
+    def at_minimum(name: RuleName, key: str) -> dict[str, float]:
+        return {layout: getattr(stats[name][layout], key) for layout in stats[name]}
+
+    document: dict[str, Any] = {
+        "fov_deg": fov_deg,
+        "rule": rule.value,
+        **ratios[rule],
+        "mean_sigma_p_m": at_minimum(rule, "mean_sigma_p_m"),
+        "std_sigma_p_m": at_minimum(rule, "std_sigma_p_m"),
+        other.value: {
+            **ratios[other],
+            "mean_sigma_p_m": at_minimum(other, "mean_sigma_p_m"),
+            "std_sigma_p_m": at_minimum(other, "std_sigma_p_m"),
+        },
+    }
 
     def render() -> None:
-        table = Table(title=f"minimum h/a for a {fov_deg:g} deg FOV")
-        for column in ("cell", f"{rule.value} rule", f"{other.value} rule"):
+        table = Table(
+            title=f"minimum h/a for a {fov_deg:g} deg FOV; sigma_p there (a = 1 m, sigma_a = 1 deg)"
+        )
+        for column in (
+            "cell",
+            f"{rule.value} rule",
+            "mean [cm]",
+            "std [cm]",
+            f"{other.value} rule",
+            "mean [cm]",
+            "std [cm]",
+        ):
             table.add_column(column, justify="right")
         for layout in LAYOUTS:
-            table.add_row(layout, f"{values[layout]:.3f}", f"{others[layout]:.3f}")
+            cells: list[str] = [layout]
+            for name in (rule, other):
+                found = stats[name].get(layout)
+                cells += [
+                    f"{ratios[name][layout]:.3f}",
+                    _cm(found.mean_sigma_p_m) if found else "n/a",
+                    _cm(found.std_sigma_p_m) if found else "n/a",
+                ]
+            table.add_row(*cells)
         stdout.print(table)
 
-    _emit(as_json, {"fov_deg": fov_deg, "rule": rule.value, **values, other.value: others}, render)
+    _emit(as_json, document, render)
 
 
 @dop_app.command("map")
@@ -490,9 +544,10 @@ def dop_map(
     )
     if csv is not None:
         gx, gy = np.meshgrid(room.x_m, room.y_m)
-        table = np.column_stack([gx.ravel(), gy.ravel(), room.result.dop.ravel(), room.sigma_p_m().ravel()])
-        csv.parent.mkdir(parents=True, exist_ok=True)
-        np.savetxt(csv, table, delimiter=",", header="x_m,y_m,dop,sigma_p_m", comments="", fmt="%.9g")
+        columns = np.column_stack([gx.ravel(), gy.ravel(), room.result.dop.ravel(), room.sigma_p_m().ravel()])
+        buffer = io.StringIO()
+        np.savetxt(buffer, columns, delimiter=",", header="x_m,y_m,dop,sigma_p_m", comments="", fmt="%.9g")
+        write_text(csv, buffer.getvalue())
 
     def draw() -> Any:
         from optiloc.plot import new_figure, plot_room_map
@@ -506,7 +561,7 @@ def dop_map(
         "beacons": str(beacons),
         "n_beacons": len(beacon_map),
         "height_m": height_m,
-        "area": [float(room.x_m[0]), float(room.y_m[0]), float(room.x_m[-1]), float(room.y_m[-1])],
+        "area": list(room.area),
         "grid": [len(room.y_m), len(room.x_m)],
         "sigma_deg": sigma_deg,
         "convention": convention.value,
@@ -517,6 +572,7 @@ def dop_map(
             for key in (
                 "n_points",
                 "coverage",
+                "n_undefined",
                 "mean_dop",
                 "std_dop",
                 "mean_sigma_p_m",
@@ -543,6 +599,11 @@ def dop_map(
             f"{stats.mean_dop:.4f}",
         )
         stdout.print(table)
+        if stats.n_undefined:
+            stdout.print(
+                f"{stats.n_undefined} grid points lie directly below a beacon, where the azimuth-polar DOP "
+                "is undefined; they are left out (--convention isotropic has a value there)"
+            )
         _print_written(document)
 
     _emit(as_json, document, render)
@@ -661,7 +722,7 @@ def demo(
     def render() -> None:
         stdout.print(_table_i(report.table, report.min_ratios))
         stdout.print(
-            f"4 x 3 m room of hexagon cells, h = 1.2 m, FOV 3-60 deg: "
+            f"4 x 3 m room of hexagon cells, h = 1.2 m, FOV 3-60 deg, isotropic convention: "
             f"coverage {100 * report.room_coverage:.1f}%, "
             f"mean sigma_p {_cm(report.room_mean_sigma_p_m)} cm"
         )
@@ -708,9 +769,21 @@ def bench(
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Entry point of the ``optiloc`` console script: optiloc errors become one line and exit code 2."""
+    """Entry point of the ``optiloc`` console script.
+
+    optiloc errors and usage errors become one line on stderr and exit code 2 (usage errors keep
+    click's own code); nothing is printed on stdout then.
+    """
     try:
-        app(args=list(argv) if argv is not None else None, prog_name="optiloc")
+        code = app(args=list(argv) if argv is not None else None, prog_name="optiloc", standalone_mode=False)
     except OptilocError as error:
-        stderr.print(f"optiloc: error: {error}", markup=False, soft_wrap=True)
+        stderr.print(f"optiloc: error: {error}", soft_wrap=True)
         raise SystemExit(2) from None
+    except typer.TyperException as error:  # click's usage errors: bad option, missing argument
+        if error.format_message():  # an empty one follows the help shown for a bare group
+            stderr.print(f"optiloc: error: {error.format_message()} (see --help)", soft_wrap=True)
+        raise SystemExit(error.exit_code) from None
+    except typer.Abort:
+        stderr.print("optiloc: aborted")
+        raise SystemExit(130) from None
+    raise SystemExit(code if isinstance(code, int) else 0)

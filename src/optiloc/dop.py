@@ -34,9 +34,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from optiloc._validate import positive_sigma
 from optiloc.beacons import BeaconMap
 from optiloc.errors import InputError
-from optiloc.geometry import FieldOfView, as_vectors, directions_and_ranges, global_to_body
+from optiloc.geometry import EVERYWHERE, HEMISPHERE, FieldOfView, as_vectors, tangent_basis
 
 __all__ = [
     "AZIMUTH_POLAR_MIN_POLAR_RAD",
@@ -57,6 +58,10 @@ AZIMUTH_POLAR_MIN_POLAR_RAD = 1e-4
 ``H^T H`` by more than 1e8 and its inverse loses digits; no receiver resolves an azimuth there anyway."""
 
 _SIN2_MIN_POLAR = math.sin(AZIMUTH_POLAR_MIN_POLAR_RAD) ** 2
+_ZENITH_MESSAGE = (
+    "azimuth-polar convention: a beacon is directly above the receiver, where its azimuth is undefined; "
+    "use the isotropic convention"
+)
 _MAX_CONDITION = 1e12
 """``tr(N) tr(N^-1)`` above which the geometry is degenerate (no unique position); the product lies
 between the condition number of ``N`` and nine times it."""
@@ -136,45 +141,46 @@ def design_matrix(
     p = as_vectors(receiver, "receiver positions")
     b = beacon_positions(beacons)
     d = b - p[..., None, :]
+    r2 = d[..., 0] ** 2 + d[..., 1] ** 2
+    range2 = r2 + d[..., 2] ** 2
+    if np.any(range2 == 0.0):
+        raise InputError("design matrix: a receiver position coincides with a beacon")
+    if kind is Convention.AZIMUTH_POLAR and np.any(r2 <= _SIN2_MIN_POLAR * range2):
+        raise InputError(_ZENITH_MESSAGE)
+    return _design_rows(d, kind)
+
+
+def _design_rows(d: FloatArray, kind: Convention) -> FloatArray:
+    """:func:`design_matrix` from receiver-to-beacon offsets ``d`` ``(..., n, 3)``, unchecked."""
     dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
     if kind is Convention.ISOTROPIC:
-        u, ranges = directions_and_ranges(p, b)
-        e1, e2 = _tangent_basis(u)
+        ranges = np.linalg.norm(d, axis=-1)
+        e1, e2 = tangent_basis(d / ranges[..., None])
         rows = -np.stack([e1, e2], axis=-2) / ranges[..., None, None]
-        return rows.reshape(*rows.shape[:-3], -1, 3)
+        return np.asarray(rows.reshape(*rows.shape[:-3], -1, 3))
     r2 = dx * dx + dy * dy
     r = np.sqrt(r2)
     range2 = r2 + dz * dz
-    if np.any(r <= np.sin(AZIMUTH_POLAR_MIN_POLAR_RAD) * np.sqrt(range2)):
-        raise InputError(
-            "azimuth-polar design matrix: a beacon is directly above or below the receiver, where its "
-            "azimuth is undefined; use the isotropic convention"
-        )
     zeros = np.zeros_like(r2)
     azimuth_rows = np.stack([dy / r2, -dx / r2, zeros], axis=-1)
     polar_rows = np.stack([-dz * dx / (r * range2), -dz * dy / (r * range2), r / range2], axis=-1)
     return np.concatenate([azimuth_rows, polar_rows], axis=-2)
 
 
-def _tangent_basis(u: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Two unit vectors ``(..., 3)`` perpendicular to ``u`` and to each other.
-
-    The helper axis is z, or x for bearings within about 26 deg of the z axis.
-    """
-    helper = np.where(np.abs(u[..., 2:3]) < 0.9, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
-    e1 = np.cross(helper, u)
-    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
-    return e1, np.cross(u, e1)
-
-
 def _information_blocks(
-    points: FloatArray, beacons: FloatArray, visible: NDArray[np.bool_] | None, kind: Convention
-) -> tuple[tuple[FloatArray, ...], NDArray[np.int64]]:
-    """The six distinct entries of ``N = H^T H`` for points ``(P, 3)``, and the beacons used per point.
+    points: FloatArray,
+    beacons: FloatArray,
+    kind: Convention,
+    fov: FieldOfView,
+    optical_axis: FloatArray | None,
+) -> tuple[tuple[FloatArray, ...], NDArray[np.int64], NDArray[np.bool_]]:
+    """Entries of ``N = H^T H`` for points ``(P, 3)``, the beacons used per point, and where the
+    azimuth-polar DOP is undefined.
 
     Closed forms of the outer products of the rows of :func:`design_matrix`, summed over the beacons
-    in ``visible`` (``(n, P)``; ``None``: all), less a beacon at the receiver's position and, in the
-    azimuth-polar convention, those at the zenith or nadir (module notes).
+    inside the field of view about ``optical_axis`` (the body +z axis in the global frame; ``None`` is
+    level). A beacon at the receiver's position gives no bearing and is left out; in the azimuth-polar
+    convention a point with a beacon at its zenith is undefined (module notes).
     """
     dx = beacons[:, 0, None] - points[None, :, 0]
     dy = beacons[:, 1, None] - points[None, :, 1]
@@ -182,13 +188,24 @@ def _information_blocks(
     dx2, dy2, dz2 = dx * dx, dy * dy, dz * dz
     r2 = dx2 + dy2
     range2 = r2 + dz2
-    used = visible
-    if kind is Convention.AZIMUTH_POLAR:
-        off_axis = r2 > _SIN2_MIN_POLAR * range2
-        used = off_axis if used is None else used & off_axis
-    elif not range2.all():  # a beacon at the receiver's position gives no bearing
+    used: NDArray[np.bool_] | None = None
+    if optical_axis is None and fov.max_polar_rad == HEMISPHERE.max_polar_rad and fov.min_polar_rad == 0.0:
+        if not (dz >= 0.0).all():  # the common case, every beacon overhead, needs no mask
+            used = dz >= 0.0
+    else:
+        axis = (0.0, 0.0, 1.0) if optical_axis is None else optical_axis
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cosine = (axis[0] * dx + axis[1] * dy + axis[2] * dz) / np.sqrt(range2)
+        used = fov.contains_cosine(cosine)
+    if not range2.all():  # a beacon at the receiver's position gives no bearing
         apart = range2 > 0.0
         used = apart if used is None else used & apart
+    undefined = np.zeros(len(points), dtype=bool)
+    if kind is Convention.AZIMUTH_POLAR:
+        off_axis = r2 > _SIN2_MIN_POLAR * range2
+        at_zenith = ~off_axis if used is None else used & ~off_axis
+        undefined = np.asarray(at_zenith.any(axis=0))
+        used = off_axis if used is None else used & off_axis
     with np.errstate(divide="ignore"):
         inv_range4 = 1.0 / (range2 * range2)
     if used is None:
@@ -203,7 +220,7 @@ def _information_blocks(
         xy = -(dx * dy * inv_range4).sum(axis=0)
         xz = -(dx * dz * inv_range4).sum(axis=0)
         yz = -(dy * dz * inv_range4).sum(axis=0)
-        return (xx, yy, zz, xy, xz, yz), n_used
+        return (xx, yy, zz, xy, xz, yz), n_used, undefined
     assert used is not None  # the azimuth-polar convention always sets it above
     with np.errstate(divide="ignore", invalid="ignore"):
         inv_r2 = np.where(used, 1.0 / r2, 0.0)
@@ -216,7 +233,7 @@ def _information_blocks(
     xz = -(dx * height_weight).sum(axis=0)
     yz = -(dy * height_weight).sum(axis=0)
     zz = (r2 * inv_range4).sum(axis=0)
-    return (xx, yy, zz, xy, xz, yz), n_used
+    return (xx, yy, zz, xy, xz, yz), n_used, undefined
 
 
 def _trace_of_inverse(blocks: tuple[FloatArray, ...]) -> tuple[FloatArray, NDArray[np.bool_]]:
@@ -240,14 +257,24 @@ def information_matrix(
     beacons: BeaconMap | ArrayLike,
     convention: str | Convention = Convention.AZIMUTH_POLAR,
 ) -> FloatArray:
-    """``H^T H`` ``(..., 3, 3)`` [1/m^2] for every receiver position (all beacons used).
+    """``H^T H`` ``(..., 3, 3)`` [1/m^2] for every receiver position, every beacon used.
 
     Equal to ``design_matrix(...).swapaxes(-1, -2) @ design_matrix(...)``, computed in closed form.
     Divided by ``sigma_a**2`` it is the Fisher information of the position.
+
+    Raises
+    ------
+    InputError
+        As :func:`design_matrix`: in the azimuth-polar convention, a beacon at a receiver's zenith.
     """
     kind = as_convention(convention)
     p = as_vectors(receiver, "receiver positions")
-    (xx, yy, zz, xy, xz, yz), _ = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), None, kind)
+    blocks, _, undefined = _information_blocks(
+        p.reshape(-1, 3), beacon_positions(beacons), kind, EVERYWHERE, None
+    )
+    if undefined.any():
+        raise InputError(_ZENITH_MESSAGE)
+    xx, yy, zz, xy, xz, yz = blocks
     matrix = np.stack([xx, xy, xz, xy, yy, yz, xz, yz, zz], axis=-1).reshape(*p.shape[:-1], 3, 3)
     return np.asarray(matrix)
 
@@ -261,59 +288,50 @@ class DopResult:
     dop : ndarray, shape (...)
         ``sqrt(tr((H^T H)^-1))`` [m/rad]; NaN exactly where :attr:`available` is ``False``.
     available : ndarray of bool, shape (...)
-        A fix exists: enough beacons in view and a non-degenerate geometry.
+        A DOP exists: enough beacons in view, a non-degenerate geometry, and (azimuth-polar) no beacon
+        at the zenith.
     n_visible : ndarray of int, shape (...)
-        Beacons that entered the DOP (in the FOV, and for azimuth-polar not at the zenith).
+        Beacons that entered the DOP.
     convention : Convention
         The noise convention used.
+    undefined : ndarray of bool, shape (...)
+        Azimuth-polar convention only: directly below a beacon (within
+        :data:`AZIMUTH_POLAR_MIN_POLAR_RAD`), where that convention's DOP does not exist (its limit
+        depends on the direction of approach). Always ``False`` for the isotropic convention.
     """
 
     dop: FloatArray
     available: NDArray[np.bool_]
     n_visible: NDArray[np.int64]
     convention: Convention
+    undefined: NDArray[np.bool_]
 
     @property
     def coverage(self) -> float:
-        """Fraction of the positions where a fix is available [-]."""
+        """Fraction of the positions where a DOP is available [-]."""
         return float(np.mean(self.available)) if self.available.size else 0.0
 
     def sigma_p(self, sigma_rad: float) -> FloatArray:
         """Positioning error ``sigma_a * DOP`` [m] for an angular error ``sigma_rad`` [rad] (eq. (1))."""
-        if not math.isfinite(sigma_rad) or sigma_rad <= 0.0:
-            raise InputError(f"angular error sigma must be positive [rad], got {sigma_rad!r}")
-        return sigma_rad * self.dop
-
-
-def _in_view(
-    points: FloatArray, beacons: FloatArray, fov: FieldOfView | None, orientation: Rotation | None
-) -> NDArray[np.bool_] | None:
-    """``(n, P)`` mask of the beacons inside each point's field of view; ``None`` without a FOV."""
-    if fov is None:
-        return None
-    offsets = beacons[:, None, :] - points[None, :, :]
-    if orientation is not None:
-        offsets = global_to_body(orientation, offsets.reshape(-1, 3)).reshape(offsets.shape)
-    return fov.contains_polar(np.arctan2(np.hypot(offsets[..., 0], offsets[..., 1]), offsets[..., 2]))
+        return positive_sigma(sigma_rad) * self.dop
 
 
 def _dop_block(
     points: FloatArray,
     beacons: FloatArray,
     kind: Convention,
-    fov: FieldOfView | None,
-    orientation: Rotation | None,
+    fov: FieldOfView,
+    optical_axis: FloatArray | None,
     min_beacons: int,
-) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64]]:
-    blocks, n_visible = _information_blocks(
-        points, beacons, _in_view(points, beacons, fov, orientation), kind
-    )
+) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_]]:
+    blocks, n_visible, undefined = _information_blocks(points, beacons, kind, fov, optical_axis)
     trace, regular = _trace_of_inverse(blocks)
-    available = regular & (n_visible >= min_beacons)
+    available = regular & (n_visible >= min_beacons) & ~undefined
     return (
         np.where(available, np.sqrt(np.where(available, trace, 1.0)), np.nan),
         available,
         n_visible,
+        undefined,
     )
 
 
@@ -337,9 +355,10 @@ def dop(
     convention : {"azimuth-polar", "isotropic"}
         The noise convention (module notes).
     fov : FieldOfView, optional
-        Only beacons inside the receiver's field of view count. ``None``: every beacon is seen.
+        Only beacons inside the receiver's field of view count. ``None``: the hemisphere the
+        receiver faces (polar angle up to 90 deg); ``FieldOfView.from_degrees(360)`` sees everything.
     orientation : Rotation, optional
-        Receiver body-to-global rotation, for the FOV test (isotropic convention only: the
+        One receiver body-to-global rotation, for the FOV test (isotropic convention only: the
         azimuth-polar convention is defined for the papers' level receiver); ``None`` is level.
     min_beacons : int
         Beacons a fix needs (2 for AOA with known orientation, 3 without); points that see fewer
@@ -353,7 +372,7 @@ def dop(
     ------
     InputError
         Fewer beacons in the map than ``min_beacons``, NaN positions, wrong shapes, an unknown
-        convention, or an orientation with the azimuth-polar convention.
+        convention, a batch of orientations, or an orientation with the azimuth-polar convention.
 
     Notes
     -----
@@ -364,20 +383,28 @@ def dop(
     kind = as_convention(convention)
     p = as_vectors(receiver, "receiver positions")
     b = beacon_positions(beacons)
-    if orientation is not None and kind is Convention.AZIMUTH_POLAR:
-        raise InputError(
-            "the azimuth-polar convention is the papers' level receiver; use the isotropic convention "
-            "for a tilted receiver"
-        )
+    optical_axis = None
+    if orientation is not None:
+        if kind is Convention.AZIMUTH_POLAR:
+            raise InputError(
+                "the azimuth-polar convention is the papers' level receiver; use the isotropic convention "
+                "for a tilted receiver"
+            )
+        if not orientation.single:
+            raise InputError(
+                f"dop takes one orientation for all positions, got a batch of {len(orientation)}"
+            )
+        optical_axis = np.asarray(orientation.as_matrix()[:, 2])
     if int(min_beacons) != min_beacons or min_beacons < 1:
         raise InputError(f"min_beacons must be a positive integer, got {min_beacons!r}")
     if len(b) < min_beacons:
         raise InputError(f"a fix needs at least {min_beacons} beacons; the map has {len(b)}")
+    view = HEMISPHERE if fov is None else fov
     flat = p.reshape(-1, 3)
     starts = range(0, len(flat), _CHUNK_POINTS)
 
-    def block(start: int) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64]]:
-        return _dop_block(flat[start : start + _CHUNK_POINTS], b, kind, fov, orientation, int(min_beacons))
+    def block(start: int) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_]]:
+        return _dop_block(flat[start : start + _CHUNK_POINTS], b, kind, view, optical_axis, int(min_beacons))
 
     if len(starts) > 1:
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
@@ -386,11 +413,12 @@ def dop(
         parts = [block(0)] if len(flat) else []
     shape = p.shape[:-1]
     if not parts:
-        return DopResult(np.empty(shape), np.empty(shape, bool), np.empty(shape, np.int64), kind)
-    values, available, n_visible = (
+        empty = np.empty(shape, bool)
+        return DopResult(np.empty(shape), empty, np.empty(shape, np.int64), kind, empty)
+    values, available, n_visible, undefined = (
         np.concatenate(column).reshape(shape) for column in zip(*parts, strict=True)
     )
-    return DopResult(values, available, n_visible, kind)
+    return DopResult(values, available, n_visible, kind, undefined)
 
 
 def dop_per_point_loop(
@@ -398,14 +426,16 @@ def dop_per_point_loop(
     beacons: BeaconMap | ArrayLike,
     convention: str | Convention = Convention.AZIMUTH_POLAR,
 ) -> FloatArray:
-    """Reference DOP ``(P,)`` by an explicit loop: ``H`` per point, ``inv(H^T H)``, trace.
+    """Reference DOP ``(P,)`` by an explicit loop: ``H`` per point, ``numpy.linalg.inv(H^T H)``, trace.
 
-    The baseline :func:`dop` is benchmarked and tested against; every beacon is used.
+    The baseline :func:`dop` is benchmarked and tested against; every beacon is used. Inputs are
+    validated once, not per point.
     """
+    kind = as_convention(convention)
     p = as_vectors(receiver, "receiver positions").reshape(-1, 3)
     b = beacon_positions(beacons)
     out = np.empty(len(p))
     for index, point in enumerate(p):
-        H = design_matrix(point, b, convention)
+        H = _design_rows(b - point, kind)
         out[index] = math.sqrt(float(np.trace(np.linalg.inv(H.T @ H))))
     return out

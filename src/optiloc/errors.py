@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["FileFormatError", "InputError", "OptilocError"]
+__all__ = ["FileFormatError", "InputError", "OptilocError", "OutputError"]
 
 
 class OptilocError(Exception):
@@ -40,3 +40,20 @@ class FileFormatError(InputError):
         self.message = message
         location = f"{self.path}: {where}" if where else self.path
         super().__init__(f"{location}: {message}")
+
+
+class OutputError(OptilocError):
+    """A result cannot be written: an unwritable path, a folder, an unknown figure format.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file that was to be written.
+    message : str
+        What is wrong and what was expected.
+    """
+
+    def __init__(self, path: str | Path, message: str) -> None:
+        self.path = str(path)
+        self.message = message
+        super().__init__(f"{self.path}: {message}")

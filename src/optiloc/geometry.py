@@ -26,6 +26,8 @@ from optiloc.errors import InputError
 
 __all__ = [
     "AZIMUTH_UNDEFINED_TOLERANCE",
+    "EVERYWHERE",
+    "HEMISPHERE",
     "FieldOfView",
     "as_vectors",
     "azimuth_is_defined",
@@ -34,11 +36,15 @@ __all__ = [
     "direction_from_azimuth_polar",
     "directions_and_ranges",
     "global_to_body",
+    "tangent_basis",
     "unit_vectors",
 ]
 
 AZIMUTH_UNDEFINED_TOLERANCE = 1e-12
 """Horizontal-to-total length ratio at or below which a direction's azimuth is undefined [-]."""
+
+_FOV_EDGE_TOLERANCE_RAD = 1e-12
+"""Directions this close outside a field of view's edge still count as inside [rad]."""
 
 FloatArray = NDArray[np.float64]
 
@@ -235,12 +241,37 @@ class FieldOfView:
 
     def contains(self, directions_body: ArrayLike) -> NDArray[np.bool_]:
         """``True`` for body-frame directions ``(..., 3)`` inside the field of view (edges included)."""
-        return self.contains_polar(azimuth_polar(directions_body)[1])
+        return self.contains_cosine(unit_vectors(directions_body)[..., 2])
 
     def contains_polar(self, polar_rad: ArrayLike) -> NDArray[np.bool_]:
         """``True`` for polar angles [rad] inside the field of view (edges included, to 1e-12 rad)."""
-        polar = np.asarray(polar_rad, dtype=np.float64)
-        tolerance = 1e-12
-        return np.asarray(
-            (polar <= self.max_polar_rad + tolerance) & (polar >= self.min_polar_rad - tolerance)
-        )
+        return self.contains_cosine(np.cos(np.asarray(polar_rad, dtype=np.float64)))
+
+    def contains_cosine(self, cos_polar: ArrayLike) -> NDArray[np.bool_]:
+        """``True`` for cosines of the polar angle inside the field of view (the cheap test)."""
+        cosine = np.asarray(cos_polar, dtype=np.float64)
+        widest = math.cos(min(self.max_polar_rad + _FOV_EDGE_TOLERANCE_RAD, math.pi))
+        narrowest = math.cos(max(self.min_polar_rad - _FOV_EDGE_TOLERANCE_RAD, 0.0))
+        inside = cosine >= widest
+        if self.min_polar_rad > 0.0:
+            inside &= cosine <= narrowest
+        return np.asarray(inside)
+
+
+HEMISPHERE = FieldOfView(math.pi / 2.0)
+"""The hemisphere a receiver faces: every direction up to 90 deg from its optical axis."""
+EVERYWHERE = FieldOfView(math.pi)
+"""No field-of-view limit."""
+
+
+def tangent_basis(u: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Two unit vectors ``(..., 3)`` perpendicular to unit vectors ``u`` and to each other.
+
+    ``e1 x e2 = u``. The helper axis is z, or x for directions within about 26 deg of the z axis, so
+    the basis is smooth except where that choice switches.
+    """
+    v = np.asarray(u, dtype=np.float64)
+    helper = np.where(np.abs(v[..., 2:3]) < 0.9, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    e1 = np.cross(helper, v)
+    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
+    return e1, np.cross(v, e1)

@@ -15,6 +15,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from optiloc._validate import finite, positive, positive_sigma
 from optiloc.beacons import (
     LAYOUTS,
     Area,
@@ -67,18 +68,9 @@ _PAPER_CORNER_DISTANCE_PER_A: dict[CellLayout, float] = {
     "square": math.sqrt(2.0),
     "hexagon": 2.0,
 }
+_MAX_GRID_POINTS = 50_000_000
 _CELL_RINGS_FOR_ARRAY = 2.5
 """Half-width of the tessellated room around a cell, in cell diameters."""
-
-
-def _check_positive(value: float, name: str) -> float:
-    if not math.isfinite(value) or value <= 0.0:
-        raise InputError(f"{name} must be a positive number, got {value!r}")
-    return float(value)
-
-
-def _check_sigma(sigma_rad: float) -> float:
-    return _check_positive(sigma_rad, "the angular error sigma [rad]")
 
 
 @dataclass(frozen=True)
@@ -86,11 +78,13 @@ class Statistics:
     """DOP and ``sigma_p`` summarised over the available points of an evaluation grid.
 
     Means and standard deviations (population, ``ddof=0``) are over the available points only;
-    NaN when no point is available.
+    NaN when no point is available. ``n_undefined`` counts the points directly below a beacon, where
+    the azimuth-polar DOP does not exist (they are not available).
     """
 
     n_points: int
     coverage: float
+    n_undefined: int
     mean_dop: float
     std_dop: float
     mean_sigma_p_m: float
@@ -117,10 +111,17 @@ def _masked_moments(
 
 def summarize(result: DopResult, sigma_rad: float) -> Statistics:
     """Summary :class:`Statistics` of a :class:`DopResult` for an angular error ``sigma_rad`` [rad]."""
-    sigma = _check_sigma(sigma_rad)
+    sigma = positive_sigma(sigma_rad)
     mean, std, top = (float(v) for v in _masked_moments(result.dop, result.available))
     return Statistics(
-        int(result.dop.size), result.coverage, mean, std, sigma * mean, sigma * std, sigma * top
+        n_points=int(result.dop.size),
+        coverage=result.coverage,
+        n_undefined=int(np.count_nonzero(result.undefined)),
+        mean_dop=mean,
+        std_dop=std,
+        mean_sigma_p_m=sigma * mean,
+        std_sigma_p_m=sigma * std,
+        max_sigma_p_m=sigma * top,
     )
 
 
@@ -129,7 +130,7 @@ def default_cell_step_m(a_m: float) -> float:
 
     Halving it changes the Table I means by far less than 0.5% (a test checks this).
     """
-    return _check_positive(a_m, "a_m") / 100.0
+    return positive(a_m, "a_m") / 100.0
 
 
 def cell_points(
@@ -141,25 +142,30 @@ def cell_points(
     grid square, and those strictly inside the (convex) cell polygon are kept.
     """
     vertices = cell_vertices(layout, a_m)
-    step = _check_positive(step_m if step_m is not None else default_cell_step_m(a_m), "step_m")
+    step = positive(step_m if step_m is not None else default_cell_step_m(a_m), "step_m")
     low, high = vertices.min(axis=0), vertices.max(axis=0)
-    counts = np.ceil((high - low) / step).astype(int)
-    if np.prod(counts) > 50_000_000:
+    counts = np.ceil((high - low) / step - 1e-9).astype(int)
+    if np.prod(counts) > _MAX_GRID_POINTS:
         raise InputError(f"step_m = {step} m makes {int(np.prod(counts))} grid points; choose a larger step")
-    xs = low[0] + (np.arange(counts[0]) + 0.5) * step
-    ys = low[1] + (np.arange(counts[1]) + 0.5) * step
-    gx, gy = np.meshgrid(xs, ys)
+    start = (low + high) / 2.0 - (counts - 1) * step / 2.0  # centred on the cell
+    gx, gy = np.meshgrid(start[0] + np.arange(counts[0]) * step, start[1] + np.arange(counts[1]) * step)
     xy = np.column_stack([gx.ravel(), gy.ravel()])
     inside = _inside_convex(xy, vertices)
+    if not inside.any():
+        raise InputError(
+            f"step_m = {step} m leaves no grid point inside the {layout} cell; choose a smaller step"
+        )
     return np.column_stack([xy[inside], np.full(int(inside.sum()), float(z_m))])
 
 
 def _inside_convex(xy: NDArray[np.float64], vertices: NDArray[np.float64]) -> NDArray[np.bool_]:
-    """``True`` for points ``(..., 2)`` strictly inside a convex polygon with counter-clockwise vertices."""
+    """``True`` for points ``(..., 2)`` strictly inside a convex polygon (vertices in either order)."""
     edges = np.roll(vertices, -1, axis=0) - vertices
     relative = xy[..., None, :] - vertices
     cross = edges[:, 0] * relative[..., 1] - edges[:, 1] * relative[..., 0]
-    return np.asarray(np.all(cross > 0.0, axis=-1))
+    orientation = np.sign(np.sum(vertices[:, 0] * edges[:, 1] - vertices[:, 1] * edges[:, 0]))
+    margin = 1e-9 * float(np.max(np.sum(edges * edges, axis=1)))  # points on an edge are outside
+    return np.asarray(np.all(orientation * cross > margin, axis=-1))
 
 
 @dataclass(frozen=True)
@@ -220,8 +226,8 @@ def cell_statistics(
     Paper 001 section III and Table I; ``sigma_p = sigma_a * DOP`` (eq. (1)).
     """
     kind = check_cell_layout(layout)
-    sigma = _check_sigma(sigma_rad)
-    height = _check_positive(height_m, "height_m")
+    sigma = positive_sigma(sigma_rad)
+    height = positive(height_m, "height_m")
     step = step_m if step_m is not None else default_cell_step_m(a_m)
     beacons = _cell_beacons(kind, a_m, height, tessellated)
     result = dop(cell_points(kind, a_m, step), beacons, convention=convention, fov=fov)
@@ -328,11 +334,11 @@ def height_ratio_sweep(
     ``z = a (1 - h/a)``, which is the same relative geometry as beacons at ``h`` over ``z = 0``.
     """
     kind = check_cell_layout(layout)
-    sigma = _check_sigma(sigma_rad)
+    sigma = positive_sigma(sigma_rad)
     ratio_values = np.atleast_1d(np.asarray(ratios, dtype=np.float64))
     if ratio_values.ndim != 1 or not np.all(np.isfinite(ratio_values)) or np.any(ratio_values <= 0.0):
         raise InputError(f"height ratios h/a must be positive finite numbers, got {ratio_values}")
-    a = _check_positive(a_m, "a_m")
+    a = positive(a_m, "a_m")
     plane = cell_points(kind, a, step_m)
     points = np.broadcast_to(plane, (len(ratio_values), *plane.shape)).copy()
     points[..., 2] = a * (1.0 - ratio_values)[:, None]
@@ -398,9 +404,12 @@ class RoomMap:
     Attributes
     ----------
     x_m, y_m : ndarray
-        Grid coordinates [m]; :attr:`result` arrays have shape ``(len(y_m), len(x_m))``.
+        Grid coordinates [m]; :attr:`result` arrays have shape ``(len(y_m), len(x_m))``. The nodes
+        include both edges of :attr:`area`, so the step is the requested one rounded to fit.
     z_m : float
         Height of the receiver plane [m].
+    area : tuple
+        The rectangle mapped, ``(x_min, y_min, x_max, y_max)`` [m].
     beacons : BeaconMap
     result : DopResult
     statistics : Statistics
@@ -412,6 +421,7 @@ class RoomMap:
     x_m: NDArray[np.float64]
     y_m: NDArray[np.float64]
     z_m: float
+    area: Area
     beacons: BeaconMap
     sigma_rad: float
     result: DopResult
@@ -449,12 +459,12 @@ def room_map(
     [m]) restricts the statistics to the points inside it.
     """
     positions = beacon_positions(beacons)
-    sigma = _check_sigma(sigma_rad)
-    if not math.isfinite(receiver_height_m):
-        raise InputError(f"receiver height must be finite [m], got {receiver_height_m!r}")
+    sigma = positive_sigma(sigma_rad)
+    if len(positions) < min_beacons:
+        raise InputError(f"a fix needs at least {min_beacons} beacons; the map has {len(positions)}")
+    height = finite(receiver_height_m, "receiver height [m]")
     if area is None:
-        x_min, y_min = positions[:, :2].min(axis=0)
-        x_max, y_max = positions[:, :2].max(axis=0)
+        (x_min, y_min), (x_max, y_max) = positions[:, :2].min(axis=0), positions[:, :2].max(axis=0)
         if x_max <= x_min or y_max <= y_min:
             raise InputError("the beacons span no area on the floor; give the area to map explicitly")
         area = (float(x_min), float(y_min), float(x_max), float(y_max))
@@ -463,36 +473,35 @@ def room_map(
         raise InputError(
             f"area must be x_min,y_min,x_max,y_max with x_max > x_min and y_max > y_min, got {area}"
         )
-    step = _check_positive(
-        step_m if step_m is not None else max(x_max - x_min, y_max - y_min) / 200.0, "step_m"
-    )
-    n_x = round((x_max - x_min) / step) + 1
-    n_y = round((y_max - y_min) / step) + 1
-    if n_x * n_y > 50_000_000:
+    step = positive(step_m if step_m is not None else max(x_max - x_min, y_max - y_min) / 200.0, "step_m")
+    n_x = max(2, round((x_max - x_min) / step) + 1)
+    n_y = max(2, round((y_max - y_min) / step) + 1)
+    if n_x * n_y > _MAX_GRID_POINTS:
         raise InputError(f"step_m = {step} m makes {n_x * n_y} grid points; choose a larger step")
     xs = np.linspace(x_min, x_max, n_x)
     ys = np.linspace(y_min, y_max, n_y)
     gx, gy = np.meshgrid(xs, ys)
-    points = np.stack([gx, gy, np.full_like(gx, float(receiver_height_m))], axis=-1)
+    points = np.stack([gx, gy, np.full_like(gx, height)], axis=-1)
     result = dop(points, positions, convention=convention, fov=fov, min_beacons=min_beacons)
-    summarized = result
-    if region is not None:
-        inside = _inside_convex(points[..., :2], np.asarray(region, dtype=np.float64))
-        summarized = DopResult(
-            result.dop[inside],
-            result.available[inside],
-            result.n_visible[inside],
-            result.convention,
-        )
+    polygon = None if region is None else np.asarray(region, dtype=np.float64)
+    inside = np.ones(gx.shape, dtype=bool) if polygon is None else _inside_convex(points[..., :2], polygon)
+    picked = DopResult(
+        result.dop[inside],
+        result.available[inside],
+        result.n_visible[inside],
+        result.convention,
+        result.undefined[inside],
+    )
     return RoomMap(
         xs,
         ys,
-        float(receiver_height_m),
+        height,
+        (x_min, y_min, x_max, y_max),
         beacons,
         sigma,
         result,
-        summarize(summarized, sigma),
-        region,
+        summarize(picked, sigma),
+        polygon,
     )
 
 
@@ -512,7 +521,7 @@ def cell_map(
     vertices = cell_vertices(kind, a_m)
     (x_min, y_min), (x_max, y_max) = vertices.min(axis=0), vertices.max(axis=0)
     return room_map(
-        _cell_beacons(kind, a_m, _check_positive(height_m, "height_m"), tessellated),
+        _cell_beacons(kind, a_m, positive(height_m, "height_m"), tessellated),
         area=(float(x_min), float(y_min), float(x_max), float(y_max)),
         step_m=step_m if step_m is not None else default_cell_step_m(a_m),
         sigma_rad=sigma_rad,

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
+from optiloc.errors import OutputError
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
 
 __all__ = [
@@ -38,10 +39,25 @@ def new_figure(
 
 
 def save_figure(figure: Figure, path: str | Path, dpi: int = 130) -> Path:
-    """Write ``figure`` to ``path`` (the suffix picks the format) and return the path."""
+    """Write ``figure`` to ``path`` (the suffix picks the format) and return the path.
+
+    Raises
+    ------
+    OutputError
+        The suffix is not a format matplotlib writes, the path is a folder, or it cannot be written.
+    """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(target, dpi=dpi)
+    formats = figure.canvas.get_supported_filetypes()
+    if target.is_dir() or target.suffix.lower().lstrip(".") not in formats:
+        expected = ", ".join(f".{name}" for name in ("png", "pdf", "svg") if name in formats)
+        raise OutputError(
+            target, f"expected a figure file ending in {expected} (or another matplotlib format)"
+        )
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        figure.savefig(target, dpi=dpi)
+    except OSError as error:
+        raise OutputError(target, f"cannot write the figure: {error.strerror or error}") from None
     return target
 
 

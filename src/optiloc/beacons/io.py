@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from optiloc._files import read_text, write_text
 from optiloc.beacons.map import BeaconMap, MapEntryError
 from optiloc.errors import FileFormatError
 
@@ -37,9 +38,9 @@ class _BeaconEntry(BaseModel):
     model_config = ConfigDict(extra="forbid", coerce_numbers_to_str=True, allow_inf_nan=False)
 
     id: str = Field(min_length=1)
-    x_m: float
-    y_m: float
-    z_m: float
+    x_m: float = Field(strict=True)
+    y_m: float = Field(strict=True)
+    z_m: float = Field(strict=True)
     code: dict[str, Any] | None = None
 
 
@@ -169,12 +170,7 @@ def load_beacons(path: str | Path) -> BeaconMap:
     """
     file_path = Path(path)
     kind = _file_kind(file_path)
-    try:
-        text = file_path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise FileFormatError(file_path, "", "no such file") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise FileFormatError(file_path, "", f"cannot read the file: {error}") from None
+    text = read_text(file_path)
     if kind == "csv":
         return _from_csv(file_path, text)
     return _from_document(file_path, _parse_document(file_path, text, kind))
@@ -213,5 +209,4 @@ def save_beacons(beacons: BeaconMap, path: str | Path) -> Path:
         text = json.dumps(_as_document(beacons), indent=2) + "\n"
     else:
         text = yaml.safe_dump(_as_document(beacons), sort_keys=False)
-    file_path.write_text(text, encoding="utf-8")
-    return file_path
+    return write_text(file_path, text)

@@ -14,6 +14,7 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
+from optiloc._validate import finite, positive
 from optiloc.beacons.map import BeaconMap
 from optiloc.errors import InputError
 
@@ -34,6 +35,7 @@ LAYOUTS: tuple[CellLayout, ...] = get_args(CellLayout)
 Area = tuple[float, float, float, float]
 """A rectangle on the floor, ``(x_min, y_min, x_max, y_max)`` [m]."""
 
+_MAX_BEACONS = 1_000_000
 _VERTEX_COUNT = {"triangle": 3, "square": 4, "hexagon": 6}
 _SIDE_PER_A: dict[str, float] = {
     "triangle": math.sqrt(2.0) / 3.0**0.25,
@@ -49,12 +51,6 @@ def check_cell_layout(layout: str) -> CellLayout:
     return layout
 
 
-def _check_positive(value: float, name: str) -> float:
-    if not math.isfinite(value) or value <= 0.0:
-        raise InputError(f"{name} must be a positive number, got {value!r}")
-    return float(value)
-
-
 def cell_side_m(layout: str, a_m: float) -> float:
     """Side length [m] of the equal-density cell whose beacon density is one per ``a_m**2``.
 
@@ -64,7 +60,7 @@ def cell_side_m(layout: str, a_m: float) -> float:
     triangle, square and hexagon then hold 1/2, 1 and 2 beacons (vertex shares) over areas of
     ``a**2 / 2``, ``a**2`` and ``2 a**2`` (section III).
     """
-    return _SIDE_PER_A[check_cell_layout(layout)] * _check_positive(a_m, "a_m")
+    return _SIDE_PER_A[check_cell_layout(layout)] * positive(a_m, "a_m")
 
 
 def cell_vertices(layout: str, a_m: float) -> NDArray[np.float64]:
@@ -81,9 +77,7 @@ def cell_vertices(layout: str, a_m: float) -> NDArray[np.float64]:
 
 
 def _with_height(xy: NDArray[np.float64], height_m: float) -> NDArray[np.float64]:
-    if not math.isfinite(height_m):
-        raise InputError(f"height_m must be finite, got {height_m!r}")
-    return np.column_stack([xy, np.full(len(xy), float(height_m))])
+    return np.column_stack([xy, np.full(len(xy), finite(height_m, "height_m"))])
 
 
 def cell_layout(layout: str, a_m: float = 1.0, height_m: float = 1.0) -> BeaconMap:
@@ -139,6 +133,12 @@ def tessellation_layout(layout: str, a_m: float, height_m: float, area: Area) ->
     coefficients = np.linalg.solve(basis.T, corners.T).T
     low = np.floor(coefficients.min(axis=0)) - 2
     high = np.ceil(coefficients.max(axis=0)) + 2
+    cells = float(np.prod(high - low + 1)) * len(offsets)
+    if cells > _MAX_BEACONS:
+        raise InputError(
+            f"the area {area} holds about {cells:.3g} beacons of the {kind} tessellation with a = {a_m} m; "
+            f"at most {_MAX_BEACONS:.0e} are generated"
+        )
     i, j = np.meshgrid(np.arange(low[0], high[0] + 1), np.arange(low[1], high[1] + 1), indexing="ij")
     steps = np.column_stack([i.ravel(), j.ravel()]) @ basis
     points = (offsets[:, None, :] + steps[None, :, :]).reshape(-1, 2) + centre
@@ -175,8 +175,8 @@ def grid_layout(
     if int(n_x) != n_x or int(n_y) != n_y or n_x < 1 or n_y < 1:
         raise InputError(f"grid size must be positive integers, got {n_x} x {n_y}")
     dx, dy = (spacing_m, spacing_m) if isinstance(spacing_m, int | float) else spacing_m
-    _check_positive(dx, "grid spacing x")
-    _check_positive(dy, "grid spacing y")
+    positive(dx, "grid spacing x")
+    positive(dy, "grid spacing y")
     xs = center[0] + (np.arange(n_x) - (n_x - 1) / 2.0) * dx
     ys = center[1] + (np.arange(n_y) - (n_y - 1) / 2.0) * dy
     gx, gy = np.meshgrid(xs, ys, indexing="xy")

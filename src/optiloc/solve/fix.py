@@ -1,0 +1,133 @@
+"""``Fix``: the answer of a solver, with its quality and, when it is not ok, why."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+__all__ = ["Fix", "FixStatus", "no_fix"]
+
+
+class FixStatus(StrEnum):
+    """Why a fix is what it is. Only ``OK`` and ``AMBIGUOUS`` carry a position."""
+
+    OK = "ok"
+    """Converged, residuals consistent with the bearings' sigma."""
+    AMBIGUOUS = "ambiguous"
+    """Several poses explain the bearings equally well; the position is the one preferred by the
+    bounds or the prior, the others are in ``alternatives``."""
+    INCONSISTENT = "inconsistent"
+    """Converged, but the residuals fail the chi-square test even after blunder rejection; the
+    position is the least-squares answer to contradictory bearings."""
+    NOT_CONVERGED = "not_converged"
+    """The iteration limit was reached; the position is the last iterate."""
+    TOO_FEW_BEACONS = "too_few_beacons"
+    """Fewer bearings than the method needs (AOA 2, orientation-free 3); no position."""
+    DEGENERATE_GEOMETRY = "degenerate_geometry"
+    """The bearings do not fix a point (parallel lines of position, collinear beacons); no position."""
+
+    @property
+    def has_position(self) -> bool:
+        """Whether a fix with this status carries a position (possibly a doubtful one)."""
+        return self not in (FixStatus.TOO_FEW_BEACONS, FixStatus.DEGENERATE_GEOMETRY)
+
+
+@dataclass(frozen=True, eq=False)
+class Fix:
+    """A position (and, for orientation-free methods, an orientation) with its stated quality.
+
+    Attributes
+    ----------
+    position_m : ndarray, shape (3,)
+        Receiver position in the global frame [m]; NaN when the status has no position.
+    status : FixStatus
+    method : str
+        The solver's registry name.
+    covariance_m2 : ndarray, shape (3, 3)
+        ``sigma_a^2 (H^T H)^-1`` at the solution with each bearing's own sigma [m^2]; for
+        orientation-free methods the position block of the 6-DoF bound. NaN without a position.
+    dop : float
+        ``sqrt(tr((H^T H)^-1))`` of the used beacons at the solution [m/rad] (isotropic
+        convention; the paper's method reports the azimuth-polar one).
+    residual_rms_rad : float
+        RMS angle between the measured and the predicted bearings of the used beacons [rad].
+    used_ids, rejected_ids : tuple of str
+        Beacons the fix rests on, and those rejected as blunders.
+    iterations : int
+        Iterations of the final refinement.
+    orientation : Rotation or None
+        Receiver body-to-global rotation: estimated by orientation-free methods, the given one for
+        AOA.
+    time_s : float
+        Epoch time [s].
+    alternatives : tuple of ndarray
+        Other positions that explain the bearings as well (status ``AMBIGUOUS``).
+    """
+
+    position_m: NDArray[np.float64]
+    status: FixStatus
+    method: str
+    covariance_m2: NDArray[np.float64]
+    dop: float
+    residual_rms_rad: float
+    used_ids: tuple[str, ...]
+    rejected_ids: tuple[str, ...] = ()
+    iterations: int = 0
+    orientation: Rotation | None = None
+    time_s: float = 0.0
+    alternatives: tuple[NDArray[np.float64], ...] = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        """``True`` when the status is ``OK``."""
+        return self.status is FixStatus.OK
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: ``position_m``, ``status``, ``dop``, ``covariance_m2``, ``residual_rms_rad``,
+        ``used_ids``, ``rejected_ids``, ``iterations``, ``time_s``, ``method`` and, with an
+        orientation, ``rotation_quat`` (scalar-last x, y, z, w)."""
+        document: dict[str, Any] = {
+            "time_s": self.time_s,
+            "method": self.method,
+            "status": self.status.value,
+            "position_m": self.position_m.tolist(),
+            "dop": self.dop,
+            "covariance_m2": self.covariance_m2.tolist(),
+            "residual_rms_rad": self.residual_rms_rad,
+            "used_ids": list(self.used_ids),
+            "rejected_ids": list(self.rejected_ids),
+            "iterations": self.iterations,
+        }
+        if self.orientation is not None:
+            document["rotation_quat"] = self.orientation.as_quat().tolist()
+        if self.alternatives:
+            document["alternatives_m"] = [alternative.tolist() for alternative in self.alternatives]
+        return document
+
+
+def no_fix(
+    status: FixStatus,
+    method: str,
+    used_ids: tuple[str, ...] = (),
+    time_s: float = 0.0,
+    rejected_ids: tuple[str, ...] = (),
+) -> Fix:
+    """A fix without a position (``TOO_FEW_BEACONS`` or ``DEGENERATE_GEOMETRY``)."""
+    nan3 = np.full(3, math.nan)
+    return Fix(
+        position_m=nan3,
+        status=status,
+        method=method,
+        covariance_m2=np.full((3, 3), math.nan),
+        dop=math.nan,
+        residual_rms_rad=math.nan,
+        used_ids=used_ids,
+        rejected_ids=rejected_ids,
+        time_s=time_s,
+    )
