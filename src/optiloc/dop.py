@@ -46,6 +46,7 @@ __all__ = [
     "as_convention",
     "beacon_positions",
     "design_matrix",
+    "design_rows",
     "dop",
     "dop_per_point_loop",
     "information_matrix",
@@ -147,11 +148,12 @@ def design_matrix(
         raise InputError("design matrix: a receiver position coincides with a beacon")
     if kind is Convention.AZIMUTH_POLAR and np.any(r2 <= _SIN2_MIN_POLAR * range2):
         raise InputError(_ZENITH_MESSAGE)
-    return _design_rows(d, kind)
+    return design_rows(d, kind)
 
 
-def _design_rows(d: FloatArray, kind: Convention) -> FloatArray:
-    """:func:`design_matrix` from receiver-to-beacon offsets ``d`` ``(..., n, 3)``, unchecked."""
+def design_rows(d: FloatArray, kind: Convention) -> FloatArray:
+    """:func:`design_matrix` from receiver-to-beacon offsets ``d`` ``(..., n, 3)``, unchecked (for
+    solvers' inner loops: no receiver on a beacon, and for azimuth-polar none at the zenith)."""
     dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]
     if kind is Convention.ISOTROPIC:
         ranges = np.linalg.norm(d, axis=-1)
@@ -436,6 +438,6 @@ def dop_per_point_loop(
     b = beacon_positions(beacons)
     out = np.empty(len(p))
     for index, point in enumerate(p):
-        H = _design_rows(b - point, kind)
+        H = design_rows(b - point, kind)
         out[index] = math.sqrt(float(np.trace(np.linalg.inv(H.T @ H))))
     return out

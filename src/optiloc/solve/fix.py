@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-__all__ = ["Fix", "FixStatus", "no_fix"]
+__all__ = ["Fix", "FixBatch", "FixStatus", "no_fix"]
 
 
 class FixStatus(StrEnum):
@@ -131,3 +131,82 @@ def no_fix(
         rejected_ids=rejected_ids,
         time_s=time_s,
     )
+
+
+@dataclass(frozen=True, eq=False)
+class FixBatch:
+    """Fixes of ``T`` epochs (or Monte Carlo trials) of one method over the same beacons.
+
+    Arrays have the leading axis ``T``; :meth:`fix` returns one :class:`Fix`.
+
+    Attributes
+    ----------
+    ids : tuple of str
+        Beacon ids, in the column order of :attr:`used`.
+    positions_m : ndarray, shape (T, 3)
+    status : ndarray of FixStatus, shape (T,)
+    covariance_m2 : ndarray, shape (T, 3, 3)
+    dop : ndarray, shape (T,)
+    residual_rms_rad : ndarray, shape (T,)
+    iterations : ndarray of int, shape (T,)
+    used : ndarray of bool, shape (T, n)
+        Which bearings each fix rests on.
+    rejected : ndarray of bool, shape (T, n)
+        Which bearings were rejected as blunders.
+    rotations : ndarray, shape (T, 3, 3), or None
+        Body-to-global rotation matrices (estimated, or the given orientation).
+    orientations : Rotation, optional
+        The same as a scipy ``Rotation`` (one for all epochs, or ``T``).
+    method : str
+    times_s : ndarray, shape (T,)
+    alternatives : tuple, optional
+        Per epoch, other positions explaining the bearings as well (status ``AMBIGUOUS``).
+    """
+
+    ids: tuple[str, ...]
+    positions_m: NDArray[np.float64]
+    status: NDArray[np.object_]
+    covariance_m2: NDArray[np.float64]
+    dop: NDArray[np.float64]
+    residual_rms_rad: NDArray[np.float64]
+    iterations: NDArray[np.int64]
+    used: NDArray[np.bool_]
+    rejected: NDArray[np.bool_]
+    rotations: NDArray[np.float64] | None
+    method: str
+    times_s: NDArray[np.float64]
+    alternatives: tuple[tuple[NDArray[np.float64], ...], ...] | None = None
+    orientations: Rotation | None = None
+
+    def __len__(self) -> int:
+        return len(self.positions_m)
+
+    @property
+    def ok(self) -> NDArray[np.bool_]:
+        """``True`` where the status is ``OK``."""
+        return np.array([status is FixStatus.OK for status in self.status], dtype=bool)
+
+    def _orientation(self, index: int) -> Rotation | None:
+        if self.orientations is not None:
+            return self.orientations if self.orientations.single else self.orientations[index]
+        return None if self.rotations is None else Rotation.from_matrix(self.rotations[index])
+
+    def fix(self, index: int) -> Fix:
+        """The ``index``-th fix."""
+        status = FixStatus(self.status[index])
+        if not status.has_position:
+            return no_fix(status, self.method, time_s=float(self.times_s[index]))
+        return Fix(
+            position_m=self.positions_m[index].copy(),
+            status=status,
+            method=self.method,
+            covariance_m2=self.covariance_m2[index].copy(),
+            dop=float(self.dop[index]),
+            residual_rms_rad=float(self.residual_rms_rad[index]),
+            used_ids=tuple(i for i, keep in zip(self.ids, self.used[index], strict=True) if keep),
+            rejected_ids=tuple(i for i, out in zip(self.ids, self.rejected[index], strict=True) if out),
+            iterations=int(self.iterations[index]),
+            orientation=self._orientation(index),
+            time_s=float(self.times_s[index]),
+            alternatives=() if self.alternatives is None else self.alternatives[index],
+        )

@@ -1,0 +1,685 @@
+"""Compiled per-epoch solver arithmetic (numba), and parallel loops over epochs.
+
+Measured first: with numpy, one AOA fix of 9 bearings took about 1 ms of array-call overhead, and a
+batch about 50 us per fix. These kernels do the same arithmetic in loops, once per epoch, so a single
+fix costs microseconds and a batch runs on all cores. Everything here is private: the public solvers
+in :mod:`optiloc.solve` validate inputs, choose kernels and build :class:`~optiloc.solve.Fix` objects.
+
+Conventions: ``m`` are measured unit bearings, ``w`` their weights ``1/sigma^2`` (0 leaves a bearing
+out), ``R`` body-to-global rotation matrices, ``p`` positions [m]. The bearing residual is the
+predicted body-frame direction ``R^T u_i(p)`` projected on a fixed orthonormal basis ``e_1, e_2`` of
+the plane perpendicular to the measured one: ``r_ik = e_ik . R^T u_i(p)``. It vanishes when prediction
+and measurement agree, equals the angular error to first order, and has no singularity at the zenith,
+where the papers' azimuth is undefined.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_MAX_CONDITION = 1e12
+_FAST = {"cache": True, "fastmath": False, "error_model": "numpy"}
+
+
+@njit(**_FAST)
+def _basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Orthonormal ``e1, e2`` perpendicular to unit ``u`` (helper axis z, or x near the z axis)."""
+    if abs(u[2]) < 0.9:
+        h0, h1, h2 = 0.0, 0.0, 1.0
+    else:
+        h0, h1, h2 = 1.0, 0.0, 0.0
+    e1 = np.empty(3)
+    e1[0] = h1 * u[2] - h2 * u[1]
+    e1[1] = h2 * u[0] - h0 * u[2]
+    e1[2] = h0 * u[1] - h1 * u[0]
+    e1 /= math.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
+    e2 = np.empty(3)
+    e2[0] = u[1] * e1[2] - u[2] * e1[1]
+    e2[1] = u[2] * e1[0] - u[0] * e1[2]
+    e2[2] = u[0] * e1[1] - u[1] * e1[0]
+    return e1, e2
+
+
+@njit(**_FAST)
+def _inverse3(a: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - compiled
+    """Inverse of a symmetric positive semi-definite 3x3 matrix by cofactors, and whether it is
+    regular (``tr(A) tr(A^-1) < 1e12``, which bounds the condition number)."""
+    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    c01 = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    c02 = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    det = a[0, 0] * c00 + a[0, 1] * c01 + a[0, 2] * c02
+    inverse = np.empty((3, 3))
+    if not (det > 0.0) or not math.isfinite(det):
+        inverse[:] = np.nan
+        return inverse, False
+    inverse[0, 0] = c00 / det
+    inverse[1, 0] = c01 / det
+    inverse[2, 0] = c02 / det
+    inverse[0, 1] = (a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]) / det
+    inverse[1, 1] = (a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]) / det
+    inverse[2, 1] = (a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]) / det
+    inverse[0, 2] = (a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]) / det
+    inverse[1, 2] = (a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]) / det
+    inverse[2, 2] = (a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]) / det
+    trace = a[0, 0] + a[1, 1] + a[2, 2]
+    trace_inverse = inverse[0, 0] + inverse[1, 1] + inverse[2, 2]
+    return inverse, trace * trace_inverse < _MAX_CONDITION
+
+
+@njit(**_FAST)
+def _solve_spd(normal: np.ndarray, gradient: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover
+    """``normal^-1 gradient`` for a small symmetric positive definite system (Cholesky); ``False``
+    when it is not positive definite or too ill-conditioned."""
+    size = normal.shape[0]
+    lower = np.zeros((size, size))
+    for i in range(size):
+        for j in range(i + 1):
+            total = normal[i, j]
+            for k in range(j):
+                total -= lower[i, k] * lower[j, k]
+            if i == j:
+                if not total > 1e-300:
+                    return np.full(size, np.nan), False
+                lower[i, i] = math.sqrt(total)
+            else:
+                lower[i, j] = total / lower[j, j]
+    diagonal_min, diagonal_max = np.inf, 0.0
+    for i in range(size):
+        diagonal_min = min(diagonal_min, lower[i, i])
+        diagonal_max = max(diagonal_max, lower[i, i])
+    if (diagonal_max / diagonal_min) ** 2 > _MAX_CONDITION:
+        return np.full(size, np.nan), False
+    y = np.empty(size)
+    for i in range(size):
+        total = gradient[i]
+        for k in range(i):
+            total -= lower[i, k] * y[k]
+        y[i] = total / lower[i, i]
+    x = np.empty(size)
+    for i in range(size - 1, -1, -1):
+        total = y[i]
+        for k in range(i + 1, size):
+            total -= lower[k, i] * x[k]
+        x[i] = total / lower[i, i]
+    return x, True
+
+
+@njit(**_FAST)
+def _rotate_t(rotation: np.ndarray, u: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``R^T u``: a global vector in the body frame."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = rotation[0, i] * u[0] + rotation[1, i] * u[1] + rotation[2, i] * u[2]
+    return out
+
+
+@njit(**_FAST)
+def _exp_so3(w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """Rotation matrix ``exp([w]x)`` (Rodrigues)."""
+    angle = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    if angle < 1e-12:
+        return np.eye(3) + k
+    return np.eye(3) + math.sin(angle) / angle * k + (1.0 - math.cos(angle)) / (angle * angle) * (k @ k)
+
+
+@njit(**_FAST)
+def _lines_of_position(beacons, m, w):  # pragma: no cover - compiled
+    """Least-squares intersection of the lines ``b_i + t m_i`` with weights ``w``."""
+    normal = np.zeros((3, 3))
+    right = np.zeros(3)
+    for i in range(beacons.shape[0]):
+        if w[i] <= 0.0:
+            continue
+        for r in range(3):
+            for s in range(3):
+                projector = (1.0 if r == s else 0.0) - m[i, r] * m[i, s]
+                normal[r, s] += w[i] * projector
+                right[r] += w[i] * projector * beacons[i, s]
+    inverse, regular = _inverse3(normal)
+    return inverse @ right, regular
+
+
+@njit(**_FAST)
+def aoa_epoch(beacons, m_global, w, refine, max_iterations, tolerance):  # pragma: no cover - compiled
+    """One AOA fix: lines of position, reweighted by ``1/R^2``, then Gauss-Newton on tangent residuals.
+
+    Returns ``(position, iterations, converged, valid)``.
+    """
+    n = beacons.shape[0]
+    p, valid = _lines_of_position(beacons, m_global, w)
+    if not valid:
+        return p, 0, False, False
+    w2 = np.empty(n)
+    for i in range(n):
+        d2 = 0.0
+        for k in range(3):
+            d2 += (beacons[i, k] - p[k]) ** 2
+        w2[i] = w[i] / max(d2, 1e-300)
+    p, valid = _lines_of_position(beacons, m_global, w2)
+    if not valid:
+        return p, 0, False, False
+    if not refine:
+        return p, 0, True, True
+    e1s = np.empty((n, 3))
+    e2s = np.empty((n, 3))
+    for i in range(n):
+        e1, e2 = _basis(m_global[i])
+        e1s[i] = e1
+        e2s[i] = e2
+    for iteration in range(1, max_iterations + 1):
+        normal = np.zeros((3, 3))
+        gradient = np.zeros(3)
+        for i in range(n):
+            if w[i] <= 0.0:
+                continue
+            d = beacons[i] - p
+            distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            u = d / distance
+            for e in (e1s[i], e2s[i]):
+                residual = e[0] * u[0] + e[1] * u[1] + e[2] * u[2]
+                # d(e.u)/dp = -(e - (e.u) u) / R
+                jacobian = -(e - residual * u) / distance
+                for r in range(3):
+                    gradient[r] += w[i] * jacobian[r] * residual
+                    for s in range(3):
+                        normal[r, s] += w[i] * jacobian[r] * jacobian[s]
+        step, ok = _solve_spd(normal, -gradient)
+        if not ok:
+            return p, iteration, False, False
+        p = p + step
+        if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < tolerance:
+            return p, iteration, True, True
+    return p, max_iterations, False, True
+
+
+@njit(**_FAST)
+def _azimuth_polar(d: np.ndarray) -> tuple[float, float]:  # pragma: no cover - compiled
+    rho = math.sqrt(d[0] * d[0] + d[1] * d[1])
+    return math.atan2(d[1], d[0]), math.atan2(rho, d[2])
+
+
+@njit(**_FAST)
+def paper_epoch(
+    beacons, m_global, w, start, max_iterations, tolerance, min_polar
+):  # pragma: no cover - compiled
+    """Paper 000's Gauss-Newton on azimuth and polar residuals (eqs. (3)-(6)) from ``start``.
+
+    Returns ``(position, iterations, converged, valid)``.
+    """
+    n = beacons.shape[0]
+    measured_azimuth = np.empty(n)
+    measured_polar = np.empty(n)
+    for i in range(n):
+        measured_azimuth[i], measured_polar[i] = _azimuth_polar(m_global[i])
+    p = start.copy()
+    for iteration in range(1, max_iterations + 1):
+        normal = np.zeros((3, 3))
+        gradient = np.zeros(3)
+        for i in range(n):
+            if w[i] <= 0.0:
+                continue
+            d = beacons[i] - p
+            r2 = d[0] * d[0] + d[1] * d[1]
+            if not r2 > 0.0:
+                return p, iteration, False, False  # an iterate directly below a beacon
+            r = math.sqrt(r2)
+            range2 = r2 + d[2] * d[2]
+            azimuth, polar = _azimuth_polar(d)
+            rows = np.empty((2, 3))
+            deltas = np.empty(2)
+            weights = np.empty(2)
+            rows[0, 0], rows[0, 1], rows[0, 2] = d[1] / r2, -d[0] / r2, 0.0
+            rows[1, 0], rows[1, 1], rows[1, 2] = (
+                -d[2] * d[0] / (r * range2),
+                -d[2] * d[1] / (r * range2),
+                r / range2,
+            )
+            turn = measured_azimuth[i] - azimuth
+            deltas[0] = turn - 2.0 * math.pi * round(turn / (2.0 * math.pi))  # wrapped to [-pi, pi]
+            deltas[1] = measured_polar[i] - polar
+            weights[0] = w[i] if measured_polar[i] > min_polar else 0.0
+            weights[1] = w[i]
+            for row in range(2):
+                for a in range(3):
+                    gradient[a] += weights[row] * rows[row, a] * deltas[row]
+                    for b in range(3):
+                        normal[a, b] += weights[row] * rows[row, a] * rows[row, b]
+        step, ok = _solve_spd(normal, gradient)
+        if not ok:
+            return p, iteration, False, False
+        p = p + step
+        if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < tolerance:
+            return p, iteration, True, True
+    return p, max_iterations, False, True
+
+
+@njit(**_FAST)
+def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma: no cover - compiled
+    """Levenberg-Marquardt on the 6-DoF pose from ``(p0, R0)``, tangent residuals in the body frame.
+
+    The rotation is updated on the right, ``R <- R exp([w]x)``. Returns ``(position, rotation,
+    iterations, converged, valid, cost)``.
+    """
+    n = beacons.shape[0]
+    e1s = np.empty((n, 3))
+    e2s = np.empty((n, 3))
+    for i in range(n):
+        e1, e2 = _basis(m_body[i])
+        e1s[i] = e1
+        e2s[i] = e2
+    p = p0.copy()
+    rotation = r0.copy()
+    damping = 1e-4
+    cost = _pose_cost(beacons, w, e1s, e2s, p, rotation)
+    for iteration in range(1, max_iterations + 1):
+        normal = np.zeros((6, 6))
+        gradient = np.zeros(6)
+        jacobian = np.empty(6)
+        for i in range(n):
+            if w[i] <= 0.0:
+                continue
+            d = beacons[i] - p
+            distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            u = d / distance
+            v = _rotate_t(rotation, u)
+            for e in (e1s[i], e2s[i]):
+                residual = e[0] * v[0] + e[1] * v[1] + e[2] * v[2]
+                g = rotation @ e  # e in the global frame
+                gu = g[0] * u[0] + g[1] * u[1] + g[2] * u[2]
+                for k in range(3):
+                    jacobian[k] = -(g[k] - gu * u[k]) / distance
+                # d(e . (v + v x w))/dw = e . (v x w) = w . (e x v)
+                jacobian[3] = e[1] * v[2] - e[2] * v[1]
+                jacobian[4] = e[2] * v[0] - e[0] * v[2]
+                jacobian[5] = e[0] * v[1] - e[1] * v[0]
+                for a in range(6):
+                    gradient[a] += w[i] * jacobian[a] * residual
+                    for b in range(6):
+                        normal[a, b] += w[i] * jacobian[a] * jacobian[b]
+        improved = False
+        for _attempt in range(10):
+            damped = normal.copy()
+            for a in range(6):
+                damped[a, a] += damping * normal[a, a]
+            step, ok = _solve_spd(damped, -gradient)
+            if not ok:
+                return p, rotation, iteration, False, False, cost
+            trial_p = p + step[:3]
+            trial_r = rotation @ _exp_so3(step[3:])
+            trial_cost = _pose_cost(beacons, w, e1s, e2s, trial_p, trial_r)
+            if trial_cost <= cost:
+                p, rotation, cost = trial_p, trial_r, trial_cost
+                damping = max(damping * 0.1, 1e-12)
+                improved = True
+                break
+            damping *= 10.0
+        size = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
+        turn = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
+        if not improved or (size < tolerance and turn < tolerance):
+            # no decrease even with heavy damping: a minimum to working precision
+            return p, rotation, iteration, True, True, cost
+    return p, rotation, max_iterations, False, True, cost
+
+
+@njit(**_FAST)
+def _pose_cost(beacons, w, e1s, e2s, p, rotation):  # pragma: no cover - compiled
+    total = 0.0
+    for i in range(beacons.shape[0]):
+        if w[i] <= 0.0:
+            continue
+        d = beacons[i] - p
+        distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        v = _rotate_t(rotation, d / distance)
+        a = e1s[i, 0] * v[0] + e1s[i, 1] * v[1] + e1s[i, 2] * v[2]
+        b = e2s[i, 0] * v[0] + e2s[i, 1] * v[1] + e2s[i, 2] * v[2]
+        behind = (
+            v[0] * (e1s[i, 1] * e2s[i, 2] - e1s[i, 2] * e2s[i, 1])
+            + v[1] * (e1s[i, 2] * e2s[i, 0] - e1s[i, 0] * e2s[i, 2])
+            + v[2] * (e1s[i, 0] * e2s[i, 1] - e1s[i, 1] * e2s[i, 0])
+        )
+        total += w[i] * (a * a + b * b + (4.0 if behind < 0.0 else 0.0))
+    return total
+
+
+@njit(**_FAST)
+def _angle(a: np.ndarray, b: np.ndarray) -> float:  # pragma: no cover - compiled
+    cx = a[1] * b[2] - a[2] * b[1]
+    cy = a[2] * b[0] - a[0] * b[2]
+    cz = a[0] * b[1] - a[1] * b[0]
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+@njit(**_FAST)
+def adoa_epoch(
+    beacons, m_body, w, first, second, p0, max_iterations, tolerance
+):  # pragma: no cover - compiled
+    """Levenberg-Marquardt on the angle differences of all used pairs (paper 000 eq. (8)) from ``p0``.
+
+    Pair ``(a, b)`` has weight ``1 / (sigma_a^2 + sigma_b^2)``. Returns ``(position, iterations,
+    converged, valid, cost)``.
+    """
+    pairs = first.shape[0]
+    measured = np.empty(pairs)
+    weights = np.empty(pairs)
+    for k in range(pairs):
+        a, b = first[k], second[k]
+        measured[k] = _angle(m_body[a], m_body[b])
+        weights[k] = 1.0 / (1.0 / w[a] + 1.0 / w[b]) if w[a] > 0.0 and w[b] > 0.0 else 0.0
+    p = p0.copy()
+    damping = 1e-4
+    cost = _adoa_cost(beacons, measured, weights, first, second, p)
+    for iteration in range(1, max_iterations + 1):
+        normal = np.zeros((3, 3))
+        gradient = np.zeros(3)
+        for k in range(pairs):
+            if weights[k] <= 0.0:
+                continue
+            da = beacons[first[k]] - p
+            db = beacons[second[k]] - p
+            range_a = math.sqrt(da[0] ** 2 + da[1] ** 2 + da[2] ** 2)
+            range_b = math.sqrt(db[0] ** 2 + db[1] ** 2 + db[2] ** 2)
+            ua = da / range_a
+            ub = db / range_b
+            gamma = _angle(ua, ub)
+            sine = math.sin(gamma)
+            if sine < 1e-9:
+                continue
+            cosine = ua[0] * ub[0] + ua[1] * ub[1] + ua[2] * ub[2]
+            jacobian = ((ub - cosine * ua) / range_a + (ua - cosine * ub) / range_b) / sine
+            residual = gamma - measured[k]
+            for r in range(3):
+                gradient[r] += weights[k] * jacobian[r] * residual
+                for s in range(3):
+                    normal[r, s] += weights[k] * jacobian[r] * jacobian[s]
+        improved = False
+        step = np.zeros(3)
+        for _attempt in range(10):
+            damped = normal.copy()
+            for a in range(3):
+                damped[a, a] += damping * normal[a, a]
+            step, ok = _solve_spd(damped, -gradient)
+            if not ok:
+                return p, iteration, False, False, cost
+            trial = p + step
+            trial_cost = _adoa_cost(beacons, measured, weights, first, second, trial)
+            if trial_cost <= cost:
+                p, cost = trial, trial_cost
+                damping = max(damping * 0.1, 1e-12)
+                improved = True
+                break
+            damping *= 10.0
+        if not improved or math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < tolerance:
+            return p, iteration, True, True, cost
+    return p, max_iterations, False, True, cost
+
+
+@njit(**_FAST)
+def _adoa_cost(beacons, measured, weights, first, second, p):  # pragma: no cover - compiled
+    total = 0.0
+    for k in range(first.shape[0]):
+        if weights[k] <= 0.0:
+            continue
+        da = beacons[first[k]] - p
+        db = beacons[second[k]] - p
+        residual = _angle(da, db) - measured[k]
+        total += weights[k] * residual * residual
+    return total
+
+
+@njit(**_FAST)
+def wahba(beacons, m_body, w, p):  # pragma: no cover - compiled
+    """Body-to-global rotation best aligning the bearings with the directions from ``p`` (SVD)."""
+    attitude = np.zeros((3, 3))
+    for i in range(beacons.shape[0]):
+        if w[i] <= 0.0:
+            continue
+        d = beacons[i] - p
+        u = d / math.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        for r in range(3):
+            for s in range(3):
+                attitude[r, s] += w[i] * u[r] * m_body[i, s]
+    left, _, right = np.linalg.svd(attitude)
+    fix = np.eye(3)
+    fix[2, 2] = np.linalg.det(left @ right)
+    return left @ fix @ right
+
+
+@njit(**_FAST)
+def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma: no cover - compiled
+    """Quality of one solution: angle errors, chi-square statistic, covariance, DOP.
+
+    Returns ``(angles, statistic, rms, covariance, dop, regular)``. The covariance is the Cramer-Rao
+    bound for isotropic bearing noise: ``(sum w P / R^2)^-1`` with a known orientation, the Schur
+    complement ``(N_pp - N_pw N_ww^-1 N_wp)^-1`` of the 6-DoF information without one. DOP is the
+    same with unit weights on the used bearings.
+    """
+    n = beacons.shape[0]
+    angles = np.zeros(n)
+    statistic = 0.0
+    count = 0
+    information = np.zeros((2, 3, 3, 3))  # [weighted, unit] x [pp, pw, ww]
+    for i in range(n):
+        if w[i] <= 0.0:
+            continue
+        d = beacons[i] - p
+        distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        u = d / distance
+        angles[i] = _angle(m_body[i], _rotate_t(rotation, u))
+        statistic += w[i] * angles[i] * angles[i]
+        count += 1
+        for r in range(3):
+            for s in range(3):
+                projector = (1.0 if r == s else 0.0) - u[r] * u[s]
+                for which in range(2):
+                    weight = w[i] if which == 0 else 1.0
+                    information[which, 0, r, s] += weight * projector / (distance * distance)
+                    information[which, 2, r, s] += weight * projector
+        skew = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+        for which in range(2):
+            weight = w[i] if which == 0 else 1.0
+            information[which, 1] += weight * skew / distance
+    rms = math.sqrt(np.sum(angles * angles) / max(count, 1))
+    results = np.empty((2, 3, 3))
+    regular = True
+    for which in range(2):
+        block = information[which, 0].copy()
+        if not orientation_known:
+            inverse_ww, ok = _inverse3(information[which, 2])
+            regular = regular and ok
+            block = block - information[which, 1] @ inverse_ww @ information[which, 1].T
+        inverse, ok = _inverse3(block)
+        regular = regular and ok
+        results[which] = inverse
+    dop = math.sqrt(results[1, 0, 0] + results[1, 1, 1] + results[1, 2, 2]) if regular else np.nan
+    return angles, statistic, rms, results[0], dop, regular
+
+
+# ---------------------------------------------------------------------------------------------------
+# Loops over epochs. Each is compiled twice: in parallel for batches, serially for one epoch (where the
+# thread pool's start-up would cost more than the work).
+
+STATUS_OK, STATUS_AMBIGUOUS, STATUS_INCONSISTENT, STATUS_NOT_CONVERGED, STATUS_DEGENERATE, STATUS_TOO_FEW = (
+    range(6)
+)
+
+
+def _aoa_many(beacons, m_global, w, refine, max_iterations, tolerance):
+    """:func:`aoa_epoch` over ``T`` epochs."""
+    count = m_global.shape[0]
+    positions = np.empty((count, 3))
+    iterations = np.empty(count, dtype=np.int64)
+    converged = np.empty(count, dtype=np.bool_)
+    valid = np.empty(count, dtype=np.bool_)
+    for t in prange(count):
+        p, iterations[t], converged[t], valid[t] = aoa_epoch(
+            beacons, m_global[t], w[t], refine, max_iterations, tolerance
+        )
+        positions[t] = p
+    return positions, iterations, converged, valid
+
+
+def _paper_many(beacons, m_global, w, start, max_iterations, tolerance, min_polar):
+    """:func:`paper_epoch` over ``T`` epochs."""
+    count = m_global.shape[0]
+    positions = np.empty((count, 3))
+    iterations = np.empty(count, dtype=np.int64)
+    converged = np.empty(count, dtype=np.bool_)
+    valid = np.empty(count, dtype=np.bool_)
+    for t in prange(count):
+        p, iterations[t], converged[t], valid[t] = paper_epoch(
+            beacons, m_global[t], w[t], start, max_iterations, tolerance, min_polar
+        )
+        positions[t] = p
+    return positions, iterations, converged, valid
+
+
+def _pose_many(beacons, m_body, w, p0, r0, max_iterations, tolerance):
+    """:func:`pose_epoch` over ``T`` epochs, each from its own start."""
+    count = m_body.shape[0]
+    positions = np.empty((count, 3))
+    rotations = np.empty((count, 3, 3))
+    iterations = np.empty(count, dtype=np.int64)
+    converged = np.empty(count, dtype=np.bool_)
+    valid = np.empty(count, dtype=np.bool_)
+    costs = np.empty(count)
+    for t in prange(count):
+        p, rotation, iterations[t], converged[t], valid[t], costs[t] = pose_epoch(
+            beacons, m_body[t], w[t], p0[t], r0[t], max_iterations, tolerance
+        )
+        positions[t] = p
+        rotations[t] = rotation
+    return positions, rotations, iterations, converged, valid, costs
+
+
+def _adoa_many(beacons, m_body, w, first, second, p0, max_iterations, tolerance):
+    """:func:`adoa_epoch` over ``T`` epochs, then the rotation by :func:`wahba`."""
+    count = m_body.shape[0]
+    positions = np.empty((count, 3))
+    rotations = np.empty((count, 3, 3))
+    iterations = np.empty(count, dtype=np.int64)
+    converged = np.empty(count, dtype=np.bool_)
+    valid = np.empty(count, dtype=np.bool_)
+    costs = np.empty(count)
+    for t in prange(count):
+        p, iterations[t], converged[t], valid[t], costs[t] = adoa_epoch(
+            beacons, m_body[t], w[t], first, second, p0[t], max_iterations, tolerance
+        )
+        positions[t] = p
+        rotations[t] = wahba(beacons, m_body[t], w[t], p) if valid[t] else np.full((3, 3), np.nan)
+    return positions, rotations, iterations, converged, valid, costs
+
+
+def _assess_many(
+    beacons, m_body, w, positions, rotations, orientation_known, converged, valid, ambiguous, limits
+):
+    """:func:`assess_epoch` over ``T`` epochs, and each fix's status code (``STATUS_*``).
+
+    ``limits[k]`` is the chi-square limit for ``k`` degrees of freedom (``inf`` for ``k <= 0``).
+    Positions, covariances, DOP and RMS residuals come back NaN where the status has no position.
+    """
+    count, n = m_body.shape[0], m_body.shape[1]
+    needed, unknowns = (2, 3) if orientation_known else (3, 6)
+    angles = np.zeros((count, n))
+    rms = np.full(count, np.nan)
+    covariance = np.full((count, 3, 3), np.nan)
+    dop = np.full(count, np.nan)
+    out_positions = np.full((count, 3), np.nan)
+    status = np.empty(count, dtype=np.int64)
+    for t in prange(count):
+        used = 0
+        for i in range(n):
+            if w[t, i] > 0.0:
+                used += 1
+        finite = np.all(np.isfinite(positions[t])) and np.all(np.isfinite(rotations[t]))
+        if used < needed:
+            status[t] = STATUS_TOO_FEW
+            continue
+        if not (finite and valid[t]):
+            status[t] = STATUS_DEGENERATE
+            continue
+        a, statistic, r, c, d, regular = assess_epoch(
+            beacons, m_body[t], w[t], positions[t], rotations[t], orientation_known
+        )
+        if not regular:
+            status[t] = STATUS_DEGENERATE
+            continue
+        behind = False
+        for i in range(n):
+            if w[t, i] > 0.0 and a[i] >= np.pi / 2:
+                behind = True
+        dof = 2 * used - unknowns
+        limit = limits[dof] if dof > 0 else np.inf
+        if not converged[t]:
+            status[t] = STATUS_NOT_CONVERGED
+        elif behind or statistic > limit:
+            status[t] = STATUS_INCONSISTENT
+        elif ambiguous[t]:
+            status[t] = STATUS_AMBIGUOUS
+        else:
+            status[t] = STATUS_OK
+        angles[t] = a
+        rms[t] = r
+        covariance[t] = c
+        dop[t] = d
+        out_positions[t] = positions[t]
+    return status, out_positions, covariance, dop, rms, angles
+
+
+_LOOPS = {
+    "aoa": _aoa_many,
+    "paper": _paper_many,
+    "pose": _pose_many,
+    "adoa": _adoa_many,
+    "assess": _assess_many,
+}
+SERIAL = {name: njit(**_FAST)(loop) for name, loop in _LOOPS.items()}
+PARALLEL = {name: njit(parallel=True, **_FAST)(loop) for name, loop in _LOOPS.items()}
+PARALLEL_FROM = 16
+"""Epochs from which a batch runs on the thread pool."""
+
+
+def loop(name: str, count: int):
+    """The compiled loop ``name`` suited to ``count`` epochs."""
+    return PARALLEL[name] if count >= PARALLEL_FROM else SERIAL[name]
+
+
+@njit(**_FAST)
+def quaternions(rotations):  # pragma: no cover - compiled
+    """Unit quaternions ``(T, 4)``, scalar last, of rotation matrices ``(T, 3, 3)`` (Shepperd's method;
+    scipy's ``from_quat`` is several times faster than its ``from_matrix``)."""
+    count = rotations.shape[0]
+    out = np.empty((count, 4))
+    for t in range(count):
+        m = rotations[t]
+        trace = m[0, 0] + m[1, 1] + m[2, 2]
+        if trace > max(m[0, 0], m[1, 1], m[2, 2]):
+            s = 2.0 * math.sqrt(1.0 + trace)
+            out[t, 3] = s / 4.0
+            out[t, 0] = (m[2, 1] - m[1, 2]) / s
+            out[t, 1] = (m[0, 2] - m[2, 0]) / s
+            out[t, 2] = (m[1, 0] - m[0, 1]) / s
+        elif m[0, 0] >= m[1, 1] and m[0, 0] >= m[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+            out[t, 3] = (m[2, 1] - m[1, 2]) / s
+            out[t, 0] = s / 4.0
+            out[t, 1] = (m[0, 1] + m[1, 0]) / s
+            out[t, 2] = (m[0, 2] + m[2, 0]) / s
+        elif m[1, 1] >= m[2, 2]:
+            s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+            out[t, 3] = (m[0, 2] - m[2, 0]) / s
+            out[t, 0] = (m[0, 1] + m[1, 0]) / s
+            out[t, 1] = s / 4.0
+            out[t, 2] = (m[1, 2] + m[2, 1]) / s
+        else:
+            s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+            out[t, 3] = (m[1, 0] - m[0, 1]) / s
+            out[t, 0] = (m[0, 2] + m[2, 0]) / s
+            out[t, 1] = (m[1, 2] + m[2, 1]) / s
+            out[t, 2] = s / 4.0
+        norm = math.sqrt(out[t, 0] ** 2 + out[t, 1] ** 2 + out[t, 2] ** 2 + out[t, 3] ** 2)
+        out[t] /= norm
+    return out

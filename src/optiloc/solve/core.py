@@ -1,0 +1,353 @@
+"""What the solvers share: the problem, the verdict on a solution, and one epoch with blunder rejection.
+
+A solver *core* maps a :class:`Problem` (``T`` epochs of body-frame bearings to the same ``n``
+beacons, with weights ``1/sigma^2``, 0 for a bearing left out) to a :class:`Solution`.
+:func:`finish` turns a solution into a :class:`FixBatch` with status, covariance, DOP and residuals;
+:func:`solve_epoch` runs a core on one :class:`Bearings` and rejects blunders.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+from scipy.stats import chi2
+
+from optiloc.beacons import BeaconMap
+from optiloc.bearings import Bearings
+from optiloc.errors import InputError
+from optiloc.geometry import as_vectors
+from optiloc.solve import _kernels
+from optiloc.solve.fix import Fix, FixBatch, FixStatus, no_fix
+
+__all__ = [
+    "CONSISTENCY_ALPHA",
+    "MAX_HYPOTHESES",
+    "Core",
+    "Problem",
+    "Solution",
+    "chi_square_limit",
+    "finish",
+    "inlier_threshold",
+    "problem_from_arrays",
+    "solve_epoch",
+]
+
+CONSISTENCY_ALPHA = 1e-3
+"""False-alarm probability of the chi-square test on a fix's residuals."""
+MAX_HYPOTHESES = 300
+"""Most subsets a blunder search tries; beyond that a fixed-seed random sample of them."""
+
+FloatArray = NDArray[np.float64]
+_LEVEL = Rotation.identity()
+_STATUS_BY_CODE = np.empty(6, dtype=object)
+_STATUS_BY_CODE[
+    [
+        _kernels.STATUS_OK,
+        _kernels.STATUS_AMBIGUOUS,
+        _kernels.STATUS_INCONSISTENT,
+        _kernels.STATUS_NOT_CONVERGED,
+        _kernels.STATUS_DEGENERATE,
+        _kernels.STATUS_TOO_FEW,
+    ]
+] = [
+    FixStatus.OK,
+    FixStatus.AMBIGUOUS,
+    FixStatus.INCONSISTENT,
+    FixStatus.NOT_CONVERGED,
+    FixStatus.DEGENERATE_GEOMETRY,
+    FixStatus.TOO_FEW_BEACONS,
+]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """``T`` epochs of bearings to the same ``n`` beacons.
+
+    Attributes
+    ----------
+    beacons : ndarray, shape (n, 3)
+        Beacon positions [m].
+    measured : ndarray, shape (T, n, 3)
+        Unit bearings in the body frame.
+    weights : ndarray, shape (T, n)
+        ``1 / sigma^2`` [1/rad^2]; 0 leaves a bearing out.
+    rotations : ndarray, shape (T, 3, 3), or None
+        Known body-to-global rotations (AOA); ``None`` when the orientation is estimated.
+    """
+
+    beacons: FloatArray
+    measured: FloatArray
+    weights: FloatArray
+    rotations: FloatArray | None
+
+    def __len__(self) -> int:
+        return len(self.measured)
+
+    def with_weights(self, weights: FloatArray) -> Problem:
+        """The same problem with other weights, broadcast to ``(T', n)`` epochs."""
+        count = len(weights)
+        measured = np.broadcast_to(self.measured, (count, *self.measured.shape[1:]))
+        rotations = None if self.rotations is None else np.broadcast_to(self.rotations, (count, 3, 3))
+        return Problem(self.beacons, measured, weights, rotations)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """Raw output of a core for ``T`` epochs.
+
+    ``alternatives`` lists, per epoch, other positions that explain the bearings as well
+    (orientation-free methods with few beacons); they make a fix ``ambiguous``.
+    """
+
+    positions: FloatArray
+    rotations: FloatArray
+    iterations: NDArray[np.int64]
+    converged: NDArray[np.bool_]
+    valid: NDArray[np.bool_]
+    alternatives: tuple[tuple[FloatArray, ...], ...] | None = None
+
+
+Core = Callable[[Problem], Solution]
+
+
+def problem_from_arrays(
+    beacons: ArrayLike, directions: ArrayLike, sigma_rad: ArrayLike, orientation: Rotation | None, known: bool
+) -> Problem:
+    """Validate batch inputs: beacons ``(n, 3)``, bearings ``(T, n, 3)``, sigma scalar, ``(n,)`` or
+    ``(T, n)`` (``inf`` leaves a bearing out), and one or ``T`` orientations (AOA; level if omitted)."""
+    positions = as_vectors(beacons, "beacon positions")
+    bearings = as_vectors(directions, "bearings")
+    if positions.ndim != 2 or bearings.ndim != 3 or bearings.shape[1] != len(positions):
+        raise InputError(f"bearings: expected shape (T, {len(positions)}, 3), got {bearings.shape}")
+    norms = np.linalg.norm(bearings, axis=-1)
+    if np.any(norms == 0.0):
+        raise InputError("bearings: zero-length direction")
+    sigma = np.asarray(sigma_rad, dtype=np.float64)
+    if np.any(~(sigma > 0.0)):
+        raise InputError("bearings: angular sigma must be positive [rad] (inf leaves a bearing out)")
+    weights = np.ascontiguousarray(np.broadcast_to(1.0 / sigma**2, bearings.shape[:2]))
+    rotations = None
+    if known:
+        count = len(bearings)
+        if orientation is None:
+            rotations = np.broadcast_to(np.eye(3), (count, 3, 3))
+        else:
+            matrices = np.asarray(orientation.as_matrix())
+            if matrices.ndim == 3 and len(matrices) != count:
+                raise InputError(f"{len(matrices)} orientations for {count} epochs")
+            rotations = np.broadcast_to(matrices, (count, 3, 3))
+    return Problem(positions, bearings / norms[..., None], weights, rotations)
+
+
+@lru_cache(maxsize=256)
+def chi_square_limit(dof: int, alpha: float = CONSISTENCY_ALPHA) -> float:
+    """Upper ``1 - alpha`` quantile of the chi-square distribution (``inf`` without redundancy)."""
+    return math.inf if dof <= 0 else float(chi2.ppf(1.0 - alpha, dof))
+
+
+def inlier_threshold(alpha: float = CONSISTENCY_ALPHA) -> float:
+    """Largest normalised angle error ``angle / sigma`` of an inlier bearing (two degrees of freedom)."""
+    return math.sqrt(chi_square_limit(2, alpha))
+
+
+def finish(
+    problem: Problem,
+    solution: Solution,
+    *,
+    ids: tuple[str, ...],
+    method: str,
+    times_s: FloatArray | None = None,
+    orientation: Rotation | None = None,
+) -> FixBatch:
+    """Status, covariance, DOP and residuals of a solution.
+
+    ``orientation`` is the known one (AOA), kept as given in the fixes; without it the estimated
+    rotations become ``Rotation`` objects.
+
+    Notes
+    -----
+    The covariance is the Cramer-Rao bound for isotropic bearing noise at the solution:
+    ``(sum_i (I - u_i u_i^T) / (sigma_i^2 R_i^2))^-1`` with a known orientation, the position block of
+    the 6-DoF bound without one. DOP is the same with unit weights (isotropic convention). A fix is
+    ``inconsistent`` when ``sum (angle_i / sigma_i)^2`` exceeds the chi-square quantile
+    ``1 - CONSISTENCY_ALPHA`` with ``2 n - 3`` (``2 n - 6`` without the orientation) degrees of freedom,
+    or when a used bearing points more than 90 deg away from its beacon.
+    """
+    known = problem.rotations is not None
+    count = len(problem)
+    n = problem.weights.shape[1]
+    ambiguous = np.zeros(count, dtype=bool)
+    if solution.alternatives is not None:
+        ambiguous = np.array([bool(others) for others in solution.alternatives], dtype=bool)
+    codes, positions, covariance, dop, rms, _ = _kernels.loop("assess", count)(
+        problem.beacons,
+        problem.measured,
+        problem.weights,
+        solution.positions,
+        solution.rotations,
+        known,
+        solution.converged,
+        solution.valid,
+        ambiguous,
+        _chi_square_table(2 * n),
+    )
+    used = problem.weights > 0.0
+    return FixBatch(
+        ids=ids,
+        positions_m=positions,
+        status=_STATUS_BY_CODE[codes],
+        covariance_m2=covariance,
+        dop=dop,
+        residual_rms_rad=rms,
+        iterations=solution.iterations.astype(np.int64),
+        used=used,
+        rejected=np.zeros_like(used),
+        rotations=solution.rotations,
+        method=method,
+        times_s=np.zeros(count) if times_s is None else times_s,
+        alternatives=solution.alternatives,
+        orientations=orientation if orientation is not None else _as_rotations(solution.rotations),
+    )
+
+
+@lru_cache(maxsize=64)
+def _chi_square_table(largest_dof: int) -> FloatArray:
+    """``chi_square_limit(k)`` for ``k = 0 .. largest_dof``."""
+    return np.array([chi_square_limit(k) for k in range(largest_dof + 1)])
+
+
+def _as_rotations(matrices: FloatArray) -> Rotation:
+    """A batch ``Rotation`` from rotation matrices ``(T, 3, 3)`` (via quaternions: faster). Failed
+    solutions (NaN) become the identity; their fixes carry no orientation anyway."""
+    finite = np.all(np.isfinite(matrices), axis=(1, 2))
+    clean = np.where(finite[:, None, None], matrices, np.eye(3))
+    return Rotation.from_quat(_kernels.quaternions(np.ascontiguousarray(clean)))
+
+
+def _subsets(n: int, size: int) -> NDArray[np.bool_]:
+    """Masks ``(S, n)`` of the subsets of ``size`` bearings a blunder search tries."""
+    if math.comb(n, size) <= MAX_HYPOTHESES:
+        chosen = list(itertools.combinations(range(n), size))
+    else:
+        rng = np.random.default_rng(0)
+        chosen = [tuple(rng.choice(n, size, replace=False)) for _ in range(MAX_HYPOTHESES)]
+    masks = np.zeros((len(chosen), n), dtype=bool)
+    for row, subset in enumerate(chosen):
+        masks[row, list(subset)] = True
+    return masks
+
+
+def _normalised_errors(problem: Problem, positions: FloatArray, rotations: FloatArray) -> FloatArray:
+    """``angle / sigma`` of every bearing (used or not) under each solution ``(T, n)``."""
+    everything = problem.with_weights(np.ones(problem.weights.shape))
+    count = len(everything)
+    angles = _kernels.loop("assess", count)(
+        everything.beacons,
+        everything.measured,
+        everything.weights,
+        positions,
+        rotations,
+        True,
+        np.ones(count, dtype=bool),
+        np.ones(count, dtype=bool),
+        np.zeros(count, dtype=bool),
+        _chi_square_table(2 * problem.weights.shape[1]),
+    )[5]
+    return np.asarray(angles * np.sqrt(problem.weights))
+
+
+def _search_blunders(core: Core, problem: Problem, ids: tuple[str, ...], method: str) -> FixBatch | None:
+    """RANSAC over subsets: the largest set of bearings one hypothesis explains, refitted until
+    stable; ``None`` when no consistent set is found."""
+    n = problem.weights.shape[1]
+    size = 2 if problem.rotations is not None else 4
+    if n < size + 1:
+        return None
+    full = problem.weights[0]
+    masks = _subsets(n, size)
+    hypotheses = problem.with_weights(np.where(masks, full, 0.0))
+    solution = core(hypotheses)
+    good = solution.valid & np.all(np.isfinite(solution.positions), axis=1)
+    good &= np.all(np.isfinite(solution.rotations), axis=(1, 2))
+    if not good.any():
+        return None
+    limit = inlier_threshold()
+    errors = _normalised_errors(
+        problem.with_weights(np.broadcast_to(full, masks.shape)),
+        np.where(good[:, None], solution.positions, 0.0),
+        np.where(good[:, None, None], solution.rotations, np.eye(3)),
+    )
+    inliers = (errors < limit) & good[:, None]
+    score = inliers.sum(axis=1) - np.where(inliers, errors**2, 0.0).sum(axis=1) / (limit**2 * n + 1.0)
+    keep = inliers[int(np.argmax(score))]
+    for _ in range(5):
+        single = problem.with_weights(np.where(keep, full, 0.0)[None])
+        refit = finish(single, core(single), ids=ids, method=method)
+        if not refit.status[0].has_position:
+            return None
+        assert refit.rotations is not None
+        updated = _normalised_errors(problem, refit.positions_m, refit.rotations)[0] < limit
+        if np.array_equal(updated, keep):
+            break
+        keep = updated
+    if refit.status[0] not in (FixStatus.OK, FixStatus.AMBIGUOUS):
+        return None
+    return replace(refit, rejected=(~keep & (full > 0.0))[None])
+
+
+def solve_epoch(
+    core: Core,
+    bearings: Bearings,
+    beacons: BeaconMap,
+    *,
+    method: str,
+    orientation: Rotation | None,
+    orientation_known: bool,
+    reject_blunders: bool,
+) -> Fix:
+    """Run a solver core on one epoch: look the ids up, solve, and reject blunders if needed.
+
+    Bearings whose id is not in the map cannot be used and are listed in ``rejected_ids``. With
+    ``reject_blunders``, a fix that fails the chi-square test (or does not converge) is searched for
+    the largest subset of bearings one hypothesis explains (RANSAC over all pairs for AOA, all
+    quadruples without the orientation, at most :data:`MAX_HYPOTHESES`); the bearings outside it are
+    rejected when the refit on it passes the test. Finding a blunder needs one bearing more than a
+    hypothesis: 3 for AOA, 5 without the orientation.
+    """
+    index = {beacon_id: row for row, beacon_id in enumerate(beacons.ids)}
+    known = [beacon_id in index for beacon_id in bearings.ids]
+    unknown_ids = tuple(beacon_id for beacon_id, ok in zip(bearings.ids, known, strict=True) if not ok)
+    needed = 2 if orientation_known else 3
+    if sum(known) < needed:
+        return no_fix(FixStatus.TOO_FEW_BEACONS, method, time_s=bearings.time_s, rejected_ids=unknown_ids)
+    usable = bearings if not unknown_ids else bearings.subset(np.flatnonzero(known))
+    rotations = None
+    if orientation_known:
+        matrix = np.eye(3) if orientation is None else np.asarray(orientation.as_matrix())
+        if matrix.ndim != 2:
+            raise InputError("one epoch takes one orientation, not a batch")
+        rotations = matrix[None]
+    problem = Problem(
+        beacons.positions[[index[beacon_id] for beacon_id in usable.ids]],
+        usable.directions[None],
+        (1.0 / usable.sigma_rad**2)[None],
+        rotations,
+    )
+    times = np.array([bearings.time_s])
+    given = (orientation or _LEVEL) if orientation_known else None
+    result = finish(problem, core(problem), ids=usable.ids, method=method, times_s=times, orientation=given)
+    if reject_blunders and result.status[0] in (FixStatus.INCONSISTENT, FixStatus.NOT_CONVERGED):
+        cleaned = _search_blunders(core, problem, usable.ids, method)
+        if cleaned is not None:
+            result = replace(cleaned, times_s=times, orientations=given or cleaned.orientations)
+    fix = result.fix(0)
+    if unknown_ids:
+        fix = replace(fix, rejected_ids=fix.rejected_ids + unknown_ids)
+    return fix
