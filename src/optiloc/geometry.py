@@ -271,7 +271,13 @@ def tangent_basis(u: ArrayLike) -> tuple[FloatArray, FloatArray]:
     the basis is smooth except where that choice switches.
     """
     v = np.asarray(u, dtype=np.float64)
-    helper = np.where(np.abs(v[..., 2:3]) < 0.9, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
-    e1 = np.cross(helper, v)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    near_z = np.abs(z) >= 0.9
+    # helper (0, 0, 1) -> e1 = (-y, x, 0); helper (1, 0, 0) -> e1 = (0, -z, y)
+    e1 = np.stack([np.where(near_z, 0.0, -y), np.where(near_z, -z, x), np.where(near_z, y, 0.0)], axis=-1)
     e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
-    return e1, np.cross(v, e1)
+    e2 = np.stack(
+        [y * e1[..., 2] - z * e1[..., 1], z * e1[..., 0] - x * e1[..., 2], x * e1[..., 1] - y * e1[..., 0]],
+        axis=-1,
+    )
+    return e1, e2

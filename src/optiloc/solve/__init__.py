@@ -1,18 +1,72 @@
 """Position solvers: ``Bearings`` in, ``Fix`` out.
 
-``METHODS`` maps each method's name to its function; every function takes ``(bearings, beacons,
-**options)`` and returns a :class:`Fix`, and has a batch form over a leading axis of epochs.
+:data:`METHODS` maps each method's name to its :class:`Method`: the single-epoch function
+``(bearings, beacons, **options) -> Fix``, its batch form over a leading axis of epochs
+``(beacon_positions, directions, sigma_rad, **options) -> FixBatch``, and whether it needs the
+receiver orientation.
 """
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from optiloc.solve.adoa import adoa, adoa_batch, adoa_grid, adoa_grid_batch
 from optiloc.solve.aoa import aoa, aoa_batch, aoa_gauss_newton, aoa_gauss_newton_batch
+from optiloc.solve.candidates import Bounds
 from optiloc.solve.fix import Fix, FixBatch, FixStatus
+from optiloc.solve.pose import pose, pose_batch
 
 __all__ = [
+    "METHODS",
+    "Bounds",
     "Fix",
     "FixBatch",
     "FixStatus",
+    "Method",
+    "adoa",
+    "adoa_batch",
+    "adoa_grid",
+    "adoa_grid_batch",
     "aoa",
     "aoa_batch",
     "aoa_gauss_newton",
     "aoa_gauss_newton_batch",
+    "method",
+    "pose",
+    "pose_batch",
 ]
+
+
+@dataclass(frozen=True)
+class Method:
+    """A solver in the registry."""
+
+    name: str
+    single: Callable[..., Fix]
+    batch: Callable[..., FixBatch]
+    needs_orientation: bool
+    min_beacons: int
+    summary: str
+
+
+METHODS: dict[str, Method] = {
+    method.name: method
+    for method in (
+        Method("aoa", aoa, aoa_batch, True, 2, "lines of position + maximum likelihood (default)"),
+        Method(
+            "aoa-gauss-newton", aoa_gauss_newton, aoa_gauss_newton_batch, True, 2,
+            "paper 000: Gauss-Newton on azimuth and polar angles",
+        ),
+        Method("adoa", adoa, adoa_batch, False, 3, "angle differences, PnP start + Levenberg-Marquardt"),
+        Method("adoa-grid", adoa_grid, adoa_grid_batch, False, 3, "paper 000: exhaustive search, 1 cm step"),
+        Method("pose", pose, pose_batch, False, 3, "6-DoF pose, PnP start + Levenberg-Marquardt"),
+    )
+}  # fmt: skip
+
+
+def method(name: str) -> Method:
+    """The registry entry called ``name``, or :class:`~optiloc.errors.InputError` listing them."""
+    from optiloc.errors import InputError
+
+    if name not in METHODS:
+        raise InputError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}")
+    return METHODS[name]

@@ -117,13 +117,34 @@ def _rotate_t(rotation: np.ndarray, u: np.ndarray) -> np.ndarray:  # pragma: no 
 
 
 @njit(**_FAST)
+def _matmul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``a @ b`` for 3x3 matrices, without a BLAS call (which costs more than the arithmetic)."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+    return out
+
+
+@njit(**_FAST)
+def _matvec3(a: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """``a @ v`` for a 3x3 matrix and a 3-vector."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = a[i, 0] * v[0] + a[i, 1] * v[1] + a[i, 2] * v[2]
+    return out
+
+
+@njit(**_FAST)
 def _exp_so3(w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """Rotation matrix ``exp([w]x)`` (Rodrigues)."""
     angle = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
     k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
     if angle < 1e-12:
         return np.eye(3) + k
-    return np.eye(3) + math.sin(angle) / angle * k + (1.0 - math.cos(angle)) / (angle * angle) * (k @ k)
+    return (
+        np.eye(3) + math.sin(angle) / angle * k + (1.0 - math.cos(angle)) / (angle * angle) * _matmul3(k, k)
+    )
 
 
 @njit(**_FAST)
@@ -140,7 +161,7 @@ def _lines_of_position(beacons, m, w):  # pragma: no cover - compiled
                 normal[r, s] += w[i] * projector
                 right[r] += w[i] * projector * beacons[i, s]
     inverse, regular = _inverse3(normal)
-    return inverse @ right, regular
+    return _matvec3(inverse, right), regular
 
 
 @njit(**_FAST)
@@ -275,20 +296,28 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
     rotation = r0.copy()
     damping = 1e-4
     cost = _pose_cost(beacons, w, e1s, e2s, p, rotation)
+    normal = np.empty((6, 6))
+    gradient = np.empty(6)
+    jacobian = np.empty(6)
+    u = np.empty(3)
+    v = np.empty(3)
+    g = np.empty(3)
     for iteration in range(1, max_iterations + 1):
-        normal = np.zeros((6, 6))
-        gradient = np.zeros(6)
-        jacobian = np.empty(6)
+        normal[:] = 0.0
+        gradient[:] = 0.0
         for i in range(n):
             if w[i] <= 0.0:
                 continue
-            d = beacons[i] - p
-            distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            u = d / distance
-            v = _rotate_t(rotation, u)
-            for e in (e1s[i], e2s[i]):
+            d0, d1, d2 = beacons[i, 0] - p[0], beacons[i, 1] - p[1], beacons[i, 2] - p[2]
+            distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            u[0], u[1], u[2] = d0 / distance, d1 / distance, d2 / distance
+            for k in range(3):
+                v[k] = rotation[0, k] * u[0] + rotation[1, k] * u[1] + rotation[2, k] * u[2]
+            for which in range(2):
+                e = e1s[i] if which == 0 else e2s[i]
                 residual = e[0] * v[0] + e[1] * v[1] + e[2] * v[2]
-                g = rotation @ e  # e in the global frame
+                for k in range(3):  # e in the global frame
+                    g[k] = rotation[k, 0] * e[0] + rotation[k, 1] * e[1] + rotation[k, 2] * e[2]
                 gu = g[0] * u[0] + g[1] * u[1] + g[2] * u[2]
                 for k in range(3):
                     jacobian[k] = -(g[k] - gu * u[k]) / distance
@@ -298,9 +327,13 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
                 jacobian[5] = e[0] * v[1] - e[1] * v[0]
                 for a in range(6):
                     gradient[a] += w[i] * jacobian[a] * residual
-                    for b in range(6):
+                    for b in range(a, 6):
                         normal[a, b] += w[i] * jacobian[a] * jacobian[b]
+        for a in range(6):
+            for b in range(a):
+                normal[a, b] = normal[b, a]
         improved = False
+        settled = False
         for _attempt in range(10):
             damped = normal.copy()
             for a in range(6):
@@ -309,9 +342,10 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
             if not ok:
                 return p, rotation, iteration, False, False, cost
             trial_p = p + step[:3]
-            trial_r = rotation @ _exp_so3(step[3:])
+            trial_r = _matmul3(rotation, _exp_so3(step[3:]))
             trial_cost = _pose_cost(beacons, w, e1s, e2s, trial_p, trial_r)
             if trial_cost <= cost:
+                settled = cost - trial_cost <= 1e-14 * cost
                 p, rotation, cost = trial_p, trial_r, trial_cost
                 damping = max(damping * 0.1, 1e-12)
                 improved = True
@@ -319,7 +353,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
             damping *= 10.0
         size = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
         turn = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
-        if not improved or (size < tolerance and turn < tolerance):
+        if not improved or settled or (size < tolerance and turn < tolerance):
             # no decrease even with heavy damping: a minimum to working precision
             return p, rotation, iteration, True, True, cost
     return p, rotation, max_iterations, False, True, cost
@@ -327,21 +361,24 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
 
 @njit(**_FAST)
 def _pose_cost(beacons, w, e1s, e2s, p, rotation):  # pragma: no cover - compiled
+    """Weighted squared tangent residuals, plus 4 for a bearing predicted behind its measurement
+    (the tangent components vanish at the antipode too)."""
     total = 0.0
     for i in range(beacons.shape[0]):
         if w[i] <= 0.0:
             continue
-        d = beacons[i] - p
-        distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        v = _rotate_t(rotation, d / distance)
-        a = e1s[i, 0] * v[0] + e1s[i, 1] * v[1] + e1s[i, 2] * v[2]
-        b = e2s[i, 0] * v[0] + e2s[i, 1] * v[1] + e2s[i, 2] * v[2]
-        behind = (
-            v[0] * (e1s[i, 1] * e2s[i, 2] - e1s[i, 2] * e2s[i, 1])
-            + v[1] * (e1s[i, 2] * e2s[i, 0] - e1s[i, 0] * e2s[i, 2])
-            + v[2] * (e1s[i, 0] * e2s[i, 1] - e1s[i, 1] * e2s[i, 0])
-        )
-        total += w[i] * (a * a + b * b + (4.0 if behind < 0.0 else 0.0))
+        d0, d1, d2 = beacons[i, 0] - p[0], beacons[i, 1] - p[1], beacons[i, 2] - p[2]
+        distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        v0 = (rotation[0, 0] * d0 + rotation[1, 0] * d1 + rotation[2, 0] * d2) / distance
+        v1 = (rotation[0, 1] * d0 + rotation[1, 1] * d1 + rotation[2, 1] * d2) / distance
+        v2 = (rotation[0, 2] * d0 + rotation[1, 2] * d1 + rotation[2, 2] * d2) / distance
+        a = e1s[i, 0] * v0 + e1s[i, 1] * v1 + e1s[i, 2] * v2
+        b = e2s[i, 0] * v0 + e2s[i, 1] * v1 + e2s[i, 2] * v2
+        m0 = e1s[i, 1] * e2s[i, 2] - e1s[i, 2] * e2s[i, 1]
+        m1 = e1s[i, 2] * e2s[i, 0] - e1s[i, 0] * e2s[i, 2]
+        m2 = e1s[i, 0] * e2s[i, 1] - e1s[i, 1] * e2s[i, 0]
+        behind = v0 * m0 + v1 * m1 + v2 * m2 < 0.0
+        total += w[i] * (a * a + b * b + (4.0 if behind else 0.0))
     return total
 
 
@@ -490,7 +527,8 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
         if not orientation_known:
             inverse_ww, ok = _inverse3(information[which, 2])
             regular = regular and ok
-            block = block - information[which, 1] @ inverse_ww @ information[which, 1].T
+            coupling = information[which, 1]
+            block = block - _matmul3(_matmul3(coupling, inverse_ww), coupling.T.copy())
         inverse, ok = _inverse3(block)
         regular = regular and ok
         results[which] = inverse
@@ -579,11 +617,12 @@ def _assess_many(
     """:func:`assess_epoch` over ``T`` epochs, and each fix's status code (``STATUS_*``).
 
     ``limits[k]`` is the chi-square limit for ``k`` degrees of freedom (``inf`` for ``k <= 0``).
-    Positions, covariances, DOP and RMS residuals come back NaN where the status has no position.
+    Positions, covariances, DOP, RMS residuals and angle errors come back NaN where the status has no
+    position.
     """
     count, n = m_body.shape[0], m_body.shape[1]
     needed, unknowns = (2, 3) if orientation_known else (3, 6)
-    angles = np.zeros((count, n))
+    angles = np.full((count, n), np.nan)
     rms = np.full(count, np.nan)
     covariance = np.full((count, 3, 3), np.nan)
     dop = np.full(count, np.nan)

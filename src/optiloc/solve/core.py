@@ -33,6 +33,7 @@ __all__ = [
     "Problem",
     "Solution",
     "chi_square_limit",
+    "chi_square_table",
     "finish",
     "inlier_threshold",
     "problem_from_arrays",
@@ -196,7 +197,7 @@ def finish(
         solution.converged,
         solution.valid,
         ambiguous,
-        _chi_square_table(2 * n),
+        chi_square_table(2 * n),
     )
     used = problem.weights > 0.0
     return FixBatch(
@@ -218,7 +219,7 @@ def finish(
 
 
 @lru_cache(maxsize=64)
-def _chi_square_table(largest_dof: int) -> FloatArray:
+def chi_square_table(largest_dof: int) -> FloatArray:
     """``chi_square_limit(k)`` for ``k = 0 .. largest_dof``."""
     return np.array([chi_square_limit(k) for k in range(largest_dof + 1)])
 
@@ -228,7 +229,8 @@ def _as_rotations(matrices: FloatArray) -> Rotation:
     solutions (NaN) become the identity; their fixes carry no orientation anyway."""
     finite = np.all(np.isfinite(matrices), axis=(1, 2))
     clean = np.where(finite[:, None, None], matrices, np.eye(3))
-    return Rotation.from_quat(_kernels.quaternions(np.ascontiguousarray(clean)))
+    quaternions = _kernels.quaternions(np.ascontiguousarray(clean))
+    return Rotation.from_quat(quaternions[0] if len(quaternions) == 1 else quaternions)
 
 
 def _subsets(n: int, size: int) -> NDArray[np.bool_]:
@@ -258,7 +260,7 @@ def _normalised_errors(problem: Problem, positions: FloatArray, rotations: Float
         np.ones(count, dtype=bool),
         np.ones(count, dtype=bool),
         np.zeros(count, dtype=bool),
-        _chi_square_table(2 * problem.weights.shape[1]),
+        chi_square_table(2 * problem.weights.shape[1]),
     )[5]
     return np.asarray(angles * np.sqrt(problem.weights))
 
@@ -274,7 +276,7 @@ def _search_blunders(core: Core, problem: Problem, ids: tuple[str, ...], method:
     masks = _subsets(n, size)
     hypotheses = problem.with_weights(np.where(masks, full, 0.0))
     solution = core(hypotheses)
-    good = solution.valid & np.all(np.isfinite(solution.positions), axis=1)
+    good = solution.valid & solution.converged & np.all(np.isfinite(solution.positions), axis=1)
     good &= np.all(np.isfinite(solution.rotations), axis=(1, 2))
     if not good.any():
         return None

@@ -1,0 +1,180 @@
+"""ADOA positioning: the angles between pairs of bearings, which no receiver orientation changes
+(paper 000 section IV).
+
+``adoa_grid`` is the paper's method: an exhaustive search of a bounded region with a spatial step.
+``adoa`` solves the same objective fast: starts from OpenCV's PnP solvers (or a coarse search), then
+Levenberg-Marquardt on the angle differences of all pairs.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from optiloc.beacons import BeaconMap
+from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
+from optiloc.errors import InputError
+from optiloc.geometry import as_vectors
+from optiloc.solve import _kernels
+from optiloc.solve.candidates import (
+    Bounds,
+    check_bounds,
+    default_search_bounds,
+    grid_costs,
+    orientation_free_core,
+    pair_weights,
+    search_grid,
+)
+from optiloc.solve.core import Core, Problem, Solution, finish, problem_from_arrays, solve_epoch
+from optiloc.solve.fix import Fix, FixBatch
+
+__all__ = ["MAX_GRID_POINTS", "adoa", "adoa_batch", "adoa_grid", "adoa_grid_batch"]
+
+MAX_GRID_POINTS = 50_000_000
+"""Largest exhaustive search :func:`adoa_grid` accepts."""
+
+
+def adoa(
+    bearings: Bearings,
+    beacons: BeaconMap,
+    *,
+    bounds: Bounds | None = None,
+    prior_m: ArrayLike | None = None,
+    reject_blunders: bool = True,
+    max_iterations: int = 30,
+    tolerance_m: float = 1e-9,
+) -> Fix:
+    """Position from the angle differences of arrival; the receiver orientation is not needed.
+
+    Parameters as for :func:`optiloc.solve.pose`. The fix's orientation is the rotation that best
+    aligns the bearings with the directions from the position found (Wahba's problem); its
+    covariance is the position block of the 6-DoF Cramer-Rao bound.
+
+    Notes
+    -----
+    Paper 000 eq. (8): ``gamma_mn = arccos(r_m . r_n / (|r_m| |r_n|))``. Eq. (9) writes ``cos(gamma)``
+    of two measured bearings as ``1 - |u_m - u_n|^2 / 2`` in spherical coordinates; its last term
+    should read ``(cos theta'_m - cos theta'_n)^2`` (the text has ``phi``). Here the angle comes from
+    the unit bearings directly. The objective ``sum_pairs w (gamma_measured - gamma(p))^2``, with
+    ``w = 1 / (sigma_m^2 + sigma_n^2)``, is the one the paper's exhaustive search minimises.
+    """
+    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
+    return solve_epoch(
+        orientation_free_core("adoa", check_bounds(bounds), prior, max_iterations, tolerance_m),
+        bearings,
+        beacons,
+        method="adoa",
+        orientation=None,
+        orientation_known=False,
+        reject_blunders=reject_blunders,
+    )
+
+
+def adoa_batch(
+    beacons: ArrayLike,
+    directions: ArrayLike,
+    sigma_rad: ArrayLike = DEFAULT_SIGMA_RAD,
+    *,
+    bounds: Bounds | None = None,
+    prior_m: ArrayLike | None = None,
+    max_iterations: int = 30,
+    tolerance_m: float = 1e-9,
+    ids: tuple[str, ...] | None = None,
+) -> FixBatch:
+    """:func:`adoa` for ``T`` epochs at once (no blunder rejection)."""
+    problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
+    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
+    solution = orientation_free_core("adoa", check_bounds(bounds), prior, max_iterations, tolerance_m)(
+        problem
+    )
+    names = ids if ids is not None else tuple(f"B{k + 1}" for k in range(len(problem.beacons)))
+    return finish(problem, solution, ids=names, method="adoa")
+
+
+def _grid_core(bounds: Bounds | None, step_m: float) -> Core:
+    if not math.isfinite(step_m) or step_m <= 0.0:
+        raise InputError(f"grid step must be a positive number [m], got {step_m!r}")
+
+    def core(problem: Problem) -> Solution:
+        box = bounds if bounds is not None else default_search_bounds(problem.beacons)
+        gx, gy, gz = search_grid(box, step_m)
+        size = len(gx) * len(gy) * len(gz)
+        if size > MAX_GRID_POINTS:
+            raise InputError(
+                f"the search grid has {size:.3g} points (step {step_m} m); use a larger step or bounds"
+            )
+        points = np.stack(np.meshgrid(gx, gy, gz, indexing="ij"), axis=-1).reshape(-1, 3)
+        count, n = problem.weights.shape
+        first, second = np.triu_indices(n, k=1)
+        a, b = problem.measured[:, first], problem.measured[:, second]
+        measured = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+        index, _ = grid_costs(
+            points, problem.beacons, measured, pair_weights(problem.weights, first, second), first, second
+        )
+        positions = points[index]
+        rotations = np.stack(
+            [
+                _kernels.wahba(problem.beacons, problem.measured[t], problem.weights[t], positions[t])
+                for t in range(count)
+            ]
+        )
+        ones = np.ones(count, dtype=bool)
+        return Solution(
+            positions, rotations, np.zeros(count, dtype=np.int64), ones, ones, tuple(() for _ in range(count))
+        )
+
+    return core
+
+
+def adoa_grid(
+    bearings: Bearings,
+    beacons: BeaconMap,
+    *,
+    bounds: Bounds | None = None,
+    step_m: float = 0.01,
+    reject_blunders: bool = True,
+) -> Fix:
+    """Paper 000's ADOA method: exhaustive search for the position whose angle differences best match.
+
+    Parameters
+    ----------
+    bounds : tuple, optional
+        ``(x_min, y_min, z_min, x_max, y_max, z_max)`` [m], the bounded positioning region; default
+        :func:`~optiloc.solve.candidates.default_search_bounds` (a box under the beacons).
+    step_m : float
+        Spatial step [m]; the paper uses 1 cm. The accuracy is limited by it, and the cost grows with
+        its inverse cube.
+
+    Notes
+    -----
+    Paper 000 section IV.A-B: "an exhaustive search within a bounded positioning region to find the
+    position whose ADOAs best match the measured ADOAs", least squares over all pairs (eqs. (8)-(9)).
+    It cannot fail to converge, and it is the baseline :func:`adoa` is measured against.
+    """
+    return solve_epoch(
+        _grid_core(check_bounds(bounds), step_m),
+        bearings,
+        beacons,
+        method="adoa-grid",
+        orientation=None,
+        orientation_known=False,
+        reject_blunders=reject_blunders,
+    )
+
+
+def adoa_grid_batch(
+    beacons: ArrayLike,
+    directions: ArrayLike,
+    sigma_rad: ArrayLike = DEFAULT_SIGMA_RAD,
+    *,
+    bounds: Bounds | None = None,
+    step_m: float = 0.01,
+    ids: tuple[str, ...] | None = None,
+) -> FixBatch:
+    """:func:`adoa_grid` for ``T`` epochs: the grid's angle differences are computed once for all."""
+    problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
+    solution = _grid_core(check_bounds(bounds), step_m)(problem)
+    names = ids if ids is not None else tuple(f"B{k + 1}" for k in range(len(problem.beacons)))
+    return finish(problem, solution, ids=names, method="adoa-grid")

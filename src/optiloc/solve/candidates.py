@@ -1,0 +1,363 @@
+"""Starting poses for the orientation-free solvers, and the choice among several solutions.
+
+Without the orientation, the bearings fix a pose only up to a few discrete solutions (up to four
+from three beacons). Starts come from OpenCV's perspective-n-point solvers on the bearings turned into
+normalised image points of a virtual pinhole camera: SQPnP for four or more bearings, AP3P (all its
+solutions) for three. When the bearings do not fit in front of one pinhole (wider than about 170 deg)
+a coarse search of the angle-difference objective over the bounds gives the starts instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from optiloc.errors import InputError
+from optiloc.solve import _kernels
+from optiloc.solve.core import Core, Problem, Solution, chi_square_table
+
+__all__ = [
+    "Bounds",
+    "Choice",
+    "check_bounds",
+    "choose",
+    "default_search_bounds",
+    "grid_costs",
+    "orientation_free_core",
+    "pair_weights",
+    "pinhole_starts",
+    "search_grid",
+]
+
+FloatArray = NDArray[np.float64]
+Bounds = tuple[float, float, float, float, float, float]
+"""A box ``(x_min, y_min, z_min, x_max, y_max, z_max)`` [m] the receiver is known to be in."""
+
+_MIN_PINHOLE_COSINE = 0.05
+"""Bearings must be within ``acos(0.05)`` (87 deg) of their mean direction for the pinhole starts."""
+DISTINCT_M = 1e-3
+"""Solutions closer than this [m] are the same solution."""
+
+
+def check_bounds(bounds: Bounds | None) -> Bounds | None:
+    """``bounds`` as floats, or :class:`InputError` unless each minimum is below its maximum."""
+    if bounds is None:
+        return None
+    values = tuple(float(v) for v in bounds)
+    if (
+        len(values) != 6
+        or not all(map(math.isfinite, values))
+        or any(values[k] >= values[k + 3] for k in range(3))
+    ):
+        raise InputError(
+            f"bounds must be (x_min, y_min, z_min, x_max, y_max, z_max), minima below maxima, got {bounds}"
+        )
+    return values[0], values[1], values[2], values[3], values[4], values[5]
+
+
+def default_search_bounds(beacons: FloatArray) -> Bounds:
+    """A box under the beacons for grid searches: their horizontal extent widened by 10% (at least
+    0.5 m), from ``max(1 m, extent)`` below the lowest beacon up to 5 cm below it."""
+    low, high = beacons.min(axis=0), beacons.max(axis=0)
+    extent = float(max(high[0] - low[0], high[1] - low[1]))
+    margin = max(0.1 * extent, 0.5)
+    depth = max(1.0, extent)
+    return (
+        float(low[0] - margin),
+        float(low[1] - margin),
+        float(low[2] - depth),
+        float(high[0] + margin),
+        float(high[1] + margin),
+        float(low[2] - 0.05),
+    )
+
+
+def _frame_to_z(axis: FloatArray) -> FloatArray:
+    """A rotation matrix whose rows ``e1, e2, axis`` take the unit ``axis`` to +z (``e1 x e2 = axis``),
+    with :func:`optiloc.geometry.tangent_basis`'s choice of ``e1``, in scalar arithmetic."""
+    x, y, z = float(axis[0]), float(axis[1]), float(axis[2])
+    a, b, c = (0.0, -z, y) if abs(z) >= 0.9 else (-y, x, 0.0)
+    norm = math.sqrt(a * a + b * b + c * c)
+    a, b, c = a / norm, b / norm, c / norm
+    return np.array([[a, b, c], [y * c - z * b, z * a - x * c, x * b - y * a], [x, y, z]])
+
+
+def pinhole_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[FloatArray, FloatArray]]:
+    """Candidate poses ``(position, body-to-global rotation)`` from OpenCV's PnP solvers.
+
+    Parameters
+    ----------
+    beacons : ndarray, shape (k, 3)
+        Positions of the beacons seen [m], ``k >= 3``.
+    bearings : ndarray, shape (k, 3)
+        Unit bearings to them in the body frame.
+
+    Returns
+    -------
+    list
+        SQPnP's pose for ``k >= 4``, every AP3P pose for ``k = 3``; empty when the bearings do not
+        fit in front of one virtual pinhole camera or OpenCV finds nothing.
+    """
+    mean = bearings.sum(axis=0)
+    norm = math.sqrt(float(mean @ mean))
+    if norm == 0.0:
+        return []
+    virtual = _frame_to_z(mean / norm)
+    turned = bearings @ virtual.T
+    if turned[:, 2].min() < _MIN_PINHOLE_COSINE:
+        return []
+    image = np.ascontiguousarray(turned[:, :2] / turned[:, 2:3])
+    world = np.ascontiguousarray(beacons)
+    camera = np.eye(3)
+    if len(beacons) >= 4:
+        ok, rvec, tvec = cv2.solvePnP(world, image, camera, None, flags=cv2.SOLVEPNP_SQPNP)
+        solutions = [(rvec, tvec)] if ok else []
+    else:
+        count, rvecs, tvecs = cv2.solveP3P(world, image, camera, None, flags=cv2.SOLVEPNP_AP3P)
+        solutions = list(zip(rvecs, tvecs, strict=True))[:count]
+    starts = []
+    for rvec, tvec in solutions:
+        world_to_camera = cv2.Rodrigues(rvec)[0]
+        position = -world_to_camera.T @ np.asarray(tvec, dtype=np.float64).reshape(3)
+        if np.all(np.isfinite(position)):
+            starts.append((position, world_to_camera.T @ virtual))
+    return starts
+
+
+def pair_weights(weights: FloatArray, first: NDArray[np.intp], second: NDArray[np.intp]) -> FloatArray:
+    """Weight ``1 / (sigma_a^2 + sigma_b^2)`` of each angle difference ``(..., pairs)``; 0 if either
+    bearing is left out."""
+    a, b = weights[..., first], weights[..., second]
+    with np.errstate(divide="ignore"):
+        return np.where((a > 0.0) & (b > 0.0), 1.0 / (1.0 / a + 1.0 / b), 0.0)
+
+
+def search_grid(bounds: Bounds, step_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Axis coordinates ``(x, y, z)`` [m] of a grid over ``bounds`` with ``step_m``, both ends included
+    where the step divides the box."""
+    axes = []
+    for k in range(3):
+        low, high = bounds[k], bounds[k + 3]
+        count = math.floor((high - low) / step_m + 1e-9) + 1
+        axes.append(np.asarray(low + step_m * np.arange(count), dtype=np.float64))
+    return axes[0], axes[1], axes[2]
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The candidate chosen for one epoch, and the distinct others that explain it as well."""
+
+    index: int
+    alternatives: tuple[FloatArray, ...]
+
+
+def choose(
+    positions: FloatArray,
+    costs: FloatArray,
+    acceptable: NDArray[np.bool_],
+    valid: NDArray[np.bool_],
+    bounds: Bounds | None,
+    beacons: FloatArray,
+    prior_m: FloatArray | None,
+) -> Choice:
+    """Pick among refined candidates of one epoch.
+
+    Candidates inside ``bounds`` (default: not above the lowest beacon) that pass the consistency
+    test (``acceptable``) compete: the one nearest ``prior_m`` if given, else the one of lowest cost.
+    Distinct acceptable candidates left over are the alternatives that make the fix ambiguous. Without
+    an acceptable candidate in bounds, the valid one of lowest cost is returned (its status will say
+    what is wrong).
+    """
+    if bounds is None:
+        inside = positions[:, 2] <= beacons[:, 2].min() + 1e-9
+    else:
+        low, high = np.array(bounds[:3]), np.array(bounds[3:])
+        inside = np.all((positions >= low - 1e-9) & (positions <= high + 1e-9), axis=1)
+    pool = np.flatnonzero(acceptable & inside & valid)
+    if not len(pool):
+        fallback = np.flatnonzero(valid & inside) if np.any(valid & inside) else np.flatnonzero(valid)
+        if not len(fallback):
+            return Choice(0, ())
+        return Choice(int(fallback[np.argmin(costs[fallback])]), ())
+    if prior_m is not None:
+        best = int(pool[np.argmin(np.linalg.norm(positions[pool] - prior_m, axis=1))])
+    else:
+        best = int(pool[np.argmin(costs[pool])])
+    others: list[FloatArray] = []
+    for index in pool[np.argsort(costs[pool])]:
+        candidate = positions[index]
+        if all(np.linalg.norm(candidate - kept) > DISTINCT_M for kept in [positions[best], *others]):
+            others.append(candidate.copy())
+    return Choice(best, tuple(others))
+
+
+def grid_costs(
+    points: FloatArray,
+    beacons: FloatArray,
+    measured: FloatArray,
+    weights: FloatArray,
+    first: NDArray[np.intp],
+    second: NDArray[np.intp],
+    chunk: int = 16384,
+) -> tuple[NDArray[np.intp], FloatArray]:
+    """Best grid point per epoch for the angle-difference objective, and its cost.
+
+    Parameters
+    ----------
+    points : ndarray, shape (G, 3)
+        Candidate receiver positions [m].
+    measured : ndarray, shape (T, pairs)
+        Measured angle differences [rad].
+    weights : ndarray, shape (T, pairs)
+        Pair weights (:func:`pair_weights`).
+
+    Returns
+    -------
+    index : ndarray of int, shape (T,)
+        Row of ``points`` minimising ``sum w (gamma_measured - gamma(p))^2``.
+    cost : ndarray, shape (T,)
+
+    Notes
+    -----
+    Paper 000 eqs. (8)-(9), section IV.A: the exhaustive search "for the position whose ADOAs best
+    match the measured ADOAs". For all epochs at once the cost expands to ``sum w g_m^2 - 2 (w g_m) .
+    g(p) + w . g(p)^2``, two matrix products per block of grid points.
+    """
+    constant = np.sum(weights * measured**2, axis=1)
+    best_cost = np.full(len(measured), np.inf)
+    best_index = np.zeros(len(measured), dtype=np.intp)
+    weighted = weights * measured
+    for start in range(0, len(points), chunk):
+        block = points[start : start + chunk]
+        offsets = beacons[None, :, :] - block[:, None, :]
+        unit = offsets / np.linalg.norm(offsets, axis=-1, keepdims=True)
+        a, b = unit[:, first], unit[:, second]
+        gamma = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+        cost = constant[:, None] - 2.0 * weighted @ gamma.T + weights @ (gamma * gamma).T
+        index = np.argmin(cost, axis=1)
+        value = cost[np.arange(len(cost)), index]
+        better = value < best_cost
+        best_cost[better] = value[better]
+        best_index[better] = start + index[better]
+    return best_index, best_cost
+
+
+def _grid_starts(
+    beacons: FloatArray,
+    bearings: FloatArray,
+    weights: FloatArray,
+    bounds: Bounds,
+    per_axis: int = 15,
+    keep: int = 4,
+) -> list[tuple[FloatArray, FloatArray]]:
+    """Starts from a coarse search of the angle-difference objective: the best grid points at least
+    two grid steps apart, each with the rotation that best aligns the bearings from there."""
+    first, second = np.triu_indices(len(beacons), k=1)
+    step = max((bounds[k + 3] - bounds[k]) / (per_axis - 1) for k in range(3))
+    gx, gy, gz = search_grid(bounds, step)
+    points = np.stack(np.meshgrid(gx, gy, gz, indexing="ij"), axis=-1).reshape(-1, 3)
+    offsets = beacons[None] - points[:, None]
+    unit = offsets / np.linalg.norm(offsets, axis=-1, keepdims=True)
+    a, b = unit[:, first], unit[:, second]
+    gamma = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+    measured = np.arctan2(
+        np.linalg.norm(np.cross(bearings[first], bearings[second]), axis=-1),
+        np.sum(bearings[first] * bearings[second], axis=-1),
+    )
+    cost = np.sum(pair_weights(weights, first, second) * (gamma - measured) ** 2, axis=1)
+    starts: list[tuple[FloatArray, FloatArray]] = []
+    for index in np.argsort(cost):
+        point = points[index]
+        if all(np.linalg.norm(point - kept) > 2.0 * step for kept, _ in starts):
+            starts.append((point, _kernels.wahba(beacons, bearings, weights, point)))
+        if len(starts) == keep:
+            break
+    return starts
+
+
+def orientation_free_core(
+    refine: str, bounds: Bounds | None, prior_m: FloatArray | None, max_iterations: int, tolerance: float
+) -> Core:
+    """A core for the orientation-free methods: starts per epoch, refinement of all of them in one
+    compiled batch, then :func:`choose` per epoch.
+
+    ``refine`` is ``"pose"`` (Levenberg-Marquardt on the 6-DoF bearing residuals) or ``"adoa"``
+    (Levenberg-Marquardt on the angle differences, then the rotation by Wahba's problem).
+    """
+
+    def core(problem: Problem) -> Solution:
+        count, n = problem.weights.shape
+        start_positions, start_rotations, owners = [], [], []
+        for epoch in range(count):
+            used = problem.weights[epoch] > 0.0
+            if used.sum() < 3:
+                continue
+            seen, bearings = problem.beacons[used], problem.measured[epoch, used]
+            starts = pinhole_starts(seen, bearings)
+            if not starts:
+                box = bounds if bounds is not None else default_search_bounds(problem.beacons)
+                starts = _grid_starts(seen, bearings, problem.weights[epoch, used], box)
+            for position, rotation in starts:
+                start_positions.append(position)
+                start_rotations.append(rotation)
+                owners.append(epoch)
+        positions = np.full((count, 3), np.nan)
+        rotations = np.full((count, 3, 3), np.nan)
+        iterations = np.zeros(count, dtype=np.int64)
+        converged = np.zeros(count, dtype=bool)
+        valid = np.zeros(count, dtype=bool)
+        alternatives: list[tuple[FloatArray, ...]] = [() for _ in range(count)]
+        if not owners:
+            return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives))
+        owner = np.array(owners)
+        measured = np.ascontiguousarray(problem.measured[owner])
+        weights = np.ascontiguousarray(problem.weights[owner])
+        p0 = np.array(start_positions)
+        if refine == "pose":
+            r0 = np.ascontiguousarray(np.array(start_rotations))
+            found = _kernels.loop("pose", len(owner))(
+                problem.beacons, measured, weights, p0, r0, max_iterations, tolerance
+            )
+        else:
+            first, second = np.triu_indices(n, k=1)
+            found = _kernels.loop("adoa", len(owner))(
+                problem.beacons, measured, weights, first.astype(np.int64), second.astype(np.int64), p0,
+                max_iterations, tolerance,
+            )  # fmt: skip
+        found_p, found_r, found_it, found_conv, found_valid, costs = found
+        if len(owner) == len(np.unique(owner)):  # one start per epoch: nothing to choose
+            positions[owner], rotations[owner] = found_p, found_r
+            iterations[owner], converged[owner], valid[owner] = found_it, found_conv, found_valid
+            return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives))
+        codes = _kernels.loop("assess", len(owner))(
+            problem.beacons, measured, weights, np.where(np.isfinite(found_p), found_p, 0.0),
+            np.where(np.isfinite(found_r), found_r, 0.0), False, found_conv, found_valid,
+            np.zeros(len(owner), dtype=bool), chi_square_table(2 * n),
+        )[0]  # fmt: skip
+        acceptable = codes == _kernels.STATUS_OK
+        for epoch in np.unique(owner):
+            rows = np.flatnonzero(owner == epoch)
+            choice = choose(
+                found_p[rows],
+                costs[rows],
+                acceptable[rows],
+                found_valid[rows],
+                bounds,
+                problem.beacons,
+                prior_m,
+            )
+            row = rows[choice.index]
+            positions[epoch], rotations[epoch] = found_p[row], found_r[row]
+            iterations[epoch], converged[epoch], valid[epoch] = (
+                found_it[row],
+                found_conv[row],
+                found_valid[row],
+            )
+            alternatives[epoch] = choice.alternatives
+        return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives))
+
+    return core

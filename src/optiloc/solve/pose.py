@@ -1,0 +1,92 @@
+"""Full 6-DoF pose (position and orientation) from three or more bearings, orientation unknown.
+
+Starts from OpenCV's PnP solvers (:mod:`optiloc.solve.candidates`), refined by Levenberg-Marquardt on
+the tangent-plane bearing residuals over position and orientation: the maximum-likelihood pose for
+isotropic bearing noise. With three beacons there can be up to four poses; the fix is the one inside
+the bounds (or nearest the prior), and says ``ambiguous`` when another fits as well.
+"""
+
+from __future__ import annotations
+
+from numpy.typing import ArrayLike
+
+from optiloc.beacons import BeaconMap
+from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
+from optiloc.geometry import as_vectors
+from optiloc.solve.candidates import Bounds, check_bounds, orientation_free_core
+from optiloc.solve.core import finish, problem_from_arrays, solve_epoch
+from optiloc.solve.fix import Fix, FixBatch
+
+__all__ = ["pose", "pose_batch"]
+
+
+def pose(
+    bearings: Bearings,
+    beacons: BeaconMap,
+    *,
+    bounds: Bounds | None = None,
+    prior_m: ArrayLike | None = None,
+    reject_blunders: bool = True,
+    max_iterations: int = 30,
+    tolerance: float = 1e-9,
+) -> Fix:
+    """Position and orientation from bearings whose receiver orientation is unknown.
+
+    Parameters
+    ----------
+    bearings : Bearings
+        Body-frame bearings to at least three identified beacons.
+    beacons : BeaconMap
+    bounds : tuple, optional
+        ``(x_min, y_min, z_min, x_max, y_max, z_max)`` [m] the receiver is in; default: not above
+        the lowest beacon.
+    prior_m : array_like, shape (3,), optional
+        Where the receiver probably is [m] (the last fix, say): among poses that fit, the nearest.
+    reject_blunders : bool
+        Search for misidentified bearings and reflections when the residuals fail the chi-square
+        test (needs at least 5 bearings).
+    max_iterations, tolerance
+        Levenberg-Marquardt stops when a step is shorter than ``tolerance`` [m and rad].
+
+    Returns
+    -------
+    Fix
+        With ``orientation`` (body-to-global ``Rotation``); the covariance is the position block of
+        the 6-DoF Cramer-Rao bound.
+
+    Notes
+    -----
+    Beyond the papers: paper 000 section IV removes the orientation by angle differences (ADOA,
+    :func:`optiloc.solve.adoa`); estimating it with the position uses each bearing's two components
+    instead of the pairs' one, and returns the orientation too.
+    """
+    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
+    return solve_epoch(
+        orientation_free_core("pose", check_bounds(bounds), prior, max_iterations, tolerance),
+        bearings,
+        beacons,
+        method="pose",
+        orientation=None,
+        orientation_known=False,
+        reject_blunders=reject_blunders,
+    )
+
+
+def pose_batch(
+    beacons: ArrayLike,
+    directions: ArrayLike,
+    sigma_rad: ArrayLike = DEFAULT_SIGMA_RAD,
+    *,
+    bounds: Bounds | None = None,
+    prior_m: ArrayLike | None = None,
+    max_iterations: int = 30,
+    tolerance: float = 1e-9,
+    ids: tuple[str, ...] | None = None,
+) -> FixBatch:
+    """:func:`pose` for ``T`` epochs at once (no blunder rejection); arrays as in
+    :func:`optiloc.solve.aoa_batch`. Starts are found per epoch, all refinements run in parallel."""
+    problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
+    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
+    solution = orientation_free_core("pose", check_bounds(bounds), prior, max_iterations, tolerance)(problem)
+    names = ids if ids is not None else tuple(f"B{k + 1}" for k in range(len(problem.beacons)))
+    return finish(problem, solution, ids=names, method="pose")
