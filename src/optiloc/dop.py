@@ -224,7 +224,7 @@ def _information_blocks(
         yz = -(dy * dz * inv_range4).sum(axis=0)
         return (xx, yy, zz, xy, xz, yz), n_used, undefined
     assert used is not None  # the azimuth-polar convention always sets it above
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # tiny r2 are not used
         inv_r2 = np.where(used, 1.0 / r2, 0.0)
     azimuth_weight = inv_r2 * inv_r2
     polar_weight = dz2 * inv_r2 * inv_range4
