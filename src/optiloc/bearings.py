@@ -196,7 +196,8 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
 def save_bearings(epochs: Iterable[Bearings], path: str | Path) -> Path:
     """Write bearings as CSV ``t_s,id,ux,uy,uz,sigma_deg``; returns the path.
 
-    Times and directions round-trip exactly, sigma to the last bit of its conversion to degrees.
+    Times round-trip exactly; directions and sigma to the last bit (they are normalised, and sigma is
+    converted to degrees and back).
     """
     file_path = Path(path)
     buffer = io.StringIO()

@@ -211,10 +211,31 @@ def aoa_epoch(beacons, m_global, w, refine, max_iterations, tolerance):  # pragm
         step, ok = _solve_spd(normal, -gradient)
         if not ok:
             return p, iteration, False, False
+        # backtracking: a Gauss-Newton step that raises the cost (large residuals, a blunder) is halved
+        cost = _aoa_cost(beacons, w, e1s, e2s, p)
+        for _halving in range(30):
+            if _aoa_cost(beacons, w, e1s, e2s, p + step) <= cost:
+                break
+            step = step / 2.0
         p = p + step
         if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < tolerance:
             return p, iteration, True, True
     return p, max_iterations, False, True
+
+
+@njit(**_FAST)
+def _aoa_cost(beacons, w, e1s, e2s, p):  # pragma: no cover - compiled
+    """Weighted squared tangent residuals of a known-orientation fix (global frame)."""
+    total = 0.0
+    for i in range(beacons.shape[0]):
+        if w[i] <= 0.0:
+            continue
+        d0, d1, d2 = beacons[i, 0] - p[0], beacons[i, 1] - p[1], beacons[i, 2] - p[2]
+        distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        a = (e1s[i, 0] * d0 + e1s[i, 1] * d1 + e1s[i, 2] * d2) / distance
+        b = (e2s[i, 0] * d0 + e2s[i, 1] * d1 + e2s[i, 2] * d2) / distance
+        total += w[i] * (a * a + b * b)
+    return total
 
 
 @njit(**_FAST)

@@ -43,7 +43,7 @@ def adoa(
     bounds: Bounds | None = None,
     prior_m: ArrayLike | None = None,
     reject_blunders: bool = True,
-    max_iterations: int = 30,
+    max_iterations: int = 100,
     tolerance_m: float = 1e-9,
 ) -> Fix:
     """Position from the angle differences of arrival; the receiver orientation is not needed.
@@ -79,7 +79,7 @@ def adoa_batch(
     *,
     bounds: Bounds | None = None,
     prior_m: ArrayLike | None = None,
-    max_iterations: int = 30,
+    max_iterations: int = 100,
     tolerance_m: float = 1e-9,
     ids: tuple[str, ...] | None = None,
 ) -> FixBatch:

@@ -58,7 +58,7 @@ def aoa_batch(
     *,
     orientation: Rotation | None = None,
     refine: bool = True,
-    max_iterations: int = 10,
+    max_iterations: int = 50,
     tolerance_m: float = 1e-9,
     ids: tuple[str, ...] | None = None,
 ) -> FixBatch:
@@ -89,7 +89,7 @@ def aoa(
     orientation: Rotation | None = None,
     refine: bool = True,
     reject_blunders: bool = True,
-    max_iterations: int = 10,
+    max_iterations: int = 50,
     tolerance_m: float = 1e-9,
 ) -> Fix:
     """Position from bearings with a known orientation: closed form, then maximum likelihood.

@@ -27,7 +27,7 @@ def pose(
     bounds: Bounds | None = None,
     prior_m: ArrayLike | None = None,
     reject_blunders: bool = True,
-    max_iterations: int = 30,
+    max_iterations: int = 100,
     tolerance: float = 1e-9,
 ) -> Fix:
     """Position and orientation from bearings whose receiver orientation is unknown.
@@ -79,7 +79,7 @@ def pose_batch(
     *,
     bounds: Bounds | None = None,
     prior_m: ArrayLike | None = None,
-    max_iterations: int = 30,
+    max_iterations: int = 100,
     tolerance: float = 1e-9,
     ids: tuple[str, ...] | None = None,
 ) -> FixBatch:

@@ -1,0 +1,93 @@
+"""Simulated bearings: what an ideal receiver with isotropic angular noise would measure.
+
+The noise model is the one the isotropic DOP and the solvers' covariances assume: each bearing is
+turned by a random tangent-plane vector with independent Gaussian components of standard deviation
+``sigma`` [rad], so ``sigma^2 (H^T H)^-1`` is the Cramer-Rao bound of any unbiased estimator.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from optiloc.beacons import BeaconMap
+from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
+from optiloc.errors import InputError
+from optiloc.geometry import HEMISPHERE, FieldOfView, as_vectors, global_to_body, tangent_basis, unit_vectors
+
+__all__ = ["body_directions", "perturb_directions", "simulate_bearings"]
+
+FloatArray = NDArray[np.float64]
+
+
+def body_directions(
+    position: ArrayLike, beacons: ArrayLike, orientation: Rotation | None = None
+) -> FloatArray:
+    """Exact unit bearings ``(..., n, 3)`` in the body frame from positions ``(..., 3)`` [m].
+
+    ``orientation`` is one body-to-global rotation, or a batch matching the leading axis; level if
+    omitted.
+    """
+    p = as_vectors(position, "receiver positions")
+    b = as_vectors(beacons, "beacon positions")
+    offsets = b - p[..., None, :]
+    if np.any(np.linalg.norm(offsets, axis=-1) == 0.0):
+        raise InputError("a receiver position coincides with a beacon")
+    directions = unit_vectors(offsets)
+    return directions if orientation is None else global_to_body(orientation, directions)
+
+
+def perturb_directions(
+    directions: ArrayLike, sigma_rad: ArrayLike, rng: np.random.Generator | int | None = None
+) -> FloatArray:
+    """Unit directions ``(..., 3)`` turned by isotropic Gaussian angular noise of ``sigma_rad`` [rad]
+    per tangent component (broadcast against ``directions[..., 0]``)."""
+    generator = np.random.default_rng(rng)
+    u = unit_vectors(directions)
+    sigma = np.broadcast_to(np.asarray(sigma_rad, dtype=np.float64), u.shape[:-1])
+    if np.any(sigma < 0.0) or not np.all(np.isfinite(sigma)):
+        raise InputError("angular noise sigma must be finite and >= 0 [rad]")
+    e1, e2 = tangent_basis(u)
+    noise = generator.standard_normal((*u.shape[:-1], 2)) * sigma[..., None]
+    turned = u + noise[..., 0:1] * e1 + noise[..., 1:2] * e2
+    return np.asarray(turned / np.linalg.norm(turned, axis=-1, keepdims=True))
+
+
+def simulate_bearings(
+    position: ArrayLike,
+    beacons: BeaconMap,
+    *,
+    orientation: Rotation | None = None,
+    sigma_rad: float = DEFAULT_SIGMA_RAD,
+    fov: FieldOfView | None = HEMISPHERE,
+    rng: np.random.Generator | int | None = None,
+    time_s: float = 0.0,
+) -> Bearings:
+    """One epoch of noisy bearings to the beacons inside the receiver's field of view.
+
+    Parameters
+    ----------
+    position : array_like, shape (3,)
+        Receiver position [m].
+    beacons : BeaconMap
+    orientation : Rotation, optional
+        Body-to-global rotation; level if omitted.
+    sigma_rad : float
+        Angular noise per tangent component [rad]; 0 for exact bearings (their stated sigma is then
+        1 urad, so that fixes still have a finite covariance).
+    fov : FieldOfView or None
+        Beacons outside it are not seen; ``None`` sees all.
+    rng : numpy Generator or seed, optional
+    """
+    exact = body_directions(position, beacons.positions, orientation)
+    if exact.ndim != 2:
+        raise InputError(f"one position of shape (3,) expected, got {np.shape(position)}")
+    seen = np.ones(len(beacons), dtype=bool) if fov is None else fov.contains(exact)
+    noisy = perturb_directions(exact[seen], sigma_rad, rng)
+    stated = sigma_rad if sigma_rad > 0.0 else 1e-6
+    if not math.isfinite(stated):
+        raise InputError(f"sigma must be finite [rad], got {sigma_rad!r}")
+    return Bearings([beacons.ids[k] for k in np.flatnonzero(seen)], noisy, stated, time_s)
