@@ -1,4 +1,6 @@
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -10,6 +12,8 @@ from optiloc.errors import InputError
 from optiloc.simulate import body_directions, perturb_directions, simulate_bearings
 from optiloc.solve import (
     METHODS,
+    Fix,
+    FixBatch,
     FixStatus,
     adoa,
     adoa_grid,
@@ -38,20 +42,22 @@ def exact(position, orientation=None, beacons=GRID):
 def test_every_method_recovers_an_exact_pose(position):
     level = exact(position)
     tilted = exact(position, TILT)
-    for solver, bearings, options in [
+    cases: list[tuple[Callable[..., Fix], Bearings, dict[str, Any]]] = [
         (aoa, tilted, {"orientation": TILT}),
         (aoa, level, {}),
         (aoa_gauss_newton, level, {}),
         (aoa_gauss_newton, tilted, {"orientation": TILT}),
         (adoa, tilted, {}),
         (pose, tilted, {}),
-    ]:
+    ]
+    for solver, bearings, options in cases:
         fix = solver(bearings, GRID, **options)
         assert fix.status is FixStatus.OK, solver.__name__
         np.testing.assert_allclose(fix.position_m, position, atol=1e-7, err_msg=solver.__name__)
         assert fix.used_ids == GRID.ids and fix.rejected_ids == ()
         assert fix.residual_rms_rad < 1e-6
     estimated = pose(tilted, GRID).orientation
+    assert estimated is not None
     assert (estimated.inv() * TILT).magnitude() < 1e-9
     grid_fix = adoa_grid(tilted, GRID, bounds=BOX, step_m=0.05)
     assert np.max(np.abs(grid_fix.position_m - position)) <= 0.025 + 1e-9
@@ -99,7 +105,7 @@ def test_batches_match_single_epochs():
     rng = np.random.default_rng(7)
     clean = body_directions(np.array([0.6, 0.4, 0.3]), GRID.positions, TILT)
     noisy = perturb_directions(np.broadcast_to(clean, (5, 9, 3)), SIGMA, rng)
-    cases = [
+    cases: list[tuple[Callable[..., FixBatch], Callable[..., Fix], dict[str, Any]]] = [
         (aoa_batch, aoa, {"orientation": TILT}),
         (aoa_gauss_newton_batch, aoa_gauss_newton, {"orientation": TILT}),
         (pose_batch, pose, {}),
