@@ -50,6 +50,7 @@ __all__ = [
     "dop",
     "dop_per_point_loop",
     "information_matrix",
+    "orientation_free_dop",
 ]
 
 AZIMUTH_POLAR_MIN_POLAR_RAD = 1e-4
@@ -441,3 +442,67 @@ def dop_per_point_loop(
         H = design_rows(b - point, kind)
         out[index] = math.sqrt(float(np.trace(np.linalg.inv(H.T @ H))))
     return out
+
+
+def _skew(v: FloatArray) -> FloatArray:
+    """Cross-product matrices ``[v]x`` ``(..., 3, 3)``."""
+    zero = np.zeros(v.shape[:-1])
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(*v.shape[:-1], 3, 3)
+
+
+def orientation_free_dop(
+    receiver: ArrayLike,
+    beacons: BeaconMap | ArrayLike,
+    *,
+    fov: FieldOfView | None = None,
+    orientation: Rotation | None = None,
+    min_beacons: int = 3,
+) -> DopResult:
+    """DOP of the position when the receiver orientation is estimated with it (isotropic convention).
+
+    The position block of the inverse 6-DoF information of position and orientation: with
+    ``P_i = I - u_i u_i^T``, ``N_pp = sum P_i / R_i^2``, ``N_ww = sum P_i`` and ``N_pw = sum [u_i]x / R_i``,
+    ``DOP = sqrt(tr((N_pp - N_pw N_ww^-1 N_pw^T)^-1))``. ``sigma_a * DOP`` is the Cramer-Rao bound of
+    the orientation-free solvers (ADOA, pose); it is never below the known-orientation DOP and does not
+    depend on the orientation itself (only the field of view does).
+
+    Parameters as for :func:`dop` (``min_beacons`` defaults to 3).
+    """
+    p = as_vectors(receiver, "receiver positions")
+    b = beacon_positions(beacons)
+    if len(b) < min_beacons:
+        raise InputError(f"a fix needs at least {min_beacons} beacons; the map has {len(b)}")
+    axis = np.array([0.0, 0.0, 1.0]) if orientation is None else np.asarray(orientation.as_matrix()[:, 2])
+    flat = p.reshape(-1, 3)
+    offsets = b[None] - flat[:, None]
+    ranges = np.linalg.norm(offsets, axis=-1)
+    apart = ranges > 0.0
+    u = offsets / np.where(apart, ranges, 1.0)[..., None]
+    used = apart & (HEMISPHERE if fov is None else fov).contains_cosine(u @ axis)
+    weights = used.astype(np.float64)
+    safe = np.where(apart, ranges, 1.0)
+    projector = np.eye(3) - u[..., :, None] * u[..., None, :]
+    n_pp = np.einsum("pn,pnij->pij", weights / safe**2, projector)
+    n_ww = np.einsum("pn,pnij->pij", weights, projector)
+    n_pw = np.einsum("pn,pnij->pij", weights / safe, _skew(u))
+    n_visible = used.sum(axis=1).astype(np.int64)
+    regular = (n_visible >= min_beacons) & (np.linalg.cond(n_ww) < _MAX_CONDITION)
+    values = np.full(len(flat), np.nan)
+    if regular.any():
+        schur = n_pp[regular] - n_pw[regular] @ np.linalg.solve(
+            n_ww[regular], np.swapaxes(n_pw[regular], -1, -2)
+        )
+        good = np.linalg.cond(schur) < _MAX_CONDITION
+        index = np.flatnonzero(regular)
+        values[index[good]] = np.sqrt(np.trace(np.linalg.inv(schur[good]), axis1=1, axis2=2))
+        regular[index[~good]] = False
+    shape = p.shape[:-1]
+    undefined = np.zeros(shape, dtype=bool)
+    return DopResult(
+        values.reshape(shape),
+        regular.reshape(shape),
+        n_visible.reshape(shape),
+        Convention.ISOTROPIC,
+        undefined,
+    )

@@ -1,0 +1,140 @@
+"""The ``optiloc`` command. Thin: parse, call one public function, print.
+
+Every command that reports numbers takes ``--json`` and then prints one JSON document on stdout and
+nothing else. Bad input prints one line on stderr and exits with code 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from optiloc import __version__
+from optiloc.cli._common import JsonOption, cm, emit, progress, stderr, stdout
+from optiloc.cli.beacons import beacons_app
+from optiloc.cli.dop import dop_app, table_i_table
+from optiloc.errors import OptilocError
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(
+    name="optiloc",
+    help="Optical (visible-light) indoor positioning: beacons, DOP and room design.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+app.add_typer(dop_app, name="dop")
+app.add_typer(beacons_app, name="beacons")
+
+
+def _version(value: bool) -> None:
+    if value:
+        stdout.print(f"optiloc {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    ] = False,
+) -> None:
+    """Optical (visible-light) indoor positioning."""
+
+
+@app.command("demo")
+def demo(
+    out: Annotated[Path, typer.Option("--out", help="Folder for the table and figures.")] = Path(
+        "demo-output"
+    ),
+    as_json: JsonOption = False,
+) -> None:
+    """Reproduce paper 001's DOP analysis (Table I, Figs. 5 and 6) and map a tessellated room."""
+    from optiloc.demo import run_dop_demo
+
+    with progress(not as_json) as step:
+        report = run_dop_demo(out, on_step=step)
+    document = {
+        "out_dir": str(report.out_dir),
+        "table": [row.as_dict() for row in report.table],
+        "min_ratios_120deg": report.min_ratios,
+        "room_coverage": report.room_coverage,
+        "room_mean_sigma_p_m": report.room_mean_sigma_p_m,
+        "files": [str(path) for path in report.files],
+    }
+
+    def render() -> None:
+        stdout.print(table_i_table(report.table, report.min_ratios))
+        stdout.print(
+            f"4 x 3 m room of hexagon cells, h = 1.2 m, FOV 3-60 deg, isotropic convention: "
+            f"coverage {100 * report.room_coverage:.1f}%, "
+            f"mean sigma_p {cm(report.room_mean_sigma_p_m)} cm"
+        )
+        stdout.print(
+            f"wrote {len(report.files)} files to {report.out_dir}/: "
+            + ", ".join(p.name for p in report.files)
+        )
+
+    emit(as_json, document, render)
+
+
+@app.command("bench")
+def bench(
+    repeats: Annotated[int, typer.Option("--repeats", help="Repeats per measurement (median).")] = 5,
+    only: Annotated[list[str] | None, typer.Option("--only", help="Run only these benchmarks.")] = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Speed of optiloc against baselines measured in the same run."""
+    from optiloc.bench import BENCHMARKS, run_benchmarks
+
+    names = only or list(BENCHMARKS)
+    rows = []
+    with progress(not as_json) as step:
+        for name in names:
+            step(f"benchmark {name}")
+            rows += run_benchmarks(repeats, [name])
+
+    def render() -> None:
+        table = Table(title=f"optiloc bench (median of {repeats} repeats)")
+        for column in ("benchmark", "value", "baseline", "unit", "ratio", "baseline is"):
+            table.add_column(column, justify="left" if column in ("benchmark", "baseline is") else "right")
+        for row in rows:
+            table.add_row(
+                row.name,
+                f"{row.value:.4g}",
+                f"{row.baseline:.4g}",
+                row.unit,
+                f"{row.ratio:.1f}x",
+                row.baseline_name,
+            )
+        stdout.print(table)
+
+    emit(as_json, [row.as_dict() for row in rows], render)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Entry point of the ``optiloc`` console script.
+
+    optiloc errors and usage errors become one line on stderr and exit code 2 (usage errors keep
+    click's own code); nothing is printed on stdout then.
+    """
+    try:
+        code = app(args=list(argv) if argv is not None else None, prog_name="optiloc", standalone_mode=False)
+    except OptilocError as error:
+        stderr.print(f"optiloc: error: {error}", soft_wrap=True)
+        raise SystemExit(2) from None
+    except typer.TyperException as error:  # click's usage errors: bad option, missing argument
+        if error.format_message():  # an empty one follows the help shown for a bare group
+            stderr.print(f"optiloc: error: {error.format_message()} (see --help)", soft_wrap=True)
+        raise SystemExit(error.exit_code) from None
+    except typer.Abort:
+        stderr.print("optiloc: aborted")
+        raise SystemExit(130) from None
+    raise SystemExit(code if isinstance(code, int) else 0)

@@ -1,0 +1,148 @@
+"""Shared pieces of the command line: consoles, options, output, parsing."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+from optiloc.dop import Convention
+from optiloc.errors import InputError
+from optiloc.geometry import FieldOfView
+
+stdout = Console(
+    highlight=False, markup=False, width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else 120
+)
+stderr = Console(stderr=True, highlight=False, markup=False)
+
+
+class LayoutName(StrEnum):
+    """Cell layouts on the command line."""
+
+    TRIANGLE = "triangle"
+    SQUARE = "square"
+    HEXAGON = "hexagon"
+
+
+class RuleName(StrEnum):
+    """Minimum-h/a rules on the command line."""
+
+    PAPER = "paper"
+    GEOMETRIC = "geometric"
+
+
+JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON document on stdout.")]
+PlotOption = Annotated[Path | None, typer.Option("--plot", help="Write a figure (.png, .pdf, .svg).")]
+SigmaOption = Annotated[float, typer.Option("--sigma-deg", help="Angular error sigma_a [deg].")]
+StepOption = Annotated[float | None, typer.Option("--step", help="Grid step [m]; default a/100 (cells).")]
+ConventionOption = Annotated[
+    Convention,
+    typer.Option("--convention", help="Noise convention: the papers' azimuth-polar, or isotropic."),
+]
+FovOption = Annotated[
+    float | None,
+    typer.Option("--fov-deg", help="Receiver FOV, full angle [deg]; default 180 (the hemisphere it faces)."),
+]
+MinPolarOption = Annotated[
+    float, typer.Option("--min-polar-deg", help="Smallest usable polar angle [deg] (paper 001: 3).")
+]
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy types made plain and NaN / infinity made ``null``."""
+    if isinstance(value, dict):
+        return {str(key): jsonable(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(item) for item in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def emit(as_json: bool, document: Any, render: Callable[[], None]) -> None:
+    """Print ``document`` as one JSON line on stdout, or call ``render`` for humans."""
+    if as_json:
+        sys.stdout.write(json.dumps(jsonable(document)) + "\n")
+    else:
+        render()
+
+
+@contextmanager
+def progress(enabled: bool = True) -> Iterator[Callable[[str], None]]:
+    """A spinner on stderr; yields ``step(description)``."""
+    with Progress(
+        SpinnerColumn(),
+        TextColumn("{task.description}"),
+        TimeElapsedColumn(),
+        console=stderr,
+        transient=True,
+        disable=not enabled,
+    ) as progress:
+        task = progress.add_task("starting", total=None)
+        yield lambda description: progress.update(task, description=description)
+
+
+def fov_option(fov_deg: float | None, min_polar_deg: float) -> FieldOfView | None:
+    if fov_deg is None:
+        return None if min_polar_deg == 0.0 else FieldOfView(math.pi / 2.0, math.radians(min_polar_deg))
+    return FieldOfView.from_degrees(fov_deg, min_polar_deg)
+
+
+def sigma_option(sigma_deg: float) -> float:
+    if not math.isfinite(sigma_deg) or sigma_deg <= 0.0:
+        raise InputError(f"--sigma-deg must be a positive number of degrees, got {sigma_deg:g}")
+    return math.radians(sigma_deg)
+
+
+def parse_floats(text: str, count: int, separator: str, option: str) -> list[float]:
+    parts = text.split(separator)
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(map(math.isfinite, values)):
+        raise InputError(f"{option}: expected {count} numbers separated by {separator!r}, got {text!r}")
+    return values
+
+
+def parse_area(text: str | None) -> tuple[float, float, float, float] | None:
+    if text is None:
+        return None
+    x_min, y_min, x_max, y_max = parse_floats(text, 4, ",", "--area")
+    return x_min, y_min, x_max, y_max
+
+
+def save_plot(path: Path | None, draw: Callable[[], Any]) -> str | None:
+    if path is None:
+        return None
+    from optiloc.plot import save_figure
+
+    return str(save_figure(draw(), path))
+
+
+def print_written(document: dict[str, Any]) -> None:
+    """Name the files a command wrote (its ``csv`` and ``plot`` entries)."""
+    for key in ("csv", "plot"):
+        if document.get(key):
+            stdout.print(f"{key}: {document[key]}")
+
+
+def cm(metres: float) -> str:
+    return "n/a" if not math.isfinite(metres) else f"{100.0 * metres:.3f}"
