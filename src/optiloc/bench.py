@@ -23,8 +23,11 @@ __all__ = ["BENCHMARKS", "BenchRow", "benchmark", "median_seconds", "run_benchma
 
 @dataclass(frozen=True)
 class BenchRow:
-    """One measurement: ``value`` of optiloc, ``baseline`` of the reference, ``ratio = value / baseline``
-    (larger is better for rates)."""
+    """One measurement: ``value`` of optiloc and ``baseline`` of the reference, in ``unit``.
+
+    ``ratio`` is how many times better optiloc is: ``value / baseline`` for rates (``.../s``),
+    ``baseline / value`` for times and errors (:meth:`better_when_lower`).
+    """
 
     name: str
     value: float
@@ -32,6 +35,18 @@ class BenchRow:
     baseline: float
     baseline_name: str
     ratio: float
+
+    @classmethod
+    def rate(cls, name: str, value: float, unit: str, baseline: float, baseline_name: str) -> BenchRow:
+        """A row where more is better (throughput)."""
+        return cls(name, value, unit, baseline, baseline_name, value / baseline)
+
+    @classmethod
+    def better_when_lower(
+        cls, name: str, value: float, unit: str, baseline: float, baseline_name: str
+    ) -> BenchRow:
+        """A row where less is better (latency, error)."""
+        return cls(name, value, unit, baseline, baseline_name, baseline / value)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict (JSON-ready)."""
@@ -88,15 +103,108 @@ def _bench_dop(repeats: int) -> list[BenchRow]:
             raise RuntimeError(f"dop ({convention}) disagrees with the per-point loop")
         value, baseline = n_points / fast, n_loop / slow
         rows.append(
-            BenchRow(
-                name=f"dop {convention.value}, 1e6 points x 6 beacons",
-                value=value,
-                unit="points/s",
-                baseline=baseline,
-                baseline_name="per-point loop, numpy.linalg.inv",
-                ratio=value / baseline,
+            BenchRow.rate(
+                f"dop {convention.value}, 1e6 points x 6 beacons",
+                value,
+                "points/s",
+                baseline,
+                "per-point loop, numpy.linalg.inv",
             )
         )
+    return rows
+
+
+@benchmark("solve")
+def _bench_solve(repeats: int) -> list[BenchRow]:
+    """Solvers on paper 000's geometry (9 beacons, 1 m^3, sigma 1 deg), against the paper's methods."""
+    import math
+
+    from scipy.spatial.transform import Rotation
+
+    from optiloc.montecarlo import EXPERIMENT_BOUNDS, experiment_beacons
+    from optiloc.simulate import body_directions, perturb_directions, simulate_bearings
+    from optiloc.solve import (
+        adoa,
+        adoa_batch,
+        adoa_grid,
+        adoa_grid_batch,
+        aoa,
+        aoa_batch,
+        aoa_gauss_newton,
+        pose,
+    )
+
+    beacons = experiment_beacons()
+    sigma = math.radians(1.0)
+    tilt = Rotation.from_euler("xyz", [5.0, -3.0, 40.0], degrees=True)
+    position = np.array([0.3, 0.6, 0.2])
+    epoch = simulate_bearings(position, beacons, orientation=tilt, rng=1)
+    rows = []
+
+    single = median_seconds(lambda: aoa(epoch, beacons, orientation=tilt), repeats * 40)
+    paper = median_seconds(lambda: aoa_gauss_newton(epoch, beacons, orientation=tilt), repeats * 40)
+    rows.append(
+        BenchRow.better_when_lower(
+            "aoa single fix, 9 beacons", 1e6 * single, "us", 1e6 * paper, "aoa-gauss-newton (paper 000)"
+        )
+    )
+
+    trials = 20_000
+    exact = body_directions(position, beacons.positions, tilt)
+    noisy = perturb_directions(np.broadcast_to(exact, (trials, *exact.shape)), sigma, 2)
+    batch = median_seconds(lambda: aoa_batch(beacons.positions, noisy, sigma, orientation=tilt), repeats)
+    rows.append(
+        BenchRow.rate(
+            "aoa batch, 9 beacons", trials / batch, "fixes/s", 1.0 / single, "aoa single fixes in a loop"
+        )
+    )
+
+    grid_fixes = 3  # the exhaustive search takes seconds per fix
+    start = time.perf_counter()
+    for k in range(grid_fixes):
+        adoa_grid(
+            simulate_bearings(position, beacons, orientation=tilt, rng=10 + k),
+            beacons,
+            bounds=EXPERIMENT_BOUNDS,
+        )
+    grid = (time.perf_counter() - start) / grid_fixes
+    fast = median_seconds(lambda: adoa(epoch, beacons), repeats * 20)
+    rows.append(
+        BenchRow.better_when_lower(
+            "adoa single fix, 9 beacons",
+            1e6 * fast,
+            "us",
+            1e6 * grid,
+            "adoa-grid 1 cm over 1 m^3 (paper 000)",
+        )
+    )
+    posed = median_seconds(lambda: pose(epoch, beacons), repeats * 20)
+    rows.append(
+        BenchRow.better_when_lower(
+            "pose single fix, 9 beacons",
+            1e6 * posed,
+            "us",
+            1e6 * grid,
+            "adoa-grid 1 cm over 1 m^3 (paper 000)",
+        )
+    )
+
+    # the same noisy fixes for both, away from the search box's faces (where clipping to the box
+    # would favour the grid)
+    count = 300
+    rng = np.random.default_rng(3)
+    points = rng.uniform(0.1, 0.9, size=(count, 3))
+    free = perturb_directions(body_directions(points, beacons.positions, tilt), sigma, rng)
+    fast_error = np.linalg.norm(adoa_batch(beacons.positions, free, sigma).positions_m - points, axis=1)
+    grid_error = np.linalg.norm(
+        adoa_grid_batch(beacons.positions, free, sigma, bounds=EXPERIMENT_BOUNDS).positions_m - points, axis=1
+    )
+    rows.append(
+        BenchRow.better_when_lower(
+            f"adoa mean error, {count} fixes", float(np.nanmean(fast_error)), "m",
+            float(np.nanmean(grid_error)), "adoa-grid 1 cm, the same fixes",
+        )
+    )  # fmt: skip
     return rows
 
 

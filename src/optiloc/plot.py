@@ -15,12 +15,14 @@ from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from optiloc.errors import OutputError
+from optiloc.montecarlo import MonteCarloResult
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
 
 __all__ = [
     "LAYOUT_COLOURS",
     "new_figure",
     "plot_height_ratio_sweep",
+    "plot_monte_carlo",
     "plot_room_map",
     "save_figure",
 ]
@@ -174,3 +176,42 @@ def plot_height_ratio_sweep(
     mean_ax.set_title(heading, fontsize=10)
     mean_ax.legend(loc="upper left", fontsize=9)
     return [mean_ax, std_ax]
+
+
+def plot_monte_carlo(result: MonteCarloResult, axes: Sequence[Axes] | None = None) -> list[Axes]:
+    """Monte Carlo against the bound: the RMSE/CRB ratio over the cell (left), RMSE vs CRB (right)."""
+    if axes is None:
+        axes = new_figure(2, width_in=5.0)[1]
+    map_ax, scatter_ax = axes[0], axes[1]
+    ratio = result.rmse_m / result.crb_m
+    spread = max(0.05, float(np.nanmax(np.abs(ratio - 1.0))))
+    points = map_ax.scatter(
+        result.points_m[:, 0],
+        result.points_m[:, 1],
+        c=ratio,
+        cmap="coolwarm",
+        vmin=1 - spread,
+        vmax=1 + spread,
+        s=25,
+    )
+    map_ax.figure.colorbar(points, ax=map_ax, shrink=0.85).set_label("empirical RMSE / CRB")
+    map_ax.set_aspect("equal")
+    map_ax.set_xlabel("x [m]")
+    map_ax.set_ylabel("y [m]")
+    map_ax.set_title(
+        f"{result.method} on the {result.layout} cell, {result.trials} trials per point\n"
+        f"mean RMSE {100 * result.mean_rmse_m:.3f} cm, mean CRB {100 * result.mean_crb_m:.3f} cm "
+        f"(ratio {result.ratio:.3f})",
+        fontsize=9,
+    )
+    low = float(np.nanmin([result.rmse_m.min(), result.crb_m.min()])) * 100
+    high = float(np.nanmax([result.rmse_m.max(), result.crb_m.max()])) * 100
+    scatter_ax.plot([low, high], [low, high], color="black", linewidth=1.0, label="RMSE = CRB")
+    scatter_ax.scatter(
+        100 * result.crb_m, 100 * result.rmse_m, s=12, color="tab:blue", label="receiver positions"
+    )
+    scatter_ax.set_xlabel(r"CRB $\sigma_a \cdot$ DOP [cm]")
+    scatter_ax.set_ylabel("empirical RMSE [cm]")
+    scatter_ax.grid(alpha=0.3)
+    scatter_ax.legend(fontsize=9)
+    return [map_ax, scatter_ax]

@@ -17,6 +17,7 @@ from optiloc import __version__
 from optiloc.cli._common import JsonOption, cm, emit, progress, stderr, stdout
 from optiloc.cli.beacons import beacons_app
 from optiloc.cli.dop import dop_app, table_i_table
+from optiloc.cli.solve import montecarlo, solve_app
 from optiloc.errors import OptilocError
 
 __all__ = ["app", "main"]
@@ -31,6 +32,8 @@ app = typer.Typer(
 )
 app.add_typer(dop_app, name="dop")
 app.add_typer(beacons_app, name="beacons")
+app.add_typer(solve_app, name="solve")
+app.command("montecarlo")(montecarlo)
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,255 @@
+"""``optiloc solve`` and ``optiloc montecarlo``: bearings to fixes, and solvers against the bound."""
+
+from __future__ import annotations
+
+import math
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.table import Table
+from scipy.spatial.transform import Rotation
+
+from optiloc.beacons import load_beacons
+from optiloc.bearings import load_bearings
+from optiloc.cli._common import (
+    JsonOption,
+    LayoutName,
+    PlotOption,
+    SigmaOption,
+    cm,
+    emit,
+    parse_floats,
+    print_written,
+    progress,
+    save_plot,
+    sigma_option,
+    stdout,
+)
+from optiloc.errors import InputError
+from optiloc.solve import METHODS, Bounds
+
+__all__ = ["montecarlo", "solve_app"]
+
+MethodName = StrEnum("MethodName", {name.replace("-", "_").upper(): name for name in METHODS})  # type: ignore[misc]
+
+solve_app = typer.Typer(
+    help="Bearings to fixes (AOA, ADOA, pose); 'solve experiment' reruns paper 000's experiment, simulated."
+)
+
+
+def _orientation(text: str) -> Rotation | None:
+    if text == "level":
+        return None
+    x, y, z, w = parse_floats(text, 4, ",", "--orientation")
+    if x * x + y * y + z * z + w * w == 0.0:
+        raise InputError("--orientation: the quaternion x,y,z,w is zero")
+    return Rotation.from_quat([x, y, z, w])
+
+
+def _bounds(text: str | None) -> Bounds | None:
+    if text is None:
+        return None
+    values = parse_floats(text, 6, ",", "--bounds")
+    return values[0], values[1], values[2], values[3], values[4], values[5]
+
+
+@solve_app.callback(invoke_without_command=True)
+def solve(
+    context: typer.Context,
+    beacons: Annotated[
+        Path | None, typer.Option("--beacons", help="Beacon map (.yaml, .json, .csv).")
+    ] = None,
+    bearings: Annotated[
+        Path | None, typer.Option("--bearings", help="CSV: t_s,id,ux,uy,uz or t_s,id,azimuth_deg,polar_deg.")
+    ] = None,
+    method_name: Annotated[MethodName, typer.Option("--method", help="Solver.")] = MethodName.AOA,  # type: ignore[attr-defined]
+    orientation: Annotated[
+        str, typer.Option("--orientation", help="AOA: receiver rotation, 'level' or a quaternion x,y,z,w.")
+    ] = "level",
+    sigma_deg: Annotated[
+        float | None, typer.Option("--sigma-deg", help="Bearing sigma [deg]; default the file's, else 1.")
+    ] = None,
+    bounds: Annotated[
+        str | None,
+        typer.Option("--bounds", help="Orientation-free: x0,y0,z0,x1,y1,z1 [m] the receiver is in."),
+    ] = None,
+    keep_blunders: Annotated[
+        bool, typer.Option("--keep-blunders", help="Do not search for and reject blunders.")
+    ] = False,
+    as_json: JsonOption = False,
+) -> None:
+    """Solve one fix per epoch of a bearings file."""
+    if context.invoked_subcommand is not None:
+        return
+    if beacons is None or bearings is None:
+        raise InputError("solve needs --beacons and --bearings (or a subcommand: experiment)")
+    entry = METHODS[method_name.value]
+    beacon_map = load_beacons(beacons)
+    epochs = load_bearings(bearings, None if sigma_deg is None else sigma_option(sigma_deg))
+    options: dict[str, Any] = {"reject_blunders": not keep_blunders}
+    if entry.needs_orientation:
+        options["orientation"] = _orientation(orientation)
+    else:
+        if orientation != "level":
+            raise InputError(
+                f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods"
+            )
+        options["bounds"] = _bounds(bounds)
+    fixes = [entry.single(epoch, beacon_map, **options) for epoch in epochs]
+
+    def render() -> None:
+        table = Table(title=f"{len(fixes)} fixes by {entry.name} ({entry.summary})")
+        for column in (
+            "t [s]",
+            "status",
+            "x [m]",
+            "y [m]",
+            "z [m]",
+            "sigma [cm]",
+            "DOP",
+            "rms [deg]",
+            "used",
+            "rejected",
+        ):
+            table.add_column(column, justify="right")
+        for fix in fixes:
+            spread = math.sqrt(float(np.trace(fix.covariance_m2))) if fix.status.has_position else math.nan
+            table.add_row(
+                f"{fix.time_s:g}",
+                fix.status.value,
+                *(f"{value:.4f}" for value in fix.position_m),
+                cm(spread),
+                f"{fix.dop:.3f}",
+                f"{math.degrees(fix.residual_rms_rad):.3f}",
+                str(len(fix.used_ids)),
+                ",".join(fix.rejected_ids) or "-",
+            )
+        stdout.print(table)
+
+    emit(as_json, [fix.as_dict() for fix in fixes], render)
+
+
+@solve_app.command("experiment")
+def experiment(
+    positions: Annotated[
+        int, typer.Option("--positions", help="Random receiver positions (paper: 12).")
+    ] = 12,
+    repetitions: Annotated[int, typer.Option("--repetitions", help="Noise draws of those positions.")] = 20,
+    sigma_deg: SigmaOption = 1.0,
+    grid_step_m: Annotated[
+        float, typer.Option("--grid-step", help="adoa-grid step [m] (paper: 0.01).")
+    ] = 0.01,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 2017,
+    as_json: JsonOption = False,
+) -> None:
+    """Paper 000's experiment in simulation: 9 beacons, 1 m^3, sigma 1 deg; every method, same bearings."""
+    from optiloc.montecarlo import EXPERIMENT_BEACON_HEIGHT_M, paper_experiment
+
+    if positions < 1 or repetitions < 1:
+        raise InputError("--positions and --repetitions must be at least 1")
+    with progress(not as_json) as step:
+        points, rows = paper_experiment(
+            positions=positions,
+            repetitions=repetitions,
+            sigma_rad=sigma_option(sigma_deg),
+            grid_step_m=grid_step_m,
+            seed=seed,
+            on_method=lambda name: step(f"solving with {name}"),
+        )
+    document = {
+        "beacon_height_m": EXPERIMENT_BEACON_HEIGHT_M,
+        "positions_m": points.tolist(),
+        "repetitions": repetitions,
+        "sigma_deg": sigma_deg,
+        "methods": [row.as_dict() for row in rows],
+    }
+
+    def render() -> None:
+        table = Table(
+            title=f"Paper 000's experiment, simulated: 3x3 beacons at {EXPERIMENT_BEACON_HEIGHT_M} m, "
+            f"{positions} positions in 1 m^3, sigma {sigma_deg:g} deg, {repetitions} noise draws"
+        )
+        for column in (
+            "method",
+            "mean error [cm]",
+            "+- (between draws)",
+            "CRB [cm]",
+            "paper, measured [cm]",
+            "failures",
+        ):
+            table.add_column(column, justify="right")
+        for row in rows:
+            table.add_row(
+                row.method,
+                cm(row.mean_error_m),
+                cm(row.std_of_mean_m),
+                cm(row.mean_crb_m),
+                cm(row.paper_m) if row.paper_m is not None else "-",
+                str(row.failures),
+            )
+        stdout.print(table)
+
+    emit(as_json, document, render)
+
+
+def montecarlo(
+    layout: Annotated[LayoutName, typer.Option("--layout", help="Equal-density cell.")] = LayoutName.SQUARE,
+    a_m: Annotated[float, typer.Option("--a", help="Density parameter a [m].")] = 1.0,
+    height_m: Annotated[
+        float, typer.Option("--height", help="Beacon height above the receiver plane [m].")
+    ] = 1.0,
+    sigma_deg: SigmaOption = 1.0,
+    method_name: Annotated[MethodName, typer.Option("--method", help="Solver.")] = MethodName.AOA,  # type: ignore[attr-defined]
+    trials: Annotated[int, typer.Option("--trials", help="Noisy epochs per receiver position.")] = 200,
+    step_m: Annotated[
+        float | None, typer.Option("--step", help="Receiver grid step [m]; default a/10.")
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    plot: PlotOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Empirical RMSE of a solver over a cell against the Cramer-Rao bound sigma_a * DOP."""
+    from optiloc.montecarlo import cell_monte_carlo
+
+    with progress(not as_json) as step:
+        result = cell_monte_carlo(
+            layout.value,
+            a_m=a_m,
+            height_m=height_m,
+            sigma_rad=sigma_option(sigma_deg),
+            method_name=method_name.value,
+            trials=trials,
+            step_m=step_m,
+            seed=seed,
+            on_point=lambda done, total: step(f"{method_name.value}: position {done}/{total}"),
+        )
+
+    def draw() -> Any:
+        from optiloc.plot import new_figure, plot_monte_carlo
+
+        figure, axes = new_figure(2, width_in=5.2)
+        plot_monte_carlo(result, axes)
+        return figure
+
+    document = {**result.summary(), "plot": save_plot(plot, draw)}
+
+    def render() -> None:
+        table = Table(
+            title=f"{result.method} over the {result.layout} cell (a = {a_m:g} m, h = {height_m:g} m), "
+            f"sigma {sigma_deg:g} deg, {trials} trials x {len(result.points_m)} positions"
+        )
+        for column in ("mean RMSE [cm]", "mean CRB [cm]", "RMSE / CRB", "failures"):
+            table.add_column(column, justify="right")
+        table.add_row(
+            cm(result.mean_rmse_m),
+            cm(result.mean_crb_m),
+            f"{result.ratio:.4f}",
+            f"{100 * document['failure_fraction']:.2f}%",
+        )
+        stdout.print(table)
+        print_written(document)
+
+    emit(as_json, document, render)
