@@ -177,7 +177,7 @@ def test_too_few_beacons_degenerate_geometry_and_unknown_ids():
     assert np.all(np.isnan(fix.position_m))
     strangers = Bearings([*GRID.ids, "X9"], [*exact(np.array([0.3, 0.6, 0.1])).directions, [0.0, 0.0, 1.0]])
     fix = aoa(strangers, GRID)
-    assert fix.ok and fix.rejected_ids == ("X9",)
+    assert fix.ok and fix.unknown_ids == ("X9",) and fix.rejected_ids == ()
 
 
 def test_not_converged_is_said():

@@ -21,11 +21,12 @@ import numpy as np
 from numba import njit, prange
 
 _MAX_CONDITION = 1e12
-_FAST = {"cache": True, "fastmath": False, "error_model": "numpy"}
+_COMPILE = {"cache": True, "error_model": "numpy"}
+"""Options of every kernel: cached on disk, numpy's floating-point error semantics."""
 
 
-@njit(**_FAST)
-def _basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+@njit(**_COMPILE)
+def basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """Orthonormal ``e1, e2`` perpendicular to unit ``u`` (helper axis z, or x near the z axis)."""
     if abs(u[2]) < 0.9:
         h0, h1, h2 = 0.0, 0.0, 1.0
@@ -43,7 +44,7 @@ def _basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover 
     return e1, e2
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _inverse3(a: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - compiled
     """Inverse of a symmetric positive semi-definite 3x3 matrix by cofactors, and whether it is
     regular (``tr(A) tr(A^-1) < 1e12``, which bounds the condition number)."""
@@ -69,7 +70,7 @@ def _inverse3(a: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - c
     return inverse, trace * trace_inverse < _MAX_CONDITION
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _solve_spd(normal: np.ndarray, gradient: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover
     """``normal^-1 gradient`` for a small symmetric positive definite system (Cholesky); ``False``
     when it is not positive definite or too ill-conditioned."""
@@ -107,7 +108,7 @@ def _solve_spd(normal: np.ndarray, gradient: np.ndarray) -> tuple[np.ndarray, bo
     return x, True
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _rotate_t(rotation: np.ndarray, u: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """``R^T u``: a global vector in the body frame."""
     out = np.empty(3)
@@ -116,7 +117,7 @@ def _rotate_t(rotation: np.ndarray, u: np.ndarray) -> np.ndarray:  # pragma: no 
     return out
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _matmul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """``a @ b`` for 3x3 matrices, without a BLAS call (which costs more than the arithmetic)."""
     out = np.empty((3, 3))
@@ -126,7 +127,7 @@ def _matmul3(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # pragma: no cover - 
     return out
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _matvec3(a: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """``a @ v`` for a 3x3 matrix and a 3-vector."""
     out = np.empty(3)
@@ -135,7 +136,7 @@ def _matvec3(a: np.ndarray, v: np.ndarray) -> np.ndarray:  # pragma: no cover - 
     return out
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _exp_so3(w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     """Rotation matrix ``exp([w]x)`` (Rodrigues)."""
     angle = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
@@ -147,7 +148,7 @@ def _exp_so3(w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     )
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _lines_of_position(beacons, m, w):  # pragma: no cover - compiled
     """Least-squares intersection of the lines ``b_i + t m_i`` with weights ``w``."""
     normal = np.zeros((3, 3))
@@ -164,7 +165,7 @@ def _lines_of_position(beacons, m, w):  # pragma: no cover - compiled
     return _matvec3(inverse, right), regular
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def aoa_epoch(beacons, m_global, w, refine, max_iterations, tolerance):  # pragma: no cover - compiled
     """One AOA fix: lines of position, reweighted by ``1/R^2``, then Gauss-Newton on tangent residuals.
 
@@ -188,7 +189,7 @@ def aoa_epoch(beacons, m_global, w, refine, max_iterations, tolerance):  # pragm
     e1s = np.empty((n, 3))
     e2s = np.empty((n, 3))
     for i in range(n):
-        e1, e2 = _basis(m_global[i])
+        e1, e2 = basis(m_global[i])
         e1s[i] = e1
         e2s[i] = e2
     for iteration in range(1, max_iterations + 1):
@@ -223,7 +224,7 @@ def aoa_epoch(beacons, m_global, w, refine, max_iterations, tolerance):  # pragm
     return p, max_iterations, False, True
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _aoa_cost(beacons, w, e1s, e2s, p):  # pragma: no cover - compiled
     """Weighted squared tangent residuals of a known-orientation fix (global frame)."""
     total = 0.0
@@ -238,19 +239,20 @@ def _aoa_cost(beacons, w, e1s, e2s, p):  # pragma: no cover - compiled
     return total
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _azimuth_polar(d: np.ndarray) -> tuple[float, float]:  # pragma: no cover - compiled
     rho = math.sqrt(d[0] * d[0] + d[1] * d[1])
     return math.atan2(d[1], d[0]), math.atan2(rho, d[2])
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def paper_epoch(
     beacons, m_global, w, start, max_iterations, tolerance, min_polar
 ):  # pragma: no cover - compiled
     """Paper 000's Gauss-Newton on azimuth and polar residuals (eqs. (3)-(6)) from ``start``.
 
-    Returns ``(position, iterations, converged, valid)``.
+    Returns ``(position, iterations, converged, valid)``: ``valid`` is ``False`` only when the very
+    first system is singular; an iteration that runs away later is ``not converged``.
     """
     n = beacons.shape[0]
     measured_azimuth = np.empty(n)
@@ -266,8 +268,8 @@ def paper_epoch(
                 continue
             d = beacons[i] - p
             r2 = d[0] * d[0] + d[1] * d[1]
-            if not r2 > 0.0:
-                return p, iteration, False, False  # an iterate directly below a beacon
+            if not r2 > 0.0:  # an iterate directly below a beacon: the paper's method stops
+                return p, iteration, False, iteration > 1
             r = math.sqrt(r2)
             range2 = r2 + d[2] * d[2]
             azimuth, polar = _azimuth_polar(d)
@@ -291,28 +293,38 @@ def paper_epoch(
                     for b in range(3):
                         normal[a, b] += weights[row] * rows[row, a] * rows[row, b]
         step, ok = _solve_spd(normal, gradient)
-        if not ok:
-            return p, iteration, False, False
+        if not ok:  # singular at the start: no fix; later: the iteration ran away, say so
+            return p, iteration, False, iteration > 1
         p = p + step
         if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < tolerance:
             return p, iteration, True, True
     return p, max_iterations, False, True
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma: no cover - compiled
     """Levenberg-Marquardt on the 6-DoF pose from ``(p0, R0)``, tangent residuals in the body frame.
 
-    The rotation is updated on the right, ``R <- R exp([w]x)``. Returns ``(position, rotation,
-    iterations, converged, valid, cost)``.
+    The rotation is updated on the right, ``R <- R exp([w]x)``. The position is solved for in units of
+    the mean range to the beacons, so that the normal matrix, its conditioning and ``tolerance`` (on
+    the step: relative for the position, radians for the rotation) are scale-free. Returns
+    ``(position, rotation, iterations, converged, valid, cost)``.
     """
     n = beacons.shape[0]
     e1s = np.empty((n, 3))
     e2s = np.empty((n, 3))
+    scale = 0.0
+    count = 0
     for i in range(n):
-        e1, e2 = _basis(m_body[i])
+        e1, e2 = basis(m_body[i])
         e1s[i] = e1
         e2s[i] = e2
+        if w[i] > 0.0:
+            scale += math.sqrt(
+                (beacons[i, 0] - p0[0]) ** 2 + (beacons[i, 1] - p0[1]) ** 2 + (beacons[i, 2] - p0[2]) ** 2
+            )
+            count += 1
+    scale = scale / count if count and scale > 0.0 else 1.0
     p = p0.copy()
     rotation = r0.copy()
     damping = 1e-4
@@ -340,8 +352,8 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
                 for k in range(3):  # e in the global frame
                     g[k] = rotation[k, 0] * e[0] + rotation[k, 1] * e[1] + rotation[k, 2] * e[2]
                 gu = g[0] * u[0] + g[1] * u[1] + g[2] * u[2]
-                for k in range(3):
-                    jacobian[k] = -(g[k] - gu * u[k]) / distance
+                for k in range(3):  # by p / scale
+                    jacobian[k] = -(g[k] - gu * u[k]) * scale / distance
                 # d(e . (v + v x w))/dw = e . (v x w) = w . (e x v)
                 jacobian[3] = e[1] * v[2] - e[2] * v[1]
                 jacobian[4] = e[2] * v[0] - e[0] * v[2]
@@ -362,7 +374,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
             step, ok = _solve_spd(damped, -gradient)
             if not ok:
                 return p, rotation, iteration, False, False, cost
-            trial_p = p + step[:3]
+            trial_p = p + scale * step[:3]
             trial_r = _matmul3(rotation, _exp_so3(step[3:]))
             trial_cost = _pose_cost(beacons, w, e1s, e2s, trial_p, trial_r)
             if trial_cost <= cost:
@@ -380,7 +392,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
     return p, rotation, max_iterations, False, True, cost
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _pose_cost(beacons, w, e1s, e2s, p, rotation):  # pragma: no cover - compiled
     """Weighted squared tangent residuals, plus 4 for a bearing predicted behind its measurement
     (the tangent components vanish at the antipode too)."""
@@ -403,7 +415,7 @@ def _pose_cost(beacons, w, e1s, e2s, p, rotation):  # pragma: no cover - compile
     return total
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _angle(a: np.ndarray, b: np.ndarray) -> float:  # pragma: no cover - compiled
     cx = a[1] * b[2] - a[2] * b[1]
     cy = a[2] * b[0] - a[0] * b[2]
@@ -411,7 +423,7 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:  # pragma: no cover - compile
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def adoa_epoch(
     beacons, m_body, w, first, second, p0, max_iterations, tolerance
 ):  # pragma: no cover - compiled
@@ -475,7 +487,7 @@ def adoa_epoch(
     return p, max_iterations, False, True, cost
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def _adoa_cost(beacons, measured, weights, first, second, p):  # pragma: no cover - compiled
     total = 0.0
     for k in range(first.shape[0]):
@@ -488,7 +500,7 @@ def _adoa_cost(beacons, measured, weights, first, second, p):  # pragma: no cove
     return total
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def wahba(beacons, m_body, w, p):  # pragma: no cover - compiled
     """Body-to-global rotation best aligning the bearings with the directions from ``p`` (SVD)."""
     attitude = np.zeros((3, 3))
@@ -506,7 +518,7 @@ def wahba(beacons, m_body, w, p):  # pragma: no cover - compiled
     return left @ fix @ right
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma: no cover - compiled
     """Quality of one solution: angle errors, chi-square statistic, covariance, DOP.
 
@@ -561,9 +573,8 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
 # Loops over epochs. Each is compiled twice: in parallel for batches, serially for one epoch (where the
 # thread pool's start-up would cost more than the work).
 
-STATUS_OK, STATUS_AMBIGUOUS, STATUS_INCONSISTENT, STATUS_NOT_CONVERGED, STATUS_DEGENERATE, STATUS_TOO_FEW = (
-    range(6)
-)
+STATUS_OK, STATUS_AMBIGUOUS, STATUS_OUT_OF_BOUNDS, STATUS_INCONSISTENT = 0, 1, 2, 3
+STATUS_NOT_CONVERGED, STATUS_DEGENERATE, STATUS_TOO_FEW = 4, 5, 6
 
 
 def _aoa_many(beacons, m_global, w, refine, max_iterations, tolerance):
@@ -633,7 +644,7 @@ def _adoa_many(beacons, m_body, w, first, second, p0, max_iterations, tolerance)
 
 
 def _assess_many(
-    beacons, m_body, w, positions, rotations, orientation_known, converged, valid, ambiguous, limits
+    beacons, m_body, w, positions, rotations, orientation_known, converged, valid, ambiguous, outside, limits
 ):
     """:func:`assess_epoch` over ``T`` epochs, and each fix's status code (``STATUS_*``).
 
@@ -677,6 +688,8 @@ def _assess_many(
             status[t] = STATUS_NOT_CONVERGED
         elif behind or statistic > limit:
             status[t] = STATUS_INCONSISTENT
+        elif outside[t]:
+            status[t] = STATUS_OUT_OF_BOUNDS
         elif ambiguous[t]:
             status[t] = STATUS_AMBIGUOUS
         else:
@@ -696,8 +709,8 @@ _LOOPS = {
     "adoa": _adoa_many,
     "assess": _assess_many,
 }
-SERIAL = {name: njit(**_FAST)(loop) for name, loop in _LOOPS.items()}
-PARALLEL = {name: njit(parallel=True, **_FAST)(loop) for name, loop in _LOOPS.items()}
+SERIAL = {name: njit(**_COMPILE)(loop) for name, loop in _LOOPS.items()}
+PARALLEL = {name: njit(parallel=True, **_COMPILE)(loop) for name, loop in _LOOPS.items()}
 PARALLEL_FROM = 16
 """Epochs from which a batch runs on the thread pool."""
 
@@ -707,7 +720,7 @@ def loop(name: str, count: int):
     return PARALLEL[name] if count >= PARALLEL_FROM else SERIAL[name]
 
 
-@njit(**_FAST)
+@njit(**_COMPILE)
 def quaternions(rotations):  # pragma: no cover - compiled
     """Unit quaternions ``(T, 4)``, scalar last, of rotation matrices ``(T, 3, 3)`` (Shepperd's method;
     scipy's ``from_quat`` is several times faster than its ``from_matrix``)."""

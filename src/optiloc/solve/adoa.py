@@ -24,10 +24,11 @@ from optiloc.solve.candidates import (
     default_search_bounds,
     grid_costs,
     orientation_free_core,
+    pair_angles,
     pair_weights,
     search_grid,
 )
-from optiloc.solve.core import Core, Problem, Solution, finish, problem_from_arrays, solve_epoch
+from optiloc.solve.core import Core, Problem, Solution, default_ids, finish, problem_from_arrays, solve_epoch
 from optiloc.solve.fix import Fix, FixBatch
 
 __all__ = ["MAX_GRID_POINTS", "adoa", "adoa_batch", "adoa_grid", "adoa_grid_batch"]
@@ -89,7 +90,7 @@ def adoa_batch(
     solution = orientation_free_core("adoa", check_bounds(bounds), prior, max_iterations, tolerance_m)(
         problem
     )
-    names = ids if ids is not None else tuple(f"B{k + 1}" for k in range(len(problem.beacons)))
+    names = ids if ids is not None else default_ids(len(problem.beacons))
     return finish(problem, solution, ids=names, method="adoa")
 
 
@@ -108,8 +109,7 @@ def _grid_core(bounds: Bounds | None, step_m: float) -> Core:
         points = np.stack(np.meshgrid(gx, gy, gz, indexing="ij"), axis=-1).reshape(-1, 3)
         count, n = problem.weights.shape
         first, second = np.triu_indices(n, k=1)
-        a, b = problem.measured[:, first], problem.measured[:, second]
-        measured = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+        measured = pair_angles(problem.measured, first, second)
         index, _ = grid_costs(
             points, problem.beacons, measured, pair_weights(problem.weights, first, second), first, second
         )
@@ -176,5 +176,5 @@ def adoa_grid_batch(
     """:func:`adoa_grid` for ``T`` epochs: the grid's angle differences are computed once for all."""
     problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
     solution = _grid_core(check_bounds(bounds), step_m)(problem)
-    names = ids if ids is not None else tuple(f"B{k + 1}" for k in range(len(problem.beacons)))
+    names = ids if ids is not None else default_ids(len(problem.beacons))
     return finish(problem, solution, ids=names, method="adoa-grid")

@@ -17,7 +17,7 @@ from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.dop import AZIMUTH_POLAR_MIN_POLAR_RAD
 from optiloc.geometry import as_vectors
 from optiloc.solve import _kernels
-from optiloc.solve.core import Core, Problem, Solution, finish, problem_from_arrays, solve_epoch
+from optiloc.solve.core import Core, Problem, Solution, default_ids, finish, problem_from_arrays, solve_epoch
 from optiloc.solve.fix import Fix, FixBatch
 
 __all__ = ["aoa", "aoa_batch", "aoa_gauss_newton", "aoa_gauss_newton_batch"]
@@ -45,10 +45,6 @@ def _aoa_core(refine: bool, max_iterations: int, tolerance_m: float) -> Core:
         return Solution(positions, rotations, iterations, converged, valid)
 
     return core
-
-
-def _ids(count: int, ids: tuple[str, ...] | None) -> tuple[str, ...]:
-    return ids if ids is not None else tuple(f"B{k + 1}" for k in range(count))
 
 
 def aoa_batch(
@@ -79,7 +75,9 @@ def aoa_batch(
     """
     problem = problem_from_arrays(beacons, directions, sigma_rad, orientation, known=True)
     solution = _aoa_core(refine, max_iterations, tolerance_m)(problem)
-    return finish(problem, solution, ids=_ids(len(problem.beacons), ids), method="aoa")
+    return finish(
+        problem, solution, ids=ids if ids is not None else default_ids(len(problem.beacons)), method="aoa"
+    )
 
 
 def aoa(
@@ -138,8 +136,9 @@ def aoa(
 
 
 def _default_start(beacons: FloatArray) -> FloatArray:
-    """Below the beacons' centroid by their spread ``s`` (at least 1 m), ``(0.1 s, 0.07 s)`` aside."""
-    spread = max(float(np.ptp(beacons[:, :2], axis=0).max()), 1.0)
+    """Below the beacons' centroid by their horizontal spread ``s``, ``(0.1 s, 0.07 s)`` aside (1 m
+    for a single beacon)."""
+    spread = float(np.ptp(beacons[:, :2], axis=0).max()) or 1.0
     return np.asarray(beacons.mean(axis=0) + spread * np.array([0.1, 0.07, -1.0]))
 
 
@@ -176,7 +175,12 @@ def aoa_gauss_newton_batch(
     problem = problem_from_arrays(beacons, directions, sigma_rad, orientation, known=True)
     start = None if initial_m is None else as_vectors(initial_m, "initial position")
     solution = _paper_core(start, max_iterations, tolerance_m)(problem)
-    return finish(problem, solution, ids=_ids(len(problem.beacons), ids), method="aoa-gauss-newton")
+    return finish(
+        problem,
+        solution,
+        ids=ids if ids is not None else default_ids(len(problem.beacons)),
+        method="aoa-gauss-newton",
+    )
 
 
 def aoa_gauss_newton(
@@ -195,7 +199,7 @@ def aoa_gauss_newton(
     ----------
     initial_m : array_like, shape (3,), optional
         Starting position [m]; default the beacons' centroid lowered by their horizontal spread ``s``
-        (at least 1 m) and moved ``(0.1 s, 0.07 s)`` sideways, off any beacon above the centroid.
+        and moved ``(0.1 s, 0.07 s)`` sideways, off any beacon above the centroid.
     max_iterations, tolerance_m
         Iterate until the correction is shorter than ``tolerance_m`` [m] or ``max_iterations``;
         the status says ``not_converged`` otherwise.
@@ -203,11 +207,13 @@ def aoa_gauss_newton(
     Notes
     -----
     Each iteration linearises eqs. (3)-(4) at the current position, forms the design matrix ``H`` of
-    eq. (5) (:func:`optiloc.dop.design_matrix`), and adds ``(H^T W H)^-1 H^T W [d phi; d theta]``
+    eq. (5) (the rows of :func:`optiloc.dop.design_matrix`, computed in the compiled kernel), and adds
+    ``(H^T W H)^-1 H^T W [d phi; d theta]``
     (eq. (6), with ``W = 1/sigma^2``; the paper's equal sigmas make ``W`` drop out). Azimuth residuals
-    are wrapped to [-pi, pi]. A measured azimuth within 1e-4 rad of the zenith is left out, and an
-    iterate directly below a beacon stops the method (``degenerate_geometry``): that is where the
-    paper reports its largest errors.
+    are wrapped to [-pi, pi]. A measured azimuth within 1e-4 rad of the zenith is left out. An iterate
+    directly below a beacon, or a singular system after the first step, stops the method with
+    ``not_converged`` (``degenerate_geometry`` when the very first system is singular): the paper's
+    largest errors are there.
     """
     start = None if initial_m is None else as_vectors(initial_m, "initial position")
     return solve_epoch(

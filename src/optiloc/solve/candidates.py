@@ -3,12 +3,14 @@
 Without the orientation, the bearings fix a pose only up to a few discrete solutions (up to four
 from three beacons). Starts come from OpenCV's perspective-n-point solvers on the bearings turned into
 normalised image points of a virtual pinhole camera: SQPnP for four or more bearings, AP3P (all its
-solutions) for three. When the bearings do not fit in front of one pinhole (wider than about 170 deg)
-a coarse search of the angle-difference objective over the bounds gives the starts instead.
+solutions) for three. When they give nothing acceptable (bearings wider than a pinhole takes, a
+degenerate configuration, a blunder), more starts are tried: AP3P on triples of the bearings and a
+coarse search of the angle-difference objective over the bounds.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -21,6 +23,7 @@ from optiloc.solve import _kernels
 from optiloc.solve.core import Core, Problem, Solution, chi_square_table
 
 __all__ = [
+    "DISTINCT_M",
     "Bounds",
     "Choice",
     "check_bounds",
@@ -28,6 +31,7 @@ __all__ = [
     "default_search_bounds",
     "grid_costs",
     "orientation_free_core",
+    "pair_angles",
     "pair_weights",
     "pinhole_starts",
     "search_grid",
@@ -39,6 +43,8 @@ Bounds = tuple[float, float, float, float, float, float]
 
 _MIN_PINHOLE_COSINE = 0.05
 """Bearings must be within ``acos(0.05)`` (87 deg) of their mean direction for the pinhole starts."""
+_MAX_TRIPLES = 20
+"""Most triples of bearings whose AP3P solutions are tried when the first starts fail."""
 DISTINCT_M = 1e-3
 """Solutions closer than this [m] are the same solution."""
 
@@ -61,29 +67,38 @@ def check_bounds(bounds: Bounds | None) -> Bounds | None:
 
 def default_search_bounds(beacons: FloatArray) -> Bounds:
     """A box under the beacons for grid searches: their horizontal extent widened by 10% (at least
-    0.5 m), from ``max(1 m, extent)`` below the lowest beacon up to 5 cm below it."""
+    0.5 m), from the floor ``z = 0`` (or 1 m below the lowest beacon, if that is lower) up to 5 cm
+    below the lowest beacon."""
     low, high = beacons.min(axis=0), beacons.max(axis=0)
-    extent = float(max(high[0] - low[0], high[1] - low[1]))
-    margin = max(0.1 * extent, 0.5)
-    depth = max(1.0, extent)
+    margin = max(0.1 * float(max(high[0] - low[0], high[1] - low[1])), 0.5)
     return (
         float(low[0] - margin),
         float(low[1] - margin),
-        float(low[2] - depth),
+        float(min(0.0, low[2] - 1.0)),
         float(high[0] + margin),
         float(high[1] + margin),
         float(low[2] - 0.05),
     )
 
 
-def _frame_to_z(axis: FloatArray) -> FloatArray:
-    """A rotation matrix whose rows ``e1, e2, axis`` take the unit ``axis`` to +z (``e1 x e2 = axis``),
-    with :func:`optiloc.geometry.tangent_basis`'s choice of ``e1``, in scalar arithmetic."""
-    x, y, z = float(axis[0]), float(axis[1]), float(axis[2])
-    a, b, c = (0.0, -z, y) if abs(z) >= 0.9 else (-y, x, 0.0)
-    norm = math.sqrt(a * a + b * b + c * c)
-    a, b, c = a / norm, b / norm, c / norm
-    return np.array([[a, b, c], [y * c - z * b, z * a - x * c, x * b - y * a], [x, y, z]])
+def pair_angles(directions: FloatArray, first: NDArray[np.intp], second: NDArray[np.intp]) -> FloatArray:
+    """Angles [rad] between direction pairs ``(..., pairs)`` of unit directions ``(..., n, 3)``.
+
+    Notes
+    -----
+    Paper 000 eq. (8): ``gamma_mn = arccos(r_m . r_n / (|r_m| |r_n|))``, the angle difference of
+    arrival, the same in every frame; computed with ``atan2`` so that it stays accurate near 0 and pi.
+    """
+    a, b = directions[..., first, :], directions[..., second, :]
+    return np.asarray(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+
+
+def pair_weights(weights: FloatArray, first: NDArray[np.intp], second: NDArray[np.intp]) -> FloatArray:
+    """Weight ``1 / (sigma_a^2 + sigma_b^2)`` of each angle difference ``(..., pairs)``; 0 if either
+    bearing is left out."""
+    a, b = weights[..., first], weights[..., second]
+    with np.errstate(divide="ignore"):
+        return np.where((a > 0.0) & (b > 0.0), 1.0 / (1.0 / a + 1.0 / b), 0.0)
 
 
 def pinhole_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[FloatArray, FloatArray]]:
@@ -100,25 +115,30 @@ def pinhole_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[Floa
     -------
     list
         SQPnP's pose for ``k >= 4``, every AP3P pose for ``k = 3``; empty when the bearings do not
-        fit in front of one virtual pinhole camera or OpenCV finds nothing.
+        fit in front of one virtual pinhole camera or OpenCV finds nothing (or refuses the input).
     """
     mean = bearings.sum(axis=0)
     norm = math.sqrt(float(mean @ mean))
     if norm == 0.0:
         return []
-    virtual = _frame_to_z(mean / norm)
+    axis = mean / norm
+    e1, e2 = _kernels.basis(axis)
+    virtual = np.array([e1, e2, axis])  # rows: takes the mean bearing to +z (e1 x e2 = axis)
     turned = bearings @ virtual.T
     if turned[:, 2].min() < _MIN_PINHOLE_COSINE:
         return []
     image = np.ascontiguousarray(turned[:, :2] / turned[:, 2:3])
     world = np.ascontiguousarray(beacons)
     camera = np.eye(3)
-    if len(beacons) >= 4:
-        ok, rvec, tvec = cv2.solvePnP(world, image, camera, None, flags=cv2.SOLVEPNP_SQPNP)
-        solutions = [(rvec, tvec)] if ok else []
-    else:
-        count, rvecs, tvecs = cv2.solveP3P(world, image, camera, None, flags=cv2.SOLVEPNP_AP3P)
-        solutions = list(zip(rvecs, tvecs, strict=True))[:count]
+    try:
+        if len(beacons) >= 4:
+            ok, rvec, tvec = cv2.solvePnP(world, image, camera, None, flags=cv2.SOLVEPNP_SQPNP)
+            solutions = [(rvec, tvec)] if ok else []
+        else:
+            count, rvecs, tvecs = cv2.solveP3P(world, image, camera, None, flags=cv2.SOLVEPNP_AP3P)
+            solutions = list(zip(rvecs, tvecs, strict=True))[:count]
+    except cv2.error:  # OpenCV's own checks (a tiny or degenerate configuration): other starts follow
+        return []
     starts = []
     for rvec, tvec in solutions:
         world_to_camera = cv2.Rodrigues(rvec)[0]
@@ -126,14 +146,6 @@ def pinhole_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[Floa
         if np.all(np.isfinite(position)):
             starts.append((position, world_to_camera.T @ virtual))
     return starts
-
-
-def pair_weights(weights: FloatArray, first: NDArray[np.intp], second: NDArray[np.intp]) -> FloatArray:
-    """Weight ``1 / (sigma_a^2 + sigma_b^2)`` of each angle difference ``(..., pairs)``; 0 if either
-    bearing is left out."""
-    a, b = weights[..., first], weights[..., second]
-    with np.errstate(divide="ignore"):
-        return np.where((a > 0.0) & (b > 0.0), 1.0 / (1.0 / a + 1.0 / b), 0.0)
 
 
 def search_grid(bounds: Bounds, step_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -145,54 +157,6 @@ def search_grid(bounds: Bounds, step_m: float) -> tuple[FloatArray, FloatArray, 
         count = math.floor((high - low) / step_m + 1e-9) + 1
         axes.append(np.asarray(low + step_m * np.arange(count), dtype=np.float64))
     return axes[0], axes[1], axes[2]
-
-
-@dataclass(frozen=True)
-class Choice:
-    """The candidate chosen for one epoch, and the distinct others that explain it as well."""
-
-    index: int
-    alternatives: tuple[FloatArray, ...]
-
-
-def choose(
-    positions: FloatArray,
-    costs: FloatArray,
-    acceptable: NDArray[np.bool_],
-    valid: NDArray[np.bool_],
-    bounds: Bounds | None,
-    beacons: FloatArray,
-    prior_m: FloatArray | None,
-) -> Choice:
-    """Pick among refined candidates of one epoch.
-
-    Candidates inside ``bounds`` (default: not above the lowest beacon) that pass the consistency
-    test (``acceptable``) compete: the one nearest ``prior_m`` if given, else the one of lowest cost.
-    Distinct acceptable candidates left over are the alternatives that make the fix ambiguous. Without
-    an acceptable candidate in bounds, the valid one of lowest cost is returned (its status will say
-    what is wrong).
-    """
-    if bounds is None:
-        inside = positions[:, 2] <= beacons[:, 2].min() + 1e-9
-    else:
-        low, high = np.array(bounds[:3]), np.array(bounds[3:])
-        inside = np.all((positions >= low - 1e-9) & (positions <= high + 1e-9), axis=1)
-    pool = np.flatnonzero(acceptable & inside & valid)
-    if not len(pool):
-        fallback = np.flatnonzero(valid & inside) if np.any(valid & inside) else np.flatnonzero(valid)
-        if not len(fallback):
-            return Choice(0, ())
-        return Choice(int(fallback[np.argmin(costs[fallback])]), ())
-    if prior_m is not None:
-        best = int(pool[np.argmin(np.linalg.norm(positions[pool] - prior_m, axis=1))])
-    else:
-        best = int(pool[np.argmin(costs[pool])])
-    others: list[FloatArray] = []
-    for index in pool[np.argsort(costs[pool])]:
-        candidate = positions[index]
-        if all(np.linalg.norm(candidate - kept) > DISTINCT_M for kept in [positions[best], *others]):
-            others.append(candidate.copy())
-    return Choice(best, tuple(others))
 
 
 def grid_costs(
@@ -234,9 +198,7 @@ def grid_costs(
     for start in range(0, len(points), chunk):
         block = points[start : start + chunk]
         offsets = beacons[None, :, :] - block[:, None, :]
-        unit = offsets / np.linalg.norm(offsets, axis=-1, keepdims=True)
-        a, b = unit[:, first], unit[:, second]
-        gamma = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+        gamma = pair_angles(offsets / np.linalg.norm(offsets, axis=-1, keepdims=True), first, second)
         cost = constant[:, None] - 2.0 * weighted @ gamma.T + weights @ (gamma * gamma).T
         index = np.argmin(cost, axis=1)
         value = cost[np.arange(len(cost)), index]
@@ -261,13 +223,8 @@ def _grid_starts(
     gx, gy, gz = search_grid(bounds, step)
     points = np.stack(np.meshgrid(gx, gy, gz, indexing="ij"), axis=-1).reshape(-1, 3)
     offsets = beacons[None] - points[:, None]
-    unit = offsets / np.linalg.norm(offsets, axis=-1, keepdims=True)
-    a, b = unit[:, first], unit[:, second]
-    gamma = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
-    measured = np.arctan2(
-        np.linalg.norm(np.cross(bearings[first], bearings[second]), axis=-1),
-        np.sum(bearings[first] * bearings[second], axis=-1),
-    )
+    gamma = pair_angles(offsets / np.linalg.norm(offsets, axis=-1, keepdims=True), first, second)
+    measured = pair_angles(bearings, first, second)
     cost = np.sum(pair_weights(weights, first, second) * (gamma - measured) ** 2, axis=1)
     starts: list[tuple[FloatArray, FloatArray]] = []
     for index in np.argsort(cost):
@@ -279,85 +236,200 @@ def _grid_starts(
     return starts
 
 
+def _more_starts(
+    beacons: FloatArray, bearings: FloatArray, weights: FloatArray, bounds: Bounds
+) -> list[tuple[FloatArray, FloatArray]]:
+    """Second-round starts: AP3P on triples of the bearings, then the coarse grid."""
+    starts: list[tuple[FloatArray, FloatArray]] = []
+    if len(beacons) > 3:
+        triples = list(itertools.combinations(range(len(beacons)), 3))
+        if len(triples) > _MAX_TRIPLES:
+            picks = np.random.default_rng(0).choice(len(triples), _MAX_TRIPLES, replace=False)
+            triples = [triples[k] for k in picks]
+        for triple in triples:
+            rows = list(triple)
+            starts += pinhole_starts(beacons[rows], bearings[rows])
+    return starts + _grid_starts(beacons, bearings, weights, bounds)
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The candidate chosen for one epoch, the distinct others that explain it as well, and whether
+    the chosen one is outside the bounds (no candidate inside was acceptable)."""
+
+    index: int
+    alternatives: tuple[FloatArray, ...]
+    outside: bool
+
+
+def _inside(positions: FloatArray, bounds: Bounds | None, beacons: FloatArray) -> NDArray[np.bool_]:
+    """Candidates inside ``bounds`` (default: not above the lowest beacon)."""
+    if bounds is None:
+        return np.asarray(positions[:, 2] <= beacons[:, 2].min() + 1e-9)
+    low, high = np.array(bounds[:3]), np.array(bounds[3:])
+    return np.asarray(np.all((positions >= low - 1e-9) & (positions <= high + 1e-9), axis=1))
+
+
+def choose(
+    positions: FloatArray,
+    costs: FloatArray,
+    acceptable: NDArray[np.bool_],
+    valid: NDArray[np.bool_],
+    bounds: Bounds | None,
+    beacons: FloatArray,
+    prior_m: FloatArray | None,
+) -> Choice:
+    """Pick among refined candidates of one epoch.
+
+    Candidates inside ``bounds`` (default: not above the lowest beacon) that pass the consistency
+    test (``acceptable``) compete: the one nearest ``prior_m`` if given, else the one of lowest cost.
+    Distinct acceptable candidates left over are the alternatives that make the fix ambiguous.
+    Without an acceptable candidate inside, the valid one of lowest cost is returned, inside the
+    bounds if one is, else flagged ``outside``.
+    """
+    inside = _inside(positions, bounds, beacons)
+    pool = np.flatnonzero(acceptable & inside & valid)
+    if not len(pool):
+        for usable in (valid & inside, valid):
+            rows = np.flatnonzero(usable)
+            if len(rows):
+                best = int(rows[np.argmin(costs[rows])])
+                return Choice(best, (), not bool(inside[best]))
+        return Choice(0, (), False)
+    if prior_m is not None:
+        best = int(pool[np.argmin(np.linalg.norm(positions[pool] - prior_m, axis=1))])
+    else:
+        best = int(pool[np.argmin(costs[pool])])
+    others: list[FloatArray] = []
+    for index in pool[np.argsort(costs[pool])]:
+        candidate = positions[index]
+        if all(np.linalg.norm(candidate - kept) > DISTINCT_M for kept in [positions[best], *others]):
+            others.append(candidate.copy())
+    return Choice(best, tuple(others), False)
+
+
+@dataclass
+class _Candidates:
+    """Refined candidates of several epochs, row by row."""
+
+    owner: NDArray[np.intp]
+    positions: FloatArray
+    rotations: FloatArray
+    iterations: NDArray[np.int64]
+    converged: NDArray[np.bool_]
+    valid: NDArray[np.bool_]
+    costs: FloatArray
+    acceptable: NDArray[np.bool_]
+
+
+def _refine(
+    problem: Problem,
+    starts: list[tuple[int, FloatArray, FloatArray]],
+    refine: str,
+    max_iterations: int,
+    tolerance: float,
+) -> _Candidates:
+    """Refine every start (epoch, position, rotation) in one compiled batch and test each result."""
+    n = problem.weights.shape[1]
+    owner = np.array([epoch for epoch, _, _ in starts], dtype=np.intp)
+    measured = np.ascontiguousarray(problem.measured[owner])
+    weights = np.ascontiguousarray(problem.weights[owner])
+    p0 = np.array([position for _, position, _ in starts])
+    if refine == "pose":
+        r0 = np.ascontiguousarray(np.array([rotation for _, _, rotation in starts]))
+        found = _kernels.loop("pose", len(owner))(
+            problem.beacons, measured, weights, p0, r0, max_iterations, tolerance
+        )
+    else:
+        first, second = np.triu_indices(n, k=1)
+        found = _kernels.loop("adoa", len(owner))(
+            problem.beacons, measured, weights, first.astype(np.int64), second.astype(np.int64), p0,
+            max_iterations, tolerance,
+        )  # fmt: skip
+    positions, rotations, iterations, converged, valid, costs = found
+    flags = np.zeros(len(owner), dtype=bool)
+    codes = _kernels.loop("assess", len(owner))(
+        problem.beacons, measured, weights, positions, rotations, False, converged, valid, flags, flags,
+        chi_square_table(2 * n),
+    )[0]  # fmt: skip
+    return _Candidates(
+        owner, positions, rotations, iterations, converged, valid, costs, codes == _kernels.STATUS_OK
+    )
+
+
+def _merge(a: _Candidates, b: _Candidates) -> _Candidates:
+    return _Candidates(
+        *(np.concatenate([getattr(a, name), getattr(b, name)]) for name in _Candidates.__dataclass_fields__)
+    )
+
+
 def orientation_free_core(
     refine: str, bounds: Bounds | None, prior_m: FloatArray | None, max_iterations: int, tolerance: float
 ) -> Core:
     """A core for the orientation-free methods: starts per epoch, refinement of all of them in one
-    compiled batch, then :func:`choose` per epoch.
+    compiled batch, more starts for the epochs nothing acceptable came from, then :func:`choose`.
 
     ``refine`` is ``"pose"`` (Levenberg-Marquardt on the 6-DoF bearing residuals) or ``"adoa"``
     (Levenberg-Marquardt on the angle differences, then the rotation by Wahba's problem).
     """
 
     def core(problem: Problem) -> Solution:
-        count, n = problem.weights.shape
-        start_positions, start_rotations, owners = [], [], []
-        for epoch in range(count):
-            used = problem.weights[epoch] > 0.0
-            if used.sum() < 3:
-                continue
-            seen, bearings = problem.beacons[used], problem.measured[epoch, used]
-            starts = pinhole_starts(seen, bearings)
-            if not starts:
-                box = bounds if bounds is not None else default_search_bounds(problem.beacons)
-                starts = _grid_starts(seen, bearings, problem.weights[epoch, used], box)
-            for position, rotation in starts:
-                start_positions.append(position)
-                start_rotations.append(rotation)
-                owners.append(epoch)
+        count = len(problem)
+        used_masks = problem.weights > 0.0
+        enough = used_masks.sum(axis=1) >= 3
+        starts = [
+            (int(epoch), position, rotation)
+            for epoch in np.flatnonzero(enough)
+            for position, rotation in pinhole_starts(
+                problem.beacons[used_masks[epoch]], problem.measured[epoch, used_masks[epoch]]
+            )
+        ]
+        candidates = _refine(problem, starts, refine, max_iterations, tolerance) if starts else None
+        satisfied = np.zeros(count, dtype=bool)
+        if candidates is not None:
+            inside = _inside(candidates.positions, bounds, problem.beacons)
+            satisfied[candidates.owner[candidates.acceptable & inside]] = True
+        retry: list[tuple[int, FloatArray, FloatArray]] = []
+        unsatisfied = np.flatnonzero(enough & ~satisfied)
+        if len(unsatisfied):
+            box = bounds if bounds is not None else default_search_bounds(problem.beacons)
+            for epoch in unsatisfied:
+                used = used_masks[epoch]
+                extra = _more_starts(
+                    problem.beacons[used], problem.measured[epoch, used], problem.weights[epoch, used], box
+                )
+                retry += [(int(epoch), position, rotation) for position, rotation in extra]
+        if retry:
+            more = _refine(problem, retry, refine, max_iterations, tolerance)
+            candidates = more if candidates is None else _merge(candidates, more)
         positions = np.full((count, 3), np.nan)
         rotations = np.full((count, 3, 3), np.nan)
         iterations = np.zeros(count, dtype=np.int64)
         converged = np.zeros(count, dtype=bool)
         valid = np.zeros(count, dtype=bool)
+        outside = np.zeros(count, dtype=bool)
         alternatives: list[tuple[FloatArray, ...]] = [() for _ in range(count)]
-        if not owners:
-            return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives))
-        owner = np.array(owners)
-        measured = np.ascontiguousarray(problem.measured[owner])
-        weights = np.ascontiguousarray(problem.weights[owner])
-        p0 = np.array(start_positions)
-        if refine == "pose":
-            r0 = np.ascontiguousarray(np.array(start_rotations))
-            found = _kernels.loop("pose", len(owner))(
-                problem.beacons, measured, weights, p0, r0, max_iterations, tolerance
-            )
+        if candidates is None:
+            return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives), outside)
+        if len(candidates.owner) == 1:
+            groups = [(int(candidates.owner[0]), np.zeros(1, dtype=np.intp))]
         else:
-            first, second = np.triu_indices(n, k=1)
-            found = _kernels.loop("adoa", len(owner))(
-                problem.beacons, measured, weights, first.astype(np.int64), second.astype(np.int64), p0,
-                max_iterations, tolerance,
-            )  # fmt: skip
-        found_p, found_r, found_it, found_conv, found_valid, costs = found
-        if len(owner) == len(np.unique(owner)):  # one start per epoch: nothing to choose
-            positions[owner], rotations[owner] = found_p, found_r
-            iterations[owner], converged[owner], valid[owner] = found_it, found_conv, found_valid
-            return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives))
-        codes = _kernels.loop("assess", len(owner))(
-            problem.beacons, measured, weights, np.where(np.isfinite(found_p), found_p, 0.0),
-            np.where(np.isfinite(found_r), found_r, 0.0), False, found_conv, found_valid,
-            np.zeros(len(owner), dtype=bool), chi_square_table(2 * n),
-        )[0]  # fmt: skip
-        acceptable = codes == _kernels.STATUS_OK
-        for epoch in np.unique(owner):
-            rows = np.flatnonzero(owner == epoch)
-            choice = choose(
-                found_p[rows],
-                costs[rows],
-                acceptable[rows],
-                found_valid[rows],
-                bounds,
-                problem.beacons,
-                prior_m,
-            )
+            order = np.argsort(candidates.owner, kind="stable")
+            epochs, first_rows = np.unique(candidates.owner[order], return_index=True)
+            groups = list(zip(epochs.tolist(), np.split(order, first_rows[1:]), strict=True))
+        for epoch, rows in groups:
+            if len(rows) == 1 and satisfied[epoch]:  # one start, acceptable and inside: nothing to choose
+                choice = Choice(0, (), False)
+            else:
+                choice = choose(
+                    candidates.positions[rows], candidates.costs[rows], candidates.acceptable[rows],
+                    candidates.valid[rows], bounds, problem.beacons, prior_m,
+                )  # fmt: skip
             row = rows[choice.index]
-            positions[epoch], rotations[epoch] = found_p[row], found_r[row]
-            iterations[epoch], converged[epoch], valid[epoch] = (
-                found_it[row],
-                found_conv[row],
-                found_valid[row],
-            )
+            positions[epoch], rotations[epoch] = candidates.positions[row], candidates.rotations[row]
+            iterations[epoch], converged[epoch] = candidates.iterations[row], candidates.converged[row]
+            valid[epoch], outside[epoch] = candidates.valid[row], choice.outside
             alternatives[epoch] = choice.alternatives
-        return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives))
+        return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives), outside)
 
     return core

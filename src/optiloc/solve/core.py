@@ -34,6 +34,7 @@ __all__ = [
     "Solution",
     "chi_square_limit",
     "chi_square_table",
+    "default_ids",
     "finish",
     "inlier_threshold",
     "problem_from_arrays",
@@ -47,11 +48,12 @@ MAX_HYPOTHESES = 300
 
 FloatArray = NDArray[np.float64]
 _LEVEL = Rotation.identity()
-_STATUS_BY_CODE = np.empty(6, dtype=object)
+_STATUS_BY_CODE = np.empty(7, dtype=object)
 _STATUS_BY_CODE[
     [
         _kernels.STATUS_OK,
         _kernels.STATUS_AMBIGUOUS,
+        _kernels.STATUS_OUT_OF_BOUNDS,
         _kernels.STATUS_INCONSISTENT,
         _kernels.STATUS_NOT_CONVERGED,
         _kernels.STATUS_DEGENERATE,
@@ -60,6 +62,7 @@ _STATUS_BY_CODE[
 ] = [
     FixStatus.OK,
     FixStatus.AMBIGUOUS,
+    FixStatus.OUT_OF_BOUNDS,
     FixStatus.INCONSISTENT,
     FixStatus.NOT_CONVERGED,
     FixStatus.DEGENERATE_GEOMETRY,
@@ -113,6 +116,8 @@ class Solution:
     converged: NDArray[np.bool_]
     valid: NDArray[np.bool_]
     alternatives: tuple[tuple[FloatArray, ...], ...] | None = None
+    outside: NDArray[np.bool_] | None = None
+    """Per epoch: the solution is outside the bounds given to the solver."""
 
 
 Core = Callable[[Problem], Solution]
@@ -158,6 +163,11 @@ def inlier_threshold(alpha: float = CONSISTENCY_ALPHA) -> float:
     return math.sqrt(chi_square_limit(2, alpha))
 
 
+def default_ids(count: int) -> tuple[str, ...]:
+    """Ids ``B1``, ``B2``... of batch problems given without names."""
+    return tuple(f"B{k + 1}" for k in range(count))
+
+
 def finish(
     problem: Problem,
     solution: Solution,
@@ -187,6 +197,7 @@ def finish(
     ambiguous = np.zeros(count, dtype=bool)
     if solution.alternatives is not None:
         ambiguous = np.array([bool(others) for others in solution.alternatives], dtype=bool)
+    outside = np.zeros(count, dtype=bool) if solution.outside is None else solution.outside
     codes, positions, covariance, dop, rms, _ = _kernels.loop("assess", count)(
         problem.beacons,
         problem.measured,
@@ -197,6 +208,7 @@ def finish(
         solution.converged,
         solution.valid,
         ambiguous,
+        outside,
         chi_square_table(2 * n),
     )
     used = problem.weights > 0.0
@@ -227,8 +239,10 @@ def chi_square_table(largest_dof: int) -> FloatArray:
 def _as_rotations(matrices: FloatArray) -> Rotation:
     """A batch ``Rotation`` from rotation matrices ``(T, 3, 3)`` (via quaternions: faster). Failed
     solutions (NaN) become the identity; their fixes carry no orientation anyway."""
-    finite = np.all(np.isfinite(matrices), axis=(1, 2))
-    clean = np.where(finite[:, None, None], matrices, np.eye(3))
+    clean = matrices
+    if not np.isfinite(matrices).all():
+        finite = np.all(np.isfinite(matrices), axis=(1, 2))
+        clean = np.where(finite[:, None, None], matrices, np.eye(3))
     quaternions = _kernels.quaternions(np.ascontiguousarray(clean))
     return Rotation.from_quat(quaternions[0] if len(quaternions) == 1 else quaternions)
 
@@ -259,6 +273,7 @@ def _normalised_errors(problem: Problem, positions: FloatArray, rotations: Float
         True,
         np.ones(count, dtype=bool),
         np.ones(count, dtype=bool),
+        np.zeros(count, dtype=bool),
         np.zeros(count, dtype=bool),
         chi_square_table(2 * problem.weights.shape[1]),
     )[5]
@@ -299,7 +314,7 @@ def _search_blunders(core: Core, problem: Problem, ids: tuple[str, ...], method:
         if np.array_equal(updated, keep):
             break
         keep = updated
-    if refit.status[0] not in (FixStatus.OK, FixStatus.AMBIGUOUS):
+    if refit.status[0] not in (FixStatus.OK, FixStatus.AMBIGUOUS):  # out of bounds is no better
         return None
     return replace(refit, rejected=(~keep & (full > 0.0))[None])
 
@@ -316,7 +331,7 @@ def solve_epoch(
 ) -> Fix:
     """Run a solver core on one epoch: look the ids up, solve, and reject blunders if needed.
 
-    Bearings whose id is not in the map cannot be used and are listed in ``rejected_ids``. With
+    Bearings whose id is not in the map cannot be used and are listed in ``unknown_ids``. With
     ``reject_blunders``, a fix that fails the chi-square test (or does not converge) is searched for
     the largest subset of bearings one hypothesis explains (RANSAC over all pairs for AOA, all
     quadruples without the orientation, at most :data:`MAX_HYPOTHESES`); the bearings outside it are
@@ -328,7 +343,7 @@ def solve_epoch(
     unknown_ids = tuple(beacon_id for beacon_id, ok in zip(bearings.ids, known, strict=True) if not ok)
     needed = 2 if orientation_known else 3
     if sum(known) < needed:
-        return no_fix(FixStatus.TOO_FEW_BEACONS, method, time_s=bearings.time_s, rejected_ids=unknown_ids)
+        return no_fix(FixStatus.TOO_FEW_BEACONS, method, time_s=bearings.time_s, unknown_ids=unknown_ids)
     usable = bearings if not unknown_ids else bearings.subset(np.flatnonzero(known))
     rotations = None
     if orientation_known:
@@ -350,6 +365,4 @@ def solve_epoch(
         if cleaned is not None:
             result = replace(cleaned, times_s=times, orientations=given or cleaned.orientations)
     fix = result.fix(0)
-    if unknown_ids:
-        fix = replace(fix, rejected_ids=fix.rejected_ids + unknown_ids)
-    return fix
+    return replace(fix, unknown_ids=unknown_ids) if unknown_ids else fix

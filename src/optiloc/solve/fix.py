@@ -22,9 +22,11 @@ class FixStatus(StrEnum):
     AMBIGUOUS = "ambiguous"
     """Several poses explain the bearings equally well; the position is the one preferred by the
     bounds or the prior, the others are in ``alternatives``."""
+    OUT_OF_BOUNDS = "out_of_bounds"
+    """The only solution that explains the bearings lies outside the given bounds."""
     INCONSISTENT = "inconsistent"
-    """Converged, but the residuals fail the chi-square test even after blunder rejection; the
-    position is the least-squares answer to contradictory bearings."""
+    """Converged, but the residuals fail the chi-square test (single-epoch solvers: even after blunder
+    rejection); the position is the least-squares answer to contradictory bearings."""
     NOT_CONVERGED = "not_converged"
     """The iteration limit was reached; the position is the last iterate."""
     TOO_FEW_BEACONS = "too_few_beacons"
@@ -53,12 +55,14 @@ class Fix:
         ``sigma_a^2 (H^T H)^-1`` at the solution with each bearing's own sigma [m^2]; for
         orientation-free methods the position block of the 6-DoF bound. NaN without a position.
     dop : float
-        ``sqrt(tr((H^T H)^-1))`` of the used beacons at the solution [m/rad] (isotropic
-        convention; the paper's method reports the azimuth-polar one).
+        ``sqrt(tr((H^T H)^-1))`` of the used beacons at the solution [m/rad], isotropic convention
+        (orientation-free methods: the position block of the 6-DoF bound), for every method.
     residual_rms_rad : float
         RMS angle between the measured and the predicted bearings of the used beacons [rad].
     used_ids, rejected_ids : tuple of str
         Beacons the fix rests on, and those rejected as blunders.
+    unknown_ids : tuple of str
+        Bearings whose id is not in the beacon map (not used).
     iterations : int
         Iterations of the final refinement.
     orientation : Rotation or None
@@ -78,6 +82,7 @@ class Fix:
     residual_rms_rad: float
     used_ids: tuple[str, ...]
     rejected_ids: tuple[str, ...] = ()
+    unknown_ids: tuple[str, ...] = ()
     iterations: int = 0
     orientation: Rotation | None = None
     time_s: float = 0.0
@@ -90,7 +95,7 @@ class Fix:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``position_m``, ``status``, ``dop``, ``covariance_m2``, ``residual_rms_rad``,
-        ``used_ids``, ``rejected_ids``, ``iterations``, ``time_s``, ``method`` and, with an
+        ``used_ids``, ``rejected_ids``, ``unknown_ids``, ``iterations``, ``time_s``, ``method`` and, with an
         orientation, ``rotation_quat`` (scalar-last x, y, z, w)."""
         document: dict[str, Any] = {
             "time_s": self.time_s,
@@ -102,6 +107,7 @@ class Fix:
             "residual_rms_rad": self.residual_rms_rad,
             "used_ids": list(self.used_ids),
             "rejected_ids": list(self.rejected_ids),
+            "unknown_ids": list(self.unknown_ids),
             "iterations": self.iterations,
         }
         if self.orientation is not None:
@@ -117,6 +123,7 @@ def no_fix(
     used_ids: tuple[str, ...] = (),
     time_s: float = 0.0,
     rejected_ids: tuple[str, ...] = (),
+    unknown_ids: tuple[str, ...] = (),
 ) -> Fix:
     """A fix without a position (``TOO_FEW_BEACONS`` or ``DEGENERATE_GEOMETRY``)."""
     nan3 = np.full(3, math.nan)
@@ -129,6 +136,7 @@ def no_fix(
         residual_rms_rad=math.nan,
         used_ids=used_ids,
         rejected_ids=rejected_ids,
+        unknown_ids=unknown_ids,
         time_s=time_s,
     )
 
@@ -194,8 +202,10 @@ class FixBatch:
     def fix(self, index: int) -> Fix:
         """The ``index``-th fix."""
         status = FixStatus(self.status[index])
+        used = tuple(i for i, keep in zip(self.ids, self.used[index], strict=True) if keep)
+        rejected = tuple(i for i, out in zip(self.ids, self.rejected[index], strict=True) if out)
         if not status.has_position:
-            return no_fix(status, self.method, time_s=float(self.times_s[index]))
+            return no_fix(status, self.method, used, float(self.times_s[index]), rejected)
         return Fix(
             position_m=self.positions_m[index].copy(),
             status=status,
@@ -203,8 +213,8 @@ class FixBatch:
             covariance_m2=self.covariance_m2[index].copy(),
             dop=float(self.dop[index]),
             residual_rms_rad=float(self.residual_rms_rad[index]),
-            used_ids=tuple(i for i, keep in zip(self.ids, self.used[index], strict=True) if keep),
-            rejected_ids=tuple(i for i, out in zip(self.ids, self.rejected[index], strict=True) if out),
+            used_ids=used,
+            rejected_ids=rejected,
             iterations=int(self.iterations[index]),
             orientation=self._orientation(index),
             time_s=float(self.times_s[index]),

@@ -14,7 +14,7 @@ from optiloc.beacons import BeaconMap
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.geometry import as_vectors
 from optiloc.solve.candidates import Bounds, check_bounds, orientation_free_core
-from optiloc.solve.core import finish, problem_from_arrays, solve_epoch
+from optiloc.solve.core import default_ids, finish, problem_from_arrays, solve_epoch
 from optiloc.solve.fix import Fix, FixBatch
 
 __all__ = ["pose", "pose_batch"]
@@ -46,7 +46,8 @@ def pose(
         Search for misidentified bearings and reflections when the residuals fail the chi-square
         test (needs at least 5 bearings).
     max_iterations, tolerance
-        Levenberg-Marquardt stops when a step is shorter than ``tolerance`` [m and rad].
+        Levenberg-Marquardt stops when a step is shorter than ``tolerance``: relative to the range to
+        the beacons for the position, in radians for the rotation.
 
     Returns
     -------
@@ -88,5 +89,5 @@ def pose_batch(
     problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
     prior = None if prior_m is None else as_vectors(prior_m, "prior position")
     solution = orientation_free_core("pose", check_bounds(bounds), prior, max_iterations, tolerance)(problem)
-    names = ids if ids is not None else tuple(f"B{k + 1}" for k in range(len(problem.beacons)))
+    names = ids if ids is not None else default_ids(len(problem.beacons))
     return finish(problem, solution, ids=names, method="pose")
