@@ -393,12 +393,12 @@ def orientation_free_core(
         unsatisfied = np.flatnonzero(enough & ~satisfied)
         if len(unsatisfied):
             box = bounds if bounds is not None else default_search_bounds(problem.beacons)
-            for epoch in unsatisfied:
-                used = used_masks[epoch]
+            for needy in unsatisfied.tolist():
+                used = used_masks[needy]
                 extra = _more_starts(
-                    problem.beacons[used], problem.measured[epoch, used], problem.weights[epoch, used], box
+                    problem.beacons[used], problem.measured[needy, used], problem.weights[needy, used], box
                 )
-                retry += [(int(epoch), position, rotation) for position, rotation in extra]
+                retry += [(needy, position, rotation) for position, rotation in extra]
         if retry:
             more = _refine(problem, retry, refine, max_iterations, tolerance)
             candidates = more if candidates is None else _merge(candidates, more)
