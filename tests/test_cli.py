@@ -1,7 +1,9 @@
 import json
+import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from optiloc import __version__
 from optiloc.beacons import grid_layout, load_beacons, save_beacons
@@ -319,7 +321,9 @@ def test_solve_command(capsys, tmp_path):
     posed = run_json(
         capsys, "solve", "--beacons", str(beacons), "--bearings", str(bearings), "--method", "pose"
     )
-    assert all(len(fix["rotation_quat"]) == 4 for fix in posed)
+    for fix in posed:
+        turned = Rotation.from_quat(fix["rotation_quat"])
+        assert (turned.inv() * rotation).magnitude() < math.radians(3.0)
     code, out, _ = run(
         capsys, "solve", "--beacons", str(beacons), "--bearings", str(bearings), "--method", "adoa"
     )
@@ -378,10 +382,13 @@ def test_experiment_and_montecarlo_commands(capsys, tmp_path):
     ]
     assert len(document["positions_m"]) == 12
     plot = tmp_path / "mc.png"
-    summary = run_json(
-        capsys, "montecarlo", "--layout", "hexagon", "--trials", "20", "--step", "0.2", "--plot", str(plot)
-    )
-    for key in ("mean_rmse_m", "mean_crb_m", "ratio", "failure_fraction", "points"):
-        assert key in summary
-    assert 0.7 < summary["ratio"] < 1.3
+    document = run_json(
+        capsys, "montecarlo", "--layout", "hexagon", "--trials", "20", "--step", "0.2", "--plot", str(plot),
+        "--method", "aoa", "--method", "pose",
+    )  # fmt: skip
+    assert [summary["method"] for summary in document["results"]] == ["aoa", "pose"]
+    for summary in document["results"]:
+        for key in ("mean_rmse_m", "mean_crb_m", "ratio", "failure_fraction", "points", "status_counts"):
+            assert key in summary
+        assert 0.7 < summary["ratio"] < 1.3
     assert plot.exists()

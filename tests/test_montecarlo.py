@@ -78,11 +78,13 @@ def test_paper_experiment_in_simulation():
     assert np.all((points >= 0.0) & (points <= 1.0))
     errors = {row.method: row for row in rows}
     assert set(errors) == {"aoa-gauss-newton", "aoa", "adoa-grid", "adoa", "pose"}
-    assert errors["aoa"].paper_m == PAPER_000_RESULTS_M["aoa"]
-    assert errors["pose"].paper_m == PAPER_000_RESULTS_M["adoa"]
+    assert errors["aoa"].paper_m == 0.014
+    assert errors["pose"].paper_m == PAPER_000_RESULTS_M["adoa"] == 0.039
     for row in rows:
         assert row.failures == 0
-        assert 0.5 * row.mean_crb_m < row.mean_error_m < 2.0 * row.mean_crb_m, row.method
+        # 36 fixes per method: the RMS error is within about 25 % of the bound (the grid adds its step)
+        assert 0.75 * row.rms_crb_m < row.rms_error_m < 1.3 * row.rms_crb_m, row.method
+        assert row.mean_error_m < row.rms_error_m
     # knowing the orientation is worth a factor of about 2.5 here, as in the paper (1.4 vs 3.9 cm)
     assert errors["aoa"].mean_error_m < 0.6 * errors["adoa"].mean_error_m
 
@@ -90,8 +92,8 @@ def test_paper_experiment_in_simulation():
 def test_monte_carlo_plot_and_errors():
     result = cell_monte_carlo("triangle", trials=10, step_m=0.3)
     _, axes = new_figure(2)
-    assert plot_monte_carlo(result, axes) == axes
-    assert len(axes[1].collections) == 1
+    assert plot_monte_carlo([result, result], axes) == axes
+    assert len(axes[1].collections) == 2
     with pytest.raises(InputError, match="trials"):
         cell_monte_carlo("triangle", trials=1)
     with pytest.raises(InputError, match="unknown method"):

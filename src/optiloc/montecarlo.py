@@ -59,8 +59,8 @@ def solve_trials(
     orientation: Rotation | None = None,
     bounds: Bounds | None = None,
     grid_step_m: float = 0.01,
-) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Positions ``(T, 3)`` and a has-a-position mask from a method's batch form.
+) -> tuple[FloatArray, NDArray[np.object_]]:
+    """Positions ``(T, 3)`` (NaN without a position) and statuses ``(T,)`` from a method's batch form.
 
     ``orientation`` goes to the AOA methods (it is known to them); ``bounds`` to the orientation-free
     ones, and ``grid_step_m`` to ``adoa-grid``.
@@ -74,8 +74,13 @@ def solve_trials(
         if method_name == "adoa-grid":
             options["step_m"] = grid_step_m
     batch = entry.batch(beacons, directions, sigma_rad, **options)
-    has_position = np.array([status.has_position for status in batch.status], dtype=bool)
-    return batch.positions_m, has_position
+    return batch.positions_m, batch.status
+
+
+def _count(statuses: NDArray[np.object_]) -> dict[str, int]:
+    """How many fixes of each status."""
+    names, counts = np.unique(np.array([status.value for status in statuses]), return_counts=True)
+    return dict(zip(names.tolist(), counts.tolist(), strict=True))
 
 
 def _crb(method_name: str, points: FloatArray, beacons: FloatArray, sigma_rad: float) -> FloatArray:
@@ -97,6 +102,9 @@ class MonteCarloResult:
         ``sqrt(mean |p_hat - p|^2)`` over the trials with a position [m], and ``sigma_a * DOP`` [m].
     failures : ndarray of int, shape (P,)
         Trials without a position (too few beacons, degenerate).
+    status_counts : dict
+        Fixes of each status over all trials (``inconsistent`` ones count in the RMSE: they are the
+        estimator's answers).
     """
 
     layout: str
@@ -109,6 +117,7 @@ class MonteCarloResult:
     rmse_m: FloatArray
     crb_m: FloatArray
     failures: NDArray[np.int64]
+    status_counts: dict[str, int]
 
     @property
     def mean_rmse_m(self) -> float:
@@ -139,6 +148,7 @@ class MonteCarloResult:
             "mean_crb_m": self.mean_crb_m,
             "ratio": self.ratio,
             "failure_fraction": float(self.failures.sum() / (self.trials * len(self.points_m))),
+            "status_counts": self.status_counts,
         }
 
 
@@ -152,6 +162,7 @@ def cell_monte_carlo(
     trials: int = 200,
     step_m: float | None = None,
     seed: int = 0,
+    bounds: Bounds | None = None,
     on_point: Callable[[int, int], None] | None = None,
 ) -> MonteCarloResult:
     """Simulated bearings over one equal-density cell (paper 001 Fig. 4): RMSE per point vs the CRB.
@@ -169,6 +180,8 @@ def cell_monte_carlo(
         Noisy epochs per receiver position.
     step_m : float, optional
         Grid step of the receiver positions inside the cell; default ``a / 10``.
+    bounds : tuple, optional
+        For the orientation-free methods: the box the receiver is in (``adoa-grid`` searches it).
     on_point : callable, optional
         Called with ``(done, total)`` after each position (for a progress bar).
 
@@ -187,10 +200,14 @@ def cell_monte_carlo(
     rng = np.random.default_rng(seed)
     rmse = np.full(len(points), np.nan)
     failures = np.zeros(len(points), dtype=np.int64)
+    counts: dict[str, int] = {}
     for index, point in enumerate(points):
         exact = body_directions(point, beacons)
         noisy = perturb_directions(np.broadcast_to(exact, (trials, *exact.shape)), sigma, rng)
-        estimates, ok = solve_trials(method_name, beacons, noisy, sigma)
+        estimates, statuses = solve_trials(method_name, beacons, noisy, sigma, bounds=bounds)
+        for name, number in _count(statuses).items():
+            counts[name] = counts.get(name, 0) + number
+        ok = np.all(np.isfinite(estimates), axis=1)
         failures[index] = int(np.count_nonzero(~ok))
         if ok.any():
             rmse[index] = math.sqrt(float(np.mean(np.sum((estimates[ok] - point) ** 2, axis=1))))
@@ -207,6 +224,7 @@ def cell_monte_carlo(
         rmse_m=rmse,
         crb_m=_crb(method_name, points, beacons, sigma),
         failures=failures,
+        status_counts=counts,
     )
 
 
@@ -222,11 +240,14 @@ class ExperimentRow:
 
     method: str
     mean_error_m: float
-    """Mean 3-D error over the positions and repetitions [m]."""
+    """Mean 3-D error (distance) over the positions and repetitions [m], as the paper reports."""
+    rms_error_m: float
+    """Root-mean-square 3-D error [m], the quantity the bound is for."""
     std_of_mean_m: float
     """Spread of the 12-position mean between repetitions [m]."""
-    mean_crb_m: float
-    """Mean ``sigma_a * DOP`` of the method's unknowns over the positions [m]."""
+    rms_crb_m: float
+    """Root-mean-square over the positions of ``sigma_a * DOP`` of the method's unknowns [m]: the
+    bound on :attr:`rms_error_m`."""
     failures: int
     paper_m: float | None
     """The paper's measured mean error (AOA 1.4 cm, ADOA 3.9 cm), for the methods that have one."""
@@ -270,9 +291,10 @@ def paper_experiment(
     for name in methods:
         if on_method is not None:
             on_method(name)
-        estimates, ok = solve_trials(
+        estimates, _ = solve_trials(
             name, beacons, flat, sigma, bounds=EXPERIMENT_BOUNDS, grid_step_m=grid_step_m
         )
+        ok = np.all(np.isfinite(estimates), axis=1)
         errors = np.where(ok, np.linalg.norm(estimates - truth, axis=1), np.nan).reshape(
             repetitions, positions
         )
@@ -282,8 +304,9 @@ def paper_experiment(
             ExperimentRow(
                 method=name,
                 mean_error_m=float(np.nanmean(errors)),
+                rms_error_m=float(np.sqrt(np.nanmean(errors**2))),
                 std_of_mean_m=float(np.std(per_repetition)),
-                mean_crb_m=float(np.nanmean(_crb(name, points, beacons, sigma))),
+                rms_crb_m=float(np.sqrt(np.nanmean(_crb(name, points, beacons, sigma) ** 2))),
                 failures=int(np.count_nonzero(~ok)),
                 paper_m=paper,
             )

@@ -178,16 +178,18 @@ def plot_height_ratio_sweep(
     return [mean_ax, std_ax]
 
 
-def plot_monte_carlo(result: MonteCarloResult, axes: Sequence[Axes] | None = None) -> list[Axes]:
-    """Monte Carlo against the bound: the RMSE/CRB ratio over the cell (left), RMSE vs CRB (right)."""
+def plot_monte_carlo(results: Sequence[MonteCarloResult], axes: Sequence[Axes] | None = None) -> list[Axes]:
+    """Monte Carlo against the bound: the first result's RMSE/CRB ratio over the cell (left), RMSE
+    against CRB per receiver position for every result (right)."""
     if axes is None:
         axes = new_figure(2, width_in=5.0)[1]
     map_ax, scatter_ax = axes[0], axes[1]
-    ratio = result.rmse_m / result.crb_m
+    first = results[0]
+    ratio = first.rmse_m / first.crb_m
     spread = max(0.05, float(np.nanmax(np.abs(ratio - 1.0))))
     points = map_ax.scatter(
-        result.points_m[:, 0],
-        result.points_m[:, 1],
+        first.points_m[:, 0],
+        first.points_m[:, 1],
         c=ratio,
         cmap="coolwarm",
         vmin=1 - spread,
@@ -199,17 +201,18 @@ def plot_monte_carlo(result: MonteCarloResult, axes: Sequence[Axes] | None = Non
     map_ax.set_xlabel("x [m]")
     map_ax.set_ylabel("y [m]")
     map_ax.set_title(
-        f"{result.method} on the {result.layout} cell, {result.trials} trials per point\n"
-        f"mean RMSE {100 * result.mean_rmse_m:.3f} cm, mean CRB {100 * result.mean_crb_m:.3f} cm "
-        f"(ratio {result.ratio:.3f})",
+        f"{first.method} on the {first.layout} cell, {first.trials} trials per point\n"
+        f"mean RMSE {100 * first.mean_rmse_m:.3f} cm, mean CRB {100 * first.mean_crb_m:.3f} cm "
+        f"(ratio {first.ratio:.3f})",
         fontsize=9,
     )
-    low = float(np.nanmin([result.rmse_m.min(), result.crb_m.min()])) * 100
-    high = float(np.nanmax([result.rmse_m.max(), result.crb_m.max()])) * 100
+    values = np.concatenate([np.concatenate([r.rmse_m, r.crb_m]) for r in results]) * 100
+    low, high = float(np.nanmin(values)), float(np.nanmax(values))
     scatter_ax.plot([low, high], [low, high], color="black", linewidth=1.0, label="RMSE = CRB")
-    scatter_ax.scatter(
-        100 * result.crb_m, 100 * result.rmse_m, s=12, color="tab:blue", label="receiver positions"
-    )
+    for result in results:
+        scatter_ax.scatter(
+            100 * result.crb_m, 100 * result.rmse_m, s=12, label=f"{result.method} (ratio {result.ratio:.3f})"
+        )
     scatter_ax.set_xlabel(r"CRB $\sigma_a \cdot$ DOP [cm]")
     scatter_ax.set_ylabel("empirical RMSE [cm]")
     scatter_ax.grid(alpha=0.3)

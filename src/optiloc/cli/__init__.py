@@ -23,8 +23,9 @@ from optiloc.errors import OptilocError
 __all__ = ["app", "main"]
 
 app = typer.Typer(
+    rich_markup_mode=None,
     name="optiloc",
-    help="Optical (visible-light) indoor positioning: beacons, DOP and room design.",
+    help="Optical (visible-light) indoor positioning: beacons, DOP, room design, position solvers.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
@@ -134,8 +135,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         stderr.print(f"optiloc: error: {error}", soft_wrap=True)
         raise SystemExit(2) from None
     except typer.TyperException as error:  # click's usage errors: bad option, missing argument
-        if error.format_message():  # an empty one follows the help shown for a bare group
-            stderr.print(f"optiloc: error: {error.format_message()} (see --help)", soft_wrap=True)
+        if type(error).__name__ == "NoArgsIsHelpError":  # a bare command group: its help, as asked
+            stdout.print(error.format_message())
+            raise SystemExit(0) from None
+        stderr.print(f"optiloc: error: {error.format_message()} (see --help)", soft_wrap=True)
         raise SystemExit(error.exit_code) from None
     except typer.Abort:
         stderr.print("optiloc: aborted")

@@ -19,7 +19,9 @@ from optiloc.cli._common import JsonOption, LayoutName, emit, parse_area, parse_
 
 __all__ = ["beacons_app"]
 
-beacons_app = typer.Typer(help="Beacon maps: generate layouts, check files.", no_args_is_help=True)
+beacons_app = typer.Typer(
+    rich_markup_mode=None, help="Beacon maps: generate layouts, check files.", no_args_is_help=True
+)
 
 
 def _report_map(beacon_map: BeaconMap, path: Path, as_json: bool, verb: str) -> None:

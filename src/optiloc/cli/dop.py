@@ -41,7 +41,9 @@ from optiloc.geometry import FieldOfView
 __all__ = ["dop_app", "table_i_table"]
 
 dop_app = typer.Typer(
-    help="Dilution of precision: paper 001's cells, Table I, h/a sweeps, room maps.", no_args_is_help=True
+    rich_markup_mode=None,
+    help="Dilution of precision: paper 001's cells, Table I, h/a sweeps, room maps.",
+    no_args_is_help=True,
 )
 
 

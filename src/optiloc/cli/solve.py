@@ -28,15 +28,16 @@ from optiloc.cli._common import (
     sigma_option,
     stdout,
 )
-from optiloc.errors import InputError
-from optiloc.solve import METHODS, Bounds
+from optiloc.errors import InputError, OptilocError
+from optiloc.solve import METHODS, Bounds, Fix
 
 __all__ = ["montecarlo", "solve_app"]
 
 MethodName = StrEnum("MethodName", {name.replace("-", "_").upper(): name for name in METHODS})  # type: ignore[misc]
 
 solve_app = typer.Typer(
-    help="Bearings to fixes (AOA, ADOA, pose); 'solve experiment' reruns paper 000's experiment, simulated."
+    rich_markup_mode=None,
+    help="Bearings to fixes (AOA, ADOA, pose); 'solve experiment' reruns paper 000's experiment, simulated.",
 )
 
 
@@ -76,12 +77,21 @@ def solve(
         str | None,
         typer.Option("--bounds", help="Orientation-free: x0,y0,z0,x1,y1,z1 [m] the receiver is in."),
     ] = None,
+    prior: Annotated[
+        str | None,
+        typer.Option("--prior", help="Orientation-free: x,y,z [m] where the receiver probably is."),
+    ] = None,
+    grid_step_m: Annotated[float, typer.Option("--grid-step", help="adoa-grid: search step [m].")] = 0.01,
     keep_blunders: Annotated[
         bool, typer.Option("--keep-blunders", help="Do not search for and reject blunders.")
     ] = False,
     as_json: JsonOption = False,
 ) -> None:
-    """Solve one fix per epoch of a bearings file."""
+    """Solve one fix per epoch of a bearings file.
+
+    Fixes come out in epoch order; if solving fails part-way, the fixes computed so far are printed
+    before the error.
+    """
     if context.invoked_subcommand is not None:
         return
     if beacons is None or bearings is None:
@@ -91,6 +101,8 @@ def solve(
     epochs = load_bearings(bearings, None if sigma_deg is None else sigma_option(sigma_deg))
     options: dict[str, Any] = {"reject_blunders": not keep_blunders}
     if entry.needs_orientation:
+        if bounds is not None or prior is not None:
+            raise InputError(f"--bounds and --prior are for the orientation-free methods, not {entry.name}")
         options["orientation"] = _orientation(orientation)
     else:
         if orientation != "level":
@@ -98,10 +110,28 @@ def solve(
                 f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods"
             )
         options["bounds"] = _bounds(bounds)
-    fixes = [entry.single(epoch, beacon_map, **options) for epoch in epochs]
+        if entry.name == "adoa-grid":
+            options["step_m"] = grid_step_m
+        else:
+            options["prior_m"] = None if prior is None else parse_floats(prior, 3, ",", "--prior")
+    fixes: list[Fix] = []
+    try:
+        with progress(not as_json and len(epochs) > 1) as step:
+            for number, epoch in enumerate(epochs, start=1):
+                step(f"{entry.name}: epoch {number}/{len(epochs)}")
+                fixes.append(entry.single(epoch, beacon_map, **options))
+    except OptilocError:
+        if fixes:  # keep what was computed
+            _report(fixes, entry.name, entry.summary, as_json)
+        raise
+    _report(fixes, entry.name, entry.summary, as_json)
+
+
+def _report(fixes: list[Fix], name: str, summary: str, as_json: bool) -> None:
+    """Print fixes: a table, or a JSON list of :meth:`Fix.as_dict`."""
 
     def render() -> None:
-        table = Table(title=f"{len(fixes)} fixes by {entry.name} ({entry.summary})")
+        table = Table(title=f"{len(fixes)} fixes by {name} ({summary})")
         for column in (
             "t [s]",
             "status",
@@ -172,25 +202,30 @@ def experiment(
             title=f"Paper 000's experiment, simulated: 3x3 beacons at {EXPERIMENT_BEACON_HEIGHT_M} m, "
             f"{positions} positions in 1 m^3, sigma {sigma_deg:g} deg, {repetitions} noise draws"
         )
-        for column in (
+        columns = (
             "method",
             "mean error [cm]",
-            "+- (between draws)",
-            "CRB [cm]",
-            "paper, measured [cm]",
-            "failures",
-        ):
+            "+- (draws)",
+            "RMS error [cm]",
+            "CRB (RMS) [cm]",
+            "paper [cm]",
+        )
+        for column in (*columns, "failures"):
             table.add_column(column, justify="right")
         for row in rows:
             table.add_row(
                 row.method,
                 cm(row.mean_error_m),
                 cm(row.std_of_mean_m),
-                cm(row.mean_crb_m),
+                cm(row.rms_error_m),
+                cm(row.rms_crb_m),
                 cm(row.paper_m) if row.paper_m is not None else "-",
                 str(row.failures),
             )
         stdout.print(table)
+        stdout.print(
+            "paper: mean errors measured with a GoPro (AOA 1.4 cm; ADOA 3.9 cm without its one blunder)"
+        )
 
     emit(as_json, document, render)
 
@@ -202,53 +237,75 @@ def montecarlo(
         float, typer.Option("--height", help="Beacon height above the receiver plane [m].")
     ] = 1.0,
     sigma_deg: SigmaOption = 1.0,
-    method_name: Annotated[MethodName, typer.Option("--method", help="Solver.")] = MethodName.AOA,  # type: ignore[attr-defined]
+    method_names: Annotated[
+        list[MethodName] | None, typer.Option("--method", help="Solver(s); repeat the option. Default: aoa.")
+    ] = None,
     trials: Annotated[int, typer.Option("--trials", help="Noisy epochs per receiver position.")] = 200,
     step_m: Annotated[
         float | None, typer.Option("--step", help="Receiver grid step [m]; default a/10.")
+    ] = None,
+    bounds: Annotated[
+        str | None,
+        typer.Option("--bounds", help="Orientation-free: x0,y0,z0,x1,y1,z1 [m] the receiver is in."),
     ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
     plot: PlotOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Empirical RMSE of a solver over a cell against the Cramer-Rao bound sigma_a * DOP."""
+    """Empirical RMSE of solvers over a cell against the Cramer-Rao bound sigma_a * DOP."""
     from optiloc.montecarlo import cell_monte_carlo
 
+    names = [name.value for name in method_names] if method_names else ["aoa"]
+    box = _bounds(bounds)
+    results = []
     with progress(not as_json) as step:
-        result = cell_monte_carlo(
-            layout.value,
-            a_m=a_m,
-            height_m=height_m,
-            sigma_rad=sigma_option(sigma_deg),
-            method_name=method_name.value,
-            trials=trials,
-            step_m=step_m,
-            seed=seed,
-            on_point=lambda done, total: step(f"{method_name.value}: position {done}/{total}"),
-        )
+        for name in names:
+
+            def report(done: int, total: int, name: str = name) -> None:
+                step(f"{name}: position {done}/{total}")
+
+            results.append(
+                cell_monte_carlo(
+                    layout.value,
+                    a_m=a_m,
+                    height_m=height_m,
+                    sigma_rad=sigma_option(sigma_deg),
+                    method_name=name,
+                    trials=trials,
+                    step_m=step_m,
+                    seed=seed,
+                    bounds=box,
+                    on_point=report,
+                )
+            )
 
     def draw() -> Any:
         from optiloc.plot import new_figure, plot_monte_carlo
 
         figure, axes = new_figure(2, width_in=5.2)
-        plot_monte_carlo(result, axes)
+        plot_monte_carlo(results, axes)
         return figure
 
-    document = {**result.summary(), "plot": save_plot(plot, draw)}
+    document = {"results": [result.summary() for result in results], "plot": save_plot(plot, draw)}
 
     def render() -> None:
         table = Table(
-            title=f"{result.method} over the {result.layout} cell (a = {a_m:g} m, h = {height_m:g} m), "
-            f"sigma {sigma_deg:g} deg, {trials} trials x {len(result.points_m)} positions"
+            title=f"{layout.value} cell (a = {a_m:g} m, h = {height_m:g} m), sigma {sigma_deg:g} deg, "
+            f"{trials} trials x {len(results[0].points_m)} positions"
         )
-        for column in ("mean RMSE [cm]", "mean CRB [cm]", "RMSE / CRB", "failures"):
+        for column in ("method", "mean RMSE [cm]", "mean CRB [cm]", "RMSE / CRB", "no position", "not ok"):
             table.add_column(column, justify="right")
-        table.add_row(
-            cm(result.mean_rmse_m),
-            cm(result.mean_crb_m),
-            f"{result.ratio:.4f}",
-            f"{100 * document['failure_fraction']:.2f}%",
-        )
+        for result in results:
+            total = result.trials * len(result.points_m)
+            not_ok = total - result.status_counts.get("ok", 0)
+            table.add_row(
+                result.method,
+                cm(result.mean_rmse_m),
+                cm(result.mean_crb_m),
+                f"{result.ratio:.4f}",
+                f"{100 * result.failures.sum() / total:.2f}%",
+                f"{100 * not_ok / total:.2f}%",
+            )
         stdout.print(table)
         print_written(document)
 

@@ -4,6 +4,33 @@
 ``(bearings, beacons, **options) -> Fix``, its batch form over a leading axis of epochs
 ``(beacon_positions, directions, sigma_rad, **options) -> FixBatch``, and whether it needs the
 receiver orientation.
+
+Defined behaviour, never a silent wrong answer:
+
+=====================================================  ==========================================
+case                                                   result
+=====================================================  ==========================================
+fewer than 2 bearings (AOA), 3 (orientation-free)      status ``too_few_beacons``, no position
+all lines of position parallel (beacons in one         status ``degenerate_geometry``, no position
+direction, collinear with the receiver)
+receiver directly below a beacon                       ``aoa``, ``adoa``, ``pose``: normal fix; the
+                                                       paper's ``aoa-gauss-newton`` drops that
+                                                       beacon's azimuth, ``not_converged`` if an
+                                                       iterate lands there
+NaN, infinite or zero-length directions                :class:`~optiloc.errors.InputError` (from
+                                                       ``Bearings`` or the batch forms)
+non-unit directions                                    normalised
+ids not in the beacon map                              left out, listed in ``unknown_ids``
+a misidentified beacon or a reflection                 rejected by RANSAC (single-epoch forms),
+                                                       listed in ``rejected_ids``; without enough
+                                                       redundancy: ``inconsistent``
+residuals failing the chi-square test                  status ``inconsistent``, position kept
+iteration limit reached                                status ``not_converged``, last iterate
+several poses fit (3 beacons, no orientation)          status ``ambiguous``, the others in
+                                                       ``alternatives``; ``prior_m`` / ``bounds``
+                                                       choose
+the only fitting pose outside ``bounds``               status ``out_of_bounds``, position kept
+=====================================================  ==========================================
 """
 
 from collections.abc import Callable

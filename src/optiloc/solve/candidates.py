@@ -284,13 +284,14 @@ def choose(
     Candidates inside ``bounds`` (default: not above the lowest beacon) that pass the consistency
     test (``acceptable``) compete: the one nearest ``prior_m`` if given, else the one of lowest cost.
     Distinct acceptable candidates left over are the alternatives that make the fix ambiguous.
-    Without an acceptable candidate inside, the valid one of lowest cost is returned, inside the
-    bounds if one is, else flagged ``outside``.
+    Without an acceptable candidate inside, the first non-empty of: acceptable ones outside (flagged
+    ``outside``), valid ones inside, valid ones, by lowest cost. (ADOA's mirror image in the beacon
+    plane matches every angle difference but no rotation: it is valid, not acceptable.)
     """
     inside = _inside(positions, bounds, beacons)
     pool = np.flatnonzero(acceptable & inside & valid)
     if not len(pool):
-        for usable in (valid & inside, valid):
+        for usable in (acceptable & valid, valid & inside, valid):
             rows = np.flatnonzero(usable)
             if len(rows):
                 best = int(rows[np.argmin(costs[rows])])
