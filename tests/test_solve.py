@@ -236,7 +236,8 @@ def test_bounds_apply_with_many_beacons():
 def test_bearings_too_wide_for_a_pinhole_use_the_search_starts():
     # beacons all around the receiver: no virtual pinhole takes these bearings
     ring = BeaconMap(
-        ["E", "N", "W", "S", "U"], [[2, 0, 1], [0, 2, 1.2], [-2, 0, 0.9], [0, -2, 1.1], [0.3, 0.2, 3]]
+        ["E", "N", "W", "S", "U"],
+        np.array([[2, 0, 1], [0, 2, 1.2], [-2, 0, 0.9], [0, -2, 1.1], [0.3, 0.2, 3]], dtype=float),
     )
     truth = np.array([0.1, 0.2, 1.0])
     bearings = simulate_bearings(truth, ring, orientation=TILT, sigma_rad=0.0, fov=None)
