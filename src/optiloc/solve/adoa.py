@@ -16,19 +16,19 @@ from numpy.typing import ArrayLike
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import InputError
-from optiloc.geometry import as_vectors
 from optiloc.solve import _kernels
 from optiloc.solve.candidates import (
     Bounds,
     check_bounds,
     default_search_bounds,
     grid_costs,
-    orientation_free_core,
     pair_angles,
     pair_weights,
     search_grid,
+    solve_orientation_free,
+    solve_orientation_free_batch,
 )
-from optiloc.solve.core import Core, Problem, Solution, default_ids, finish, problem_from_arrays, solve_epoch
+from optiloc.solve.core import Core, Problem, Solution, problem_from_arrays, solve_batch, solve_epoch
 from optiloc.solve.fix import Fix, FixBatch
 
 __all__ = ["MAX_GRID_POINTS", "adoa", "adoa_batch", "adoa_grid", "adoa_grid_batch"]
@@ -61,16 +61,10 @@ def adoa(
     the unit bearings directly. The objective ``sum_pairs w (gamma_measured - gamma(p))^2``, with
     ``w = 1 / (sigma_m^2 + sigma_n^2)``, is the one the paper's exhaustive search minimises.
     """
-    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
-    return solve_epoch(
-        orientation_free_core("adoa", check_bounds(bounds), prior, max_iterations, tolerance_m),
-        bearings,
-        beacons,
-        method="adoa",
-        orientation=None,
-        orientation_known=False,
-        reject_blunders=reject_blunders,
-    )
+    return solve_orientation_free(
+        "adoa", "adoa", bearings, beacons, bounds=bounds, prior_m=prior_m,
+        reject_blunders=reject_blunders, max_iterations=max_iterations, tolerance=tolerance_m,
+    )  # fmt: skip
 
 
 def adoa_batch(
@@ -85,13 +79,10 @@ def adoa_batch(
     ids: tuple[str, ...] | None = None,
 ) -> FixBatch:
     """:func:`adoa` for ``T`` epochs at once (no blunder rejection)."""
-    problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
-    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
-    solution = orientation_free_core("adoa", check_bounds(bounds), prior, max_iterations, tolerance_m)(
-        problem
-    )
-    names = ids if ids is not None else default_ids(len(problem.beacons))
-    return finish(problem, solution, ids=names, method="adoa")
+    return solve_orientation_free_batch(
+        "adoa", "adoa", beacons, directions, sigma_rad, bounds=bounds, prior_m=prior_m,
+        max_iterations=max_iterations, tolerance=tolerance_m, ids=ids,
+    )  # fmt: skip
 
 
 def _grid_core(bounds: Bounds | None, step_m: float) -> Core:
@@ -175,6 +166,4 @@ def adoa_grid_batch(
 ) -> FixBatch:
     """:func:`adoa_grid` for ``T`` epochs: the grid's angle differences are computed once for all."""
     problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
-    solution = _grid_core(check_bounds(bounds), step_m)(problem)
-    names = ids if ids is not None else default_ids(len(problem.beacons))
-    return finish(problem, solution, ids=names, method="adoa-grid")
+    return solve_batch(_grid_core(check_bounds(bounds), step_m), problem, ids, "adoa-grid")

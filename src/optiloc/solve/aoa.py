@@ -17,7 +17,7 @@ from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.dop import AZIMUTH_POLAR_MIN_POLAR_RAD
 from optiloc.geometry import as_vectors
 from optiloc.solve import _kernels
-from optiloc.solve.core import Core, Problem, Solution, default_ids, finish, problem_from_arrays, solve_epoch
+from optiloc.solve.core import Core, Problem, Solution, problem_from_arrays, solve_batch, solve_epoch
 from optiloc.solve.fix import Fix, FixBatch
 
 __all__ = ["aoa", "aoa_batch", "aoa_gauss_newton", "aoa_gauss_newton_batch"]
@@ -74,10 +74,7 @@ def aoa_batch(
         Beacon ids for the fixes' ``used_ids``; ``B1``, ``B2``... by default.
     """
     problem = problem_from_arrays(beacons, directions, sigma_rad, orientation, known=True)
-    solution = _aoa_core(refine, max_iterations, tolerance_m)(problem)
-    return finish(
-        problem, solution, ids=ids if ids is not None else default_ids(len(problem.beacons)), method="aoa"
-    )
+    return solve_batch(_aoa_core(refine, max_iterations, tolerance_m), problem, ids, "aoa")
 
 
 def aoa(
@@ -174,13 +171,7 @@ def aoa_gauss_newton_batch(
     """:func:`aoa_gauss_newton` for ``T`` epochs at once, in parallel (no blunder rejection)."""
     problem = problem_from_arrays(beacons, directions, sigma_rad, orientation, known=True)
     start = None if initial_m is None else as_vectors(initial_m, "initial position")
-    solution = _paper_core(start, max_iterations, tolerance_m)(problem)
-    return finish(
-        problem,
-        solution,
-        ids=ids if ids is not None else default_ids(len(problem.beacons)),
-        method="aoa-gauss-newton",
-    )
+    return solve_batch(_paper_core(start, max_iterations, tolerance_m), problem, ids, "aoa-gauss-newton")
 
 
 def aoa_gauss_newton(

@@ -16,11 +16,23 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from optiloc.beacons import BeaconMap
+from optiloc.bearings import Bearings
 from optiloc.errors import InputError
+from optiloc.geometry import as_vectors
 from optiloc.solve import _kernels
-from optiloc.solve.core import Core, Problem, Solution, chi_square_table
+from optiloc.solve.core import (
+    Core,
+    Problem,
+    Solution,
+    chi_square_table,
+    problem_from_arrays,
+    solve_batch,
+    solve_epoch,
+)
+from optiloc.solve.fix import Fix, FixBatch
 
 __all__ = [
     "DISTINCT_M",
@@ -35,6 +47,8 @@ __all__ = [
     "pair_weights",
     "pinhole_starts",
     "search_grid",
+    "solve_orientation_free",
+    "solve_orientation_free_batch",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -434,3 +448,48 @@ def orientation_free_core(
         return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives), outside)
 
     return core
+
+
+def solve_orientation_free(
+    refine: str,
+    method: str,
+    bearings: Bearings,
+    beacons: BeaconMap,
+    *,
+    bounds: Bounds | None,
+    prior_m: ArrayLike | None,
+    reject_blunders: bool,
+    max_iterations: int,
+    tolerance: float,
+) -> Fix:
+    """One epoch of an orientation-free method (``pose`` or ``adoa``)."""
+    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
+    return solve_epoch(
+        orientation_free_core(refine, check_bounds(bounds), prior, max_iterations, tolerance),
+        bearings,
+        beacons,
+        method=method,
+        orientation=None,
+        orientation_known=False,
+        reject_blunders=reject_blunders,
+    )
+
+
+def solve_orientation_free_batch(
+    refine: str,
+    method: str,
+    beacons: ArrayLike,
+    directions: ArrayLike,
+    sigma_rad: ArrayLike,
+    *,
+    bounds: Bounds | None,
+    prior_m: ArrayLike | None,
+    max_iterations: int,
+    tolerance: float,
+    ids: tuple[str, ...] | None,
+) -> FixBatch:
+    """``T`` epochs of an orientation-free method at once (no blunder rejection)."""
+    problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
+    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
+    core = orientation_free_core(refine, check_bounds(bounds), prior, max_iterations, tolerance)
+    return solve_batch(core, problem, ids, method)

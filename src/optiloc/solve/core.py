@@ -38,6 +38,7 @@ __all__ = [
     "finish",
     "inlier_threshold",
     "problem_from_arrays",
+    "solve_batch",
     "solve_epoch",
 ]
 
@@ -166,6 +167,12 @@ def inlier_threshold(alpha: float = CONSISTENCY_ALPHA) -> float:
 def default_ids(count: int) -> tuple[str, ...]:
     """Ids ``B1``, ``B2``... of batch problems given without names."""
     return tuple(f"B{k + 1}" for k in range(count))
+
+
+def solve_batch(core: Core, problem: Problem, ids: tuple[str, ...] | None, method: str) -> FixBatch:
+    """Run a core on a batch problem and :func:`finish` it (ids ``B1``... when none are given)."""
+    names = ids if ids is not None else default_ids(len(problem.beacons))
+    return finish(problem, core(problem), ids=names, method=method)
 
 
 def finish(

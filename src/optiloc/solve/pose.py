@@ -12,9 +12,7 @@ from numpy.typing import ArrayLike
 
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
-from optiloc.geometry import as_vectors
-from optiloc.solve.candidates import Bounds, check_bounds, orientation_free_core
-from optiloc.solve.core import default_ids, finish, problem_from_arrays, solve_epoch
+from optiloc.solve.candidates import Bounds, solve_orientation_free, solve_orientation_free_batch
 from optiloc.solve.fix import Fix, FixBatch
 
 __all__ = ["pose", "pose_batch"]
@@ -61,16 +59,10 @@ def pose(
     :func:`optiloc.solve.adoa`); estimating it with the position uses each bearing's two components
     instead of the pairs' one, and returns the orientation too.
     """
-    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
-    return solve_epoch(
-        orientation_free_core("pose", check_bounds(bounds), prior, max_iterations, tolerance),
-        bearings,
-        beacons,
-        method="pose",
-        orientation=None,
-        orientation_known=False,
-        reject_blunders=reject_blunders,
-    )
+    return solve_orientation_free(
+        "pose", "pose", bearings, beacons, bounds=bounds, prior_m=prior_m,
+        reject_blunders=reject_blunders, max_iterations=max_iterations, tolerance=tolerance,
+    )  # fmt: skip
 
 
 def pose_batch(
@@ -86,8 +78,7 @@ def pose_batch(
 ) -> FixBatch:
     """:func:`pose` for ``T`` epochs at once (no blunder rejection); arrays as in
     :func:`optiloc.solve.aoa_batch`. Starts are found per epoch, all refinements run in parallel."""
-    problem = problem_from_arrays(beacons, directions, sigma_rad, None, known=False)
-    prior = None if prior_m is None else as_vectors(prior_m, "prior position")
-    solution = orientation_free_core("pose", check_bounds(bounds), prior, max_iterations, tolerance)(problem)
-    names = ids if ids is not None else default_ids(len(problem.beacons))
-    return finish(problem, solution, ids=names, method="pose")
+    return solve_orientation_free_batch(
+        "pose", "pose", beacons, directions, sigma_rad, bounds=bounds, prior_m=prior_m,
+        max_iterations=max_iterations, tolerance=tolerance, ids=ids,
+    )  # fmt: skip
