@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 from optiloc._validate import finite, positive, positive_sigma
 from optiloc.beacons import (
@@ -26,9 +27,10 @@ from optiloc.beacons import (
     check_cell_layout,
     tessellation_layout,
 )
+from optiloc.camera import CameraModel, angular_sigma, bearing_information
 from optiloc.dop import Convention, DopResult, as_convention, beacon_positions, dop
 from optiloc.errors import InputError
-from optiloc.geometry import FieldOfView
+from optiloc.geometry import FieldOfView, as_vectors, global_to_body
 
 __all__ = [
     "PAPER_FIG6_OPTIMAL_WINDOW",
@@ -39,6 +41,8 @@ __all__ = [
     "RoomMap",
     "Statistics",
     "TableRow",
+    "camera_dop",
+    "camera_room_map",
     "cell_map",
     "cell_points",
     "cell_statistics",
@@ -440,26 +444,14 @@ class RoomMap:
         return _inside_convex(np.stack([gx, gy], axis=-1), self.region)
 
 
-def room_map(
-    beacons: BeaconMap,
-    *,
-    receiver_height_m: float = 0.0,
-    area: Area | None = None,
-    step_m: float | None = None,
-    sigma_rad: float = math.radians(1.0),
-    convention: str | Convention = Convention.AZIMUTH_POLAR,
-    fov: FieldOfView | None = None,
-    min_beacons: int = 2,
-    region: NDArray[np.float64] | None = None,
-) -> RoomMap:
-    """DOP and ``sigma_p`` of any beacon map over a rectangle of the plane ``z = receiver_height_m``.
-
-    ``area`` defaults to the beacons' bounding rectangle; ``step_m`` to 1/200 of its longer side.
-    Grid nodes include the rectangle's edges. ``region`` (a convex counter-clockwise polygon ``(k, 2)``
-    [m]) restricts the statistics to the points inside it.
-    """
-    positions = beacon_positions(beacons)
-    sigma = positive_sigma(sigma_rad)
+def _room_grid(
+    positions: NDArray[np.float64],
+    receiver_height_m: float,
+    area: Area | None,
+    step_m: float | None,
+    min_beacons: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, Area, NDArray[np.float64]]:
+    """Grid axes, plane height, area and points ``(ny, nx, 3)`` of a room map."""
     if len(positions) < min_beacons:
         raise InputError(f"a fix needs at least {min_beacons} beacons; the map has {len(positions)}")
     height = finite(receiver_height_m, "receiver height [m]")
@@ -482,27 +474,129 @@ def room_map(
     ys = np.linspace(y_min, y_max, n_y)
     gx, gy = np.meshgrid(xs, ys)
     points = np.stack([gx, gy, np.full_like(gx, height)], axis=-1)
-    result = dop(points, positions, convention=convention, fov=fov, min_beacons=min_beacons)
+    return xs, ys, height, (float(x_min), float(y_min), float(x_max), float(y_max)), points
+
+
+def _room(
+    grid: tuple[NDArray[np.float64], NDArray[np.float64], float, Area, NDArray[np.float64]],
+    beacons: BeaconMap,
+    sigma: float,
+    result: DopResult,
+    region: NDArray[np.float64] | None,
+) -> RoomMap:
+    xs, ys, height, area, points = grid
     polygon = None if region is None else np.asarray(region, dtype=np.float64)
-    inside = np.ones(gx.shape, dtype=bool) if polygon is None else _inside_convex(points[..., :2], polygon)
+    inside = (
+        np.ones(points.shape[:-1], dtype=bool)
+        if polygon is None
+        else _inside_convex(points[..., :2], polygon)
+    )
     picked = DopResult(
-        result.dop[inside],
-        result.available[inside],
-        result.n_visible[inside],
-        result.convention,
+        result.dop[inside], result.available[inside], result.n_visible[inside], result.convention,
         result.undefined[inside],
+    )  # fmt: skip
+    return RoomMap(xs, ys, height, area, beacons, sigma, result, summarize(picked, sigma), polygon)
+
+
+def room_map(
+    beacons: BeaconMap,
+    *,
+    receiver_height_m: float = 0.0,
+    area: Area | None = None,
+    step_m: float | None = None,
+    sigma_rad: float = math.radians(1.0),
+    convention: str | Convention = Convention.AZIMUTH_POLAR,
+    fov: FieldOfView | None = None,
+    min_beacons: int = 2,
+    region: NDArray[np.float64] | None = None,
+) -> RoomMap:
+    """DOP and ``sigma_p`` of any beacon map over a rectangle of the plane ``z = receiver_height_m``.
+
+    ``area`` defaults to the beacons' bounding rectangle; ``step_m`` to 1/200 of its longer side.
+    Grid nodes include the rectangle's edges. ``region`` (a convex polygon ``(k, 2)`` [m]) restricts
+    the statistics to the points inside it.
+    """
+    positions = beacon_positions(beacons)
+    sigma = positive_sigma(sigma_rad)
+    grid = _room_grid(positions, receiver_height_m, area, step_m, min_beacons)
+    result = dop(grid[4], positions, convention=convention, fov=fov, min_beacons=min_beacons)
+    return _room(grid, beacons, sigma, result, region)
+
+
+def camera_dop(
+    receiver: ArrayLike,
+    beacons: BeaconMap | ArrayLike,
+    camera: CameraModel,
+    *,
+    sigma_px: float = 0.3,
+    orientation: Rotation | None = None,
+    min_beacons: int = 2,
+) -> tuple[DopResult, float]:
+    """Positioning error with a real camera: its field of view and its angular error at each bearing.
+
+    Each beacon in the camera's view contributes ``R B^T J^T J B R^T / (sigma_px^2 d^2)`` to the
+    position information (:func:`optiloc.camera.bearing_information`, rotated to the global frame,
+    ``d`` the range), instead of the isotropic ``(I - u u^T) / (sigma_a^2 d^2)``.
+
+    Returns
+    -------
+    result : DopResult
+        ``dop`` relative to ``sigma_reference``: ``sigma_p = sigma_reference * dop`` [m]; isotropic
+        convention.
+    sigma_reference : float
+        The camera's isotropic angular error on its optical axis for ``sigma_px`` [rad].
+    """
+    p = as_vectors(receiver, "receiver positions")
+    positions = beacon_positions(beacons)
+    if len(positions) < min_beacons:
+        raise InputError(f"a fix needs at least {min_beacons} beacons; the map has {len(positions)}")
+    offsets = positions - p[..., None, :]
+    ranges = np.linalg.norm(offsets, axis=-1)
+    flat = offsets.reshape(-1, 3)
+    body = flat if orientation is None else global_to_body(orientation, flat)
+    seen = camera.project(body).visible & (ranges.reshape(-1) > 0.0)
+    information = np.zeros((len(flat), 3, 3))
+    if seen.any():
+        local = bearing_information(camera, body[seen], sigma_px)
+        if orientation is not None:
+            matrix = orientation.as_matrix()
+            local = matrix @ local @ matrix.T
+        information[seen] = local / ranges.reshape(-1)[seen, None, None] ** 2
+    information = np.nan_to_num(information).reshape(*offsets.shape[:-1], 3, 3).sum(axis=-3)
+    n_visible = seen.reshape(offsets.shape[:-1]).sum(axis=-1).astype(np.int64)
+    reference = float(angular_sigma(camera, [max(camera.min_polar_rad, 1e-3)], sigma_px).isotropic_rad[0])
+    flat_info = information.reshape(-1, 3, 3)
+    values = np.full(len(flat_info), np.nan)
+    regular = (n_visible.reshape(-1) >= min_beacons) & (np.linalg.cond(flat_info) < 1e12)
+    if regular.any():
+        values[regular] = np.sqrt(np.trace(np.linalg.inv(flat_info[regular]), axis1=1, axis2=2)) / reference
+    shape = p.shape[:-1]
+    undefined = np.zeros(shape, dtype=bool)
+    result = DopResult(
+        values.reshape(shape), regular.reshape(shape), n_visible, Convention.ISOTROPIC, undefined
     )
-    return RoomMap(
-        xs,
-        ys,
-        height,
-        (x_min, y_min, x_max, y_max),
-        beacons,
-        sigma,
-        result,
-        summarize(picked, sigma),
-        polygon,
+    return result, reference
+
+
+def camera_room_map(
+    beacons: BeaconMap,
+    camera: CameraModel,
+    *,
+    sigma_px: float = 0.3,
+    receiver_height_m: float = 0.0,
+    area: Area | None = None,
+    step_m: float | None = None,
+    orientation: Rotation | None = None,
+    min_beacons: int = 2,
+) -> RoomMap:
+    """:func:`room_map` with a real camera (:func:`camera_dop`): its ``sigma_rad`` is the camera's
+    on-axis angular error, so ``sigma_p_m()`` is the camera's positioning error."""
+    positions = beacon_positions(beacons)
+    grid = _room_grid(positions, receiver_height_m, area, step_m, min_beacons)
+    result, reference = camera_dop(
+        grid[4], positions, camera, sigma_px=sigma_px, orientation=orientation, min_beacons=min_beacons
     )
+    return _room(grid, beacons, reference, result, None)
 
 
 def cell_map(

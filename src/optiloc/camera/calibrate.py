@@ -1,0 +1,273 @@
+"""Camera calibration from spots of beacons with known positions seen from known poses.
+
+Observation files are CSV, one row per spot::
+
+    pose,x_m,y_m,z_m,qx,qy,qz,qw,id,u_px,v_px
+
+``pose`` groups the rows taken from one receiver pose (position ``x, y, z`` [m], body-to-global
+quaternion ``qx, qy, qz, qw``); ``id`` names the beacon; ``u_px, v_px`` is the spot centroid.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from optiloc._files import read_text, write_text
+from optiloc.beacons import BeaconMap
+from optiloc.camera.model import CameraModel
+from optiloc.errors import FileFormatError, InputError
+from optiloc.geometry import global_to_body
+
+__all__ = [
+    "OBSERVATION_COLUMNS",
+    "Calibration",
+    "Observations",
+    "calibrate",
+    "load_observations",
+    "save_observations",
+]
+
+OBSERVATION_COLUMNS = ("pose", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "id", "u_px", "v_px")
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Observations:
+    """Spots of known beacons from known poses: one row each."""
+
+    positions_m: FloatArray
+    """(m, 3) receiver position of each spot's pose [m]"""
+    rotations: Rotation
+    """m body-to-global rotations"""
+    ids: tuple[str, ...]
+    """beacon id of each spot"""
+    pixels: FloatArray
+    """(m, 2) observed centroid [px]"""
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def directions(self, beacons: BeaconMap) -> FloatArray:
+        """Exact body-frame directions ``(m, 3)`` to the beacons (unit length)."""
+        offsets = beacons.positions_of(self.ids) - self.positions_m
+        body = global_to_body(self.rotations, offsets[:, None, :])[:, 0, :]
+        return np.asarray(body / np.linalg.norm(body, axis=1, keepdims=True))
+
+
+def load_observations(path: str | Path) -> Observations:
+    """Read an observation CSV file (module notes).
+
+    Raises
+    ------
+    FileFormatError
+        Wrong columns, non-numeric values, a zero quaternion, or no rows; naming the line.
+    """
+    file_path = Path(path)
+    reader = csv.reader(io.StringIO(read_text(file_path)))
+    header = None
+    rows: list[list[float]] = []
+    ids: list[str] = []
+    for record in reader:
+        if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
+            continue
+        fields = [value.strip() for value in record]
+        if header is None:
+            header = tuple(fields)
+            if header != OBSERVATION_COLUMNS:
+                raise FileFormatError(
+                    file_path,
+                    f"line {reader.line_num}",
+                    f"expected the columns {','.join(OBSERVATION_COLUMNS)}",
+                )
+            continue
+        if len(fields) != len(OBSERVATION_COLUMNS):
+            raise FileFormatError(
+                file_path,
+                f"line {reader.line_num}",
+                f"expected {len(OBSERVATION_COLUMNS)} values, got {len(fields)}",
+            )
+        values = []
+        for name, text in zip(OBSERVATION_COLUMNS, fields, strict=True):
+            if name in ("pose", "id"):
+                continue
+            try:
+                number = float(text)
+            except ValueError:
+                number = math.nan
+            if not math.isfinite(number):
+                raise FileFormatError(
+                    file_path, f"line {reader.line_num}", f"{name}: expected a finite number, got {text!r}"
+                )
+            values.append(number)
+        if not any(values[3:7]):
+            raise FileFormatError(file_path, f"line {reader.line_num}", "the quaternion qx,qy,qz,qw is zero")
+        rows.append(values)
+        ids.append(fields[8])
+    if not rows:
+        raise FileFormatError(file_path, "", "no observations")
+    table = np.array(rows)
+    return Observations(table[:, 0:3], Rotation.from_quat(table[:, 3:7]), tuple(ids), table[:, 7:9])
+
+
+def save_observations(
+    observations: Observations, path: str | Path, poses: NDArray[np.int64] | None = None
+) -> Path:
+    """Write observations as CSV; ``poses`` labels the rows (default: one pose per distinct position)."""
+    labels = (
+        poses
+        if poses is not None
+        else np.unique(observations.positions_m, axis=0, return_inverse=True)[1].ravel()
+    )
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(OBSERVATION_COLUMNS)
+    quaternions = observations.rotations.as_quat()
+    for k in range(len(observations)):
+        position = map(repr, observations.positions_m[k].tolist())
+        quaternion = map(repr, quaternions[k].tolist())
+        pixel = map(repr, observations.pixels[k].tolist())
+        writer.writerow([int(labels[k]), *position, *quaternion, observations.ids[k], *pixel])
+    return write_text(Path(path), buffer.getvalue())
+
+
+_FITTABLE = {
+    "thin-lens": ("k", "principal_point"),
+    "linear": ("k", "principal_point"),
+    "opencv": ("focal_length", "principal_point", "distortion"),
+    "fisheye": ("focal_length", "principal_point", "distortion"),
+}
+
+
+def _unpack(camera: CameraModel, fit: tuple[str, ...], vector: FloatArray) -> CameraModel:
+    """The camera with the fitted parameters from ``vector`` (in the order of ``fit``)."""
+    changes: dict[str, Any] = {}
+    cursor = 0
+    matrix = None if camera.camera_matrix is None else np.array(camera.camera_matrix)
+    for name in fit:
+        if name == "k":
+            key = "k" if camera.model == "thin-lens" else "k_rad_per_m"
+            changes[key] = float(vector[cursor])
+            cursor += 1
+        elif name == "principal_point":
+            if matrix is not None:
+                matrix[0, 2], matrix[1, 2] = vector[cursor], vector[cursor + 1]
+            else:
+                changes["principal_point_px"] = (float(vector[cursor]), float(vector[cursor + 1]))
+            cursor += 2
+        elif name == "focal_length":
+            assert matrix is not None
+            matrix[0, 0], matrix[1, 1] = vector[cursor], vector[cursor + 1]
+            cursor += 2
+        else:  # distortion
+            count = len(camera.distortion) or (5 if camera.model == "opencv" else 4)
+            changes["distortion"] = tuple(float(v) for v in vector[cursor : cursor + count])
+            cursor += count
+    if matrix is not None:
+        changes["camera_matrix"] = matrix
+    return camera.with_changes(**changes)
+
+
+def _pack(camera: CameraModel, fit: tuple[str, ...]) -> FloatArray:
+    values: list[float] = []
+    for name in fit:
+        if name == "k":
+            scale = camera.k if camera.model == "thin-lens" else camera.k_rad_per_m
+            values.append(float(scale if scale is not None else 1.0))
+        elif name == "principal_point":
+            values.extend(camera.principal_point)
+        elif name == "focal_length":
+            assert camera.camera_matrix is not None
+            values.extend([camera.camera_matrix[0][0], camera.camera_matrix[1][1]])
+        else:
+            count = len(camera.distortion) or (5 if camera.model == "opencv" else 4)
+            values.extend(camera.distortion or (0.0,) * count)
+    return np.array(values, dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The calibrated camera and how well it explains the spots."""
+
+    camera: CameraModel
+    fitted: tuple[str, ...]
+    rms_px: float
+    """RMS reprojection error [px]."""
+    parameter_sigma: FloatArray
+    """Standard deviation of each fitted parameter, from the Jacobian at the solution and the RMS."""
+    used: int
+    """Spots used (those that project into the field of view at the start)."""
+
+
+def calibrate(
+    camera: CameraModel,
+    beacons: BeaconMap,
+    observations: Observations,
+    fit: tuple[str, ...] = ("k", "principal_point"),
+) -> Calibration:
+    """Fit camera parameters to observed spots by least squares on the reprojection error [px].
+
+    Parameters
+    ----------
+    camera : CameraModel
+        The starting guess (its model, resolution and the parameters not fitted).
+    beacons : BeaconMap
+        Beacon positions; every observation's id must be in it.
+    observations : Observations
+        Spots with their known receiver poses.
+    fit : tuple of str
+        Which parameters: ``k`` (thin-lens, linear), ``principal_point``, ``focal_length`` (opencv,
+        fisheye: ``fx, fy``), ``distortion`` (opencv, fisheye). For the thin lens, ``k`` and the focal
+        length only ever appear as ``k / f``, so only ``k`` is fitted.
+
+    Raises
+    ------
+    InputError
+        Unknown ids, a parameter the model does not have, or too few spots for the parameters.
+    """
+    allowed = _FITTABLE[camera.model]
+    wrong = [name for name in fit if name not in allowed]
+    if wrong or not fit:
+        asked = ", ".join(wrong) or "nothing"
+        raise InputError(
+            f"calibration of a {camera.model} camera fits some of {', '.join(allowed)}, not {asked}"
+        )
+    directions = observations.directions(beacons)
+    start = _pack(camera, fit)
+    visible = camera.project(directions).in_fov
+    if 2 * int(visible.sum()) < len(start) + 1:
+        count = 2 * int(visible.sum())
+        raise InputError(
+            f"calibration needs more than {len(start)} coordinates of spots in view, got {count}"
+        )
+    seen, pixels = directions[visible], observations.pixels[visible]
+
+    def residuals(vector: FloatArray) -> FloatArray:
+        try:
+            projected = _unpack(camera, fit, vector).project(seen).pixels
+        except InputError:
+            return np.full(2 * len(seen), 1e6)
+        return np.nan_to_num((projected - pixels).ravel(), nan=1e6)
+
+    result = least_squares(
+        residuals, start, x_scale="jac", method="lm" if 2 * len(seen) > len(start) else "trf"
+    )
+    fitted = _unpack(camera, fit, result.x)
+    rms = math.sqrt(float(np.mean(result.fun**2)))
+    dof = max(2 * len(seen) - len(start), 1)
+    jacobian = np.asarray(result.jac, dtype=np.float64)
+    try:
+        covariance = np.linalg.inv(jacobian.T @ jacobian) * float(result.fun @ result.fun) / dof
+        sigma = np.sqrt(np.diag(covariance))
+    except np.linalg.LinAlgError:
+        sigma = np.full(len(start), np.nan)
+    return Calibration(fitted, fit, rms, sigma, int(visible.sum()))

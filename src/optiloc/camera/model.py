@@ -1,0 +1,397 @@
+"""``CameraModel``: a camera receiver's geometry, projection and files.
+
+A camera file (YAML or JSON) names its projection model and gives that model's parameters::
+
+    model: thin-lens            # or linear, opencv, fisheye
+    width_px: 1920
+    height_px: 1080
+    pixel_pitch_m: 1.55e-6
+    principal_point_px: [959.5, 539.5]   # thin-lens, linear (default: the image centre)
+    focal_length_m: 2.92e-3              # thin-lens
+    k: 1.0                               # thin-lens scale (calibrated)
+    # k_rad_per_m: 3.0e3                 # linear
+    # camera_matrix: [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]   # opencv, fisheye [px]
+    # distortion: [k1, k2, p1, p2, k3]                       # opencv: 4, 5, 8 or 12; fisheye: 4
+    fov_deg: 150                         # optional: full angle; default what the image holds
+    min_polar_deg: 0
+    row_rate_hz: 32400                   # optional, rolling shutter: rows read out per second
+    readout: rows                        # rows (top to bottom) or columns (left to right)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from numpy.typing import ArrayLike, NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from optiloc._files import read_text, write_text
+from optiloc.camera import projection
+from optiloc.errors import FileFormatError, InputError
+from optiloc.geometry import unit_vectors
+
+__all__ = ["MODELS", "CameraModel", "Projection", "load_camera", "save_camera"]
+
+ModelName = Literal["thin-lens", "linear", "opencv", "fisheye"]
+MODELS: tuple[str, ...] = ("thin-lens", "linear", "opencv", "fisheye")
+_PINHOLE_LIMIT_RAD = math.radians(89.9)
+"""Largest polar angle of the models that project through ``tan`` (thin-lens, opencv)."""
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Directions projected to pixels.
+
+    Attributes
+    ----------
+    pixels : ndarray, shape (..., 2)
+        ``(u, v)`` [px]; NaN where :attr:`visible` is ``False``.
+    in_fov, in_image : ndarray of bool, shape (...)
+        Inside the field of view; landing on the sensor.
+    """
+
+    pixels: FloatArray
+    in_fov: NDArray[np.bool_]
+    in_image: NDArray[np.bool_]
+
+    @property
+    def visible(self) -> NDArray[np.bool_]:
+        """Inside the field of view and on the sensor."""
+        return np.asarray(self.in_fov & self.in_image)
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """A camera receiver: sensor, projection model, field of view, readout.
+
+    Construct directly or with :func:`load_camera`; every field is validated (:class:`InputError`).
+    Angles are radians inside; files and the constructor helpers take degrees where named ``*_deg``.
+    """
+
+    model: str
+    width_px: int
+    height_px: int
+    pixel_pitch_m: float
+    principal_point_px: tuple[float, float] | None = None
+    focal_length_m: float | None = None
+    k: float | None = None
+    k_rad_per_m: float | None = None
+    camera_matrix: tuple[tuple[float, float, float], ...] | None = None
+    distortion: tuple[float, ...] = ()
+    image_inverted: bool | None = None
+    fov_deg: float | None = None
+    min_polar_deg: float = 0.0
+    row_rate_hz: float | None = None
+    readout: str = "rows"
+    _cache: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.camera_matrix is not None:
+            matrix = np.asarray(self.camera_matrix, dtype=np.float64)
+            object.__setattr__(self, "camera_matrix", tuple(tuple(float(v) for v in row) for row in matrix))
+        if self.principal_point_px is not None:
+            object.__setattr__(self, "principal_point_px", tuple(float(v) for v in self.principal_point_px))
+        object.__setattr__(self, "distortion", tuple(float(v) for v in self.distortion))
+        problem = _problem(self)
+        if problem:
+            raise InputError(f"camera: {problem}")
+
+    # ------------------------------------------------------------------------------ parameters
+
+    @property
+    def principal_point(self) -> tuple[float, float]:
+        """``(c_u, c_v)`` [px]: from the camera matrix for opencv/fisheye, else the given one or the
+        image centre."""
+        if self.camera_matrix is not None:
+            return float(self.camera_matrix[0][2]), float(self.camera_matrix[1][2])
+        if self.principal_point_px is not None:
+            return float(self.principal_point_px[0]), float(self.principal_point_px[1])
+        return (self.width_px - 1) / 2.0, (self.height_px - 1) / 2.0
+
+    @property
+    def inverted(self) -> bool:
+        """Whether the image is point-reflected about the principal point (paper 001's ``-180 deg``);
+        default ``True`` for ``linear``, ``False`` otherwise."""
+        return self.model == "linear" if self.image_inverted is None else bool(self.image_inverted)
+
+    def _radial_parameters(self) -> projection.Radial:
+        return projection.Radial(
+            focal_length_m=self.focal_length_m or 0.0,
+            k=self.k if self.k is not None else 1.0,
+            k_rad_per_m=self.k_rad_per_m or 0.0,
+            distortion=self.distortion,
+        )
+
+    def _focal_px(self) -> tuple[float, float]:
+        assert self.camera_matrix is not None
+        return float(self.camera_matrix[0][0]), float(self.camera_matrix[1][1])
+
+    @property
+    def model_limit_rad(self) -> float:
+        """Largest polar angle the projection model itself can represent [rad]."""
+        return _PINHOLE_LIMIT_RAD if self.model in ("thin-lens", "opencv") else math.pi
+
+    @property
+    def max_polar_rad(self) -> float:
+        """Half the field of view [rad]: ``fov_deg / 2`` if given, else the largest polar angle that
+        still lands on the sensor (the farthest image corner), within the model's limit."""
+        if self.fov_deg is not None:
+            return min(math.radians(self.fov_deg) / 2.0, self.model_limit_rad)
+        if "max_polar" not in self._cache:
+            corners = np.array(
+                [[-0.5, -0.5], [self.width_px - 0.5, -0.5], [-0.5, self.height_px - 0.5],
+                 [self.width_px - 0.5, self.height_px - 0.5]]
+            )  # fmt: skip
+            _, polar = _angles(self._unproject_unchecked(corners))
+            self._cache["max_polar"] = float(min(np.nanmax(polar), self.model_limit_rad))
+        return float(self._cache["max_polar"])
+
+    @property
+    def min_polar_rad(self) -> float:
+        """Smallest usable polar angle [rad] (paper 001: 3 deg)."""
+        return math.radians(self.min_polar_deg)
+
+    # ------------------------------------------------------------------------------ projection
+
+    def project(self, directions: ArrayLike) -> Projection:
+        """Pixels ``(..., 2)`` of body-frame directions ``(..., 3)`` (any non-zero length).
+
+        Directions outside the field of view (or beyond what the model represents) get NaN pixels and
+        ``in_fov = False``; those landing off the sensor keep their pixels with ``in_image = False``.
+        """
+        u = unit_vectors(directions)
+        azimuth, polar = _angles(u)
+        in_fov = (polar <= self.max_polar_rad + 1e-12) & (polar >= self.min_polar_rad - 1e-12)
+        cu, cv = self.principal_point
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.model == "opencv":
+                z = np.where(in_fov, u[..., 2], np.nan)
+                xd, yd = projection.distort(u[..., 0] / z, u[..., 1] / z, self.distortion)
+                fx, fy = self._focal_px()
+                pixels = np.stack([fx * xd + cu, fy * yd + cv], axis=-1)
+            else:
+                radial = projection.theta_to_radial(
+                    self.model, np.where(in_fov, polar, np.nan), self._radial_parameters()
+                )
+                if self.model == "fisheye":
+                    fx, fy = self._focal_px()
+                    du, dv = fx * radial * np.cos(azimuth), fy * radial * np.sin(azimuth)
+                else:
+                    sign = -1.0 if self.inverted else 1.0
+                    du = sign * radial * np.cos(azimuth) / self.pixel_pitch_m
+                    dv = sign * radial * np.sin(azimuth) / self.pixel_pitch_m
+                pixels = np.stack([du + cu, dv + cv], axis=-1)
+        in_image = self.in_image(pixels)
+        return Projection(np.where(in_fov[..., None], pixels, np.nan), np.asarray(in_fov), in_image)
+
+    def in_image(self, pixels: ArrayLike) -> NDArray[np.bool_]:
+        """``True`` for pixels ``(..., 2)`` on the sensor (pixel edges included); ``False`` for NaN."""
+        p = np.asarray(pixels, dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            inside = (p[..., 0] >= -0.5) & (p[..., 0] <= self.width_px - 0.5)
+            inside &= (p[..., 1] >= -0.5) & (p[..., 1] <= self.height_px - 0.5)
+        return np.asarray(inside)
+
+    def unproject(self, pixels: ArrayLike) -> FloatArray:
+        """Unit body-frame directions ``(..., 3)`` of pixels ``(..., 2)``.
+
+        Raises
+        ------
+        InputError
+            For NaN pixels, pixels off the sensor, or (opencv) where the distortion cannot be
+            inverted.
+        """
+        p = np.asarray(pixels, dtype=np.float64)
+        if p.ndim == 0 or p.shape[-1] != 2:
+            raise InputError(f"pixels: expected shape (..., 2), got {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise InputError("pixels: NaN or infinite coordinates")
+        if not np.all(self.in_image(p)):
+            off = int(np.count_nonzero(~self.in_image(p)))
+            raise InputError(f"pixels: {off} off the {self.width_px} x {self.height_px} sensor")
+        directions = self._unproject_unchecked(p)
+        if not np.all(np.isfinite(directions)):
+            raise InputError("pixels: the distortion model cannot be inverted there")
+        return directions
+
+    def _unproject_unchecked(self, p: FloatArray) -> FloatArray:
+        cu, cv = self.principal_point
+        du, dv = p[..., 0] - cu, p[..., 1] - cv
+        if self.model == "opencv":
+            fx, fy = self._focal_px()
+            x, y = projection.undistort(du / fx, dv / fy, self.distortion)  # NaN where not invertible
+            return np.stack([x, y, np.ones_like(x)], axis=-1) / np.sqrt(x * x + y * y + 1.0)[..., None]
+        if self.model == "fisheye":
+            fx, fy = self._focal_px()
+            nx, ny = du / fx, dv / fy
+        else:
+            sign = -1.0 if self.inverted else 1.0
+            nx, ny = sign * du * self.pixel_pitch_m, sign * dv * self.pixel_pitch_m
+        radial = np.hypot(nx, ny)
+        theta = projection.radial_to_theta(self.model, radial, self._radial_parameters())
+        azimuth = np.arctan2(ny, nx)
+        sin_theta = np.sin(theta)
+        return np.stack([sin_theta * np.cos(azimuth), sin_theta * np.sin(azimuth), np.cos(theta)], axis=-1)
+
+    # ------------------------------------------------------------------------------ rolling shutter
+
+    def row_times_s(self, rows: ArrayLike) -> FloatArray:
+        """Readout time of image rows (``readout: rows``) or columns (``columns``) after the first [s]."""
+        if self.row_rate_hz is None:
+            raise InputError("camera: no row_rate_hz, so no rolling-shutter timing")
+        return np.asarray(np.asarray(rows, dtype=np.float64) / self.row_rate_hz)
+
+    def with_changes(self, **changes: Any) -> CameraModel:
+        """A copy with some fields changed (validated)."""
+        return replace(self, **changes)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields that define the camera (JSON/YAML-ready; ``None`` fields left out)."""
+        document = {key: value for key, value in asdict(self).items() if not key.startswith("_")}
+        document = {key: value for key, value in document.items() if value is not None and value != ()}
+        for key in ("principal_point_px", "distortion"):
+            if key in document:
+                document[key] = list(document[key])
+        if "camera_matrix" in document:
+            document["camera_matrix"] = [list(row) for row in document["camera_matrix"]]
+        return document
+
+
+def _angles(u: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Azimuth and polar angle of unit vectors (NaN stays NaN)."""
+    rho = np.hypot(u[..., 0], u[..., 1])
+    return np.arctan2(u[..., 1], u[..., 0]), np.arctan2(rho, u[..., 2])
+
+
+def _problem(camera: CameraModel) -> str:
+    """What is wrong with a camera's fields, or ``""``."""
+    if camera.model not in MODELS:
+        return f"model: unknown projection model {camera.model!r}; expected one of {', '.join(MODELS)}"
+    for name in ("width_px", "height_px"):
+        value = getattr(camera, name)
+        if int(value) != value or value < 1:
+            return f"{name}: expected a positive integer, got {value!r}"
+    if not (math.isfinite(camera.pixel_pitch_m) and camera.pixel_pitch_m > 0):
+        return f"pixel_pitch_m: expected a positive length [m], got {camera.pixel_pitch_m!r}"
+    needs = {
+        "thin-lens": ("focal_length_m",),
+        "linear": ("k_rad_per_m",),
+        "opencv": ("camera_matrix",),
+        "fisheye": ("camera_matrix",),
+    }[camera.model]
+    for name in needs:
+        if getattr(camera, name) is None:
+            return f"{name}: required by the {camera.model} model"
+    for name in ("focal_length_m", "k", "k_rad_per_m", "row_rate_hz"):
+        value = getattr(camera, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            return f"{name}: expected a positive number, got {value!r}"
+    if camera.model in ("opencv", "fisheye"):
+        matrix = np.asarray(camera.camera_matrix, dtype=np.float64)
+        if (
+            matrix.shape != (3, 3)
+            or not np.all(np.isfinite(matrix))
+            or matrix[0, 0] <= 0
+            or matrix[1, 1] <= 0
+        ):
+            return (
+                "camera_matrix: expected a 3x3 matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0"
+            )
+        if camera.principal_point_px is not None:
+            return "principal_point_px: the opencv and fisheye models take it from camera_matrix"
+        allowed = (4, 5, 8, 12) if camera.model == "opencv" else (4,)
+        if camera.distortion and len(camera.distortion) not in allowed:
+            counts, given = " or ".join(map(str, allowed)), len(camera.distortion)
+            return f"distortion: the {camera.model} model takes {counts} coefficients, not {given}"
+    elif camera.distortion:
+        return f"distortion: the {camera.model} model has none"
+    if not all(math.isfinite(v) for v in camera.distortion):
+        return "distortion: coefficients must be finite"
+    if camera.fov_deg is not None and not (math.isfinite(camera.fov_deg) and 0 < camera.fov_deg <= 360):
+        return f"fov_deg: expected a full angle in (0, 360] deg, got {camera.fov_deg!r}"
+    if not (math.isfinite(camera.min_polar_deg) and camera.min_polar_deg >= 0):
+        return f"min_polar_deg: expected >= 0 deg, got {camera.min_polar_deg!r}"
+    if camera.fov_deg is not None and camera.min_polar_deg >= camera.fov_deg / 2:
+        return "min_polar_deg: must be below half the fov_deg"
+    if camera.readout not in ("rows", "columns"):
+        return f"readout: expected 'rows' or 'columns', got {camera.readout!r}"
+    return ""
+
+
+class _CameraFile(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    model: ModelName
+    width_px: int = Field(gt=0)
+    height_px: int = Field(gt=0)
+    pixel_pitch_m: float = Field(gt=0)
+    principal_point_px: tuple[float, float] | None = None
+    focal_length_m: float | None = Field(default=None, gt=0)
+    k: float | None = Field(default=None, gt=0)
+    k_rad_per_m: float | None = Field(default=None, gt=0)
+    camera_matrix: (
+        tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None
+    ) = None
+    distortion: tuple[float, ...] = ()
+    image_inverted: bool | None = None
+    fov_deg: float | None = Field(default=None, gt=0, le=360)
+    min_polar_deg: float = Field(default=0.0, ge=0)
+    row_rate_hz: float | None = Field(default=None, gt=0)
+    readout: Literal["rows", "columns"] = "rows"
+
+    @field_validator("distortion", mode="before")
+    @classmethod
+    def _sequence(cls, value: Any) -> Any:
+        return tuple(value) if isinstance(value, list) else value
+
+
+def load_camera(path: str | Path) -> CameraModel:
+    """Read a camera from YAML (``.yaml``, ``.yml``) or JSON (``.json``).
+
+    Raises
+    ------
+    FileFormatError
+        Naming the file and the field (missing, of the wrong type, or inconsistent with the model).
+    """
+    file_path = Path(path)
+    text = read_text(file_path)
+    suffix = file_path.suffix.lower()
+    try:
+        document = json.loads(text) if suffix == ".json" else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as error:
+        raise FileFormatError(file_path, "", f"cannot parse the file: {error}") from None
+    if suffix not in (".json", ".yaml", ".yml"):
+        raise FileFormatError(file_path, "", "unknown camera file type; expected .yaml, .yml or .json")
+    if not isinstance(document, dict):
+        raise FileFormatError(file_path, "", "expected a mapping of camera fields")
+    try:
+        parsed = _CameraFile.model_validate(document)
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(part) for part in first["loc"])
+        raise FileFormatError(file_path, where, first["msg"]) from None
+    try:
+        return CameraModel(**parsed.model_dump())
+    except InputError as error:
+        message = str(error).removeprefix("camera: ")
+        field_name, _, detail = message.partition(": ")
+        raise FileFormatError(file_path, field_name, detail or message) from None
+
+
+def save_camera(camera: CameraModel, path: str | Path) -> Path:
+    """Write a camera as YAML or JSON (by suffix); returns the path."""
+    file_path = Path(path)
+    document = camera.as_dict()
+    if file_path.suffix.lower() == ".json":
+        return write_text(file_path, json.dumps(document, indent=2) + "\n")
+    if file_path.suffix.lower() not in (".yaml", ".yml"):
+        raise FileFormatError(file_path, "", "unknown camera file type; expected .yaml, .yml or .json")
+    return write_text(file_path, yaml.safe_dump(document, sort_keys=False))

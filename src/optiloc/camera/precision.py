@@ -1,0 +1,102 @@
+"""How centroid noise on the sensor becomes angular error of a bearing.
+
+A spot's centroid has pixel noise ``sigma_px`` per axis (photon noise, read noise and pixel
+quantization together; paper 001: a ~30 um spot on 6 um pixels keeps quantization small). Through
+the projection's Jacobian ``J = d pixel / d angle`` (2 x 2, in the tangent plane of the bearing) the
+angular covariance is ``sigma_px^2 (J^T J)^-1``. Along the radial (polar) direction this is
+``sigma_px / |d rho / d theta|``, constant for paper 001's linear microlens; across it the tangential
+error is ``sigma_px sin(theta) / rho``, so the *azimuth* error ``sigma_px / rho`` grows towards the
+image centre, as paper 000 section II.B.2 says.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from optiloc._validate import positive
+from optiloc.camera.model import CameraModel
+from optiloc.geometry import direction_from_azimuth_polar, tangent_basis, unit_vectors
+
+__all__ = ["AngularSigma", "angular_sigma", "bearing_information"]
+
+FloatArray = NDArray[np.float64]
+_STEP_RAD = 1e-6
+
+
+def _jacobian(camera: CameraModel, directions: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``d pixel / d (angle along e1, e2)`` ``(..., 2, 2)`` by central differences, and the basis."""
+    e1, e2 = tangent_basis(directions)
+    columns = []
+    for e in (e1, e2):
+        plus = camera.project(directions + _STEP_RAD * e).pixels
+        minus = camera.project(directions - _STEP_RAD * e).pixels
+        columns.append((plus - minus) / (2.0 * _STEP_RAD))
+    return np.stack(columns, axis=-1), e1, e2
+
+
+def bearing_information(camera: CameraModel, directions: ArrayLike, sigma_px: float) -> FloatArray:
+    """Fisher information ``(..., 3, 3)`` [1/rad^2] on each body-frame bearing's direction.
+
+    ``B^T J^T J B / sigma_px^2`` with ``B`` the tangent basis: rank 2, zero along the bearing; NaN
+    outside the camera's field of view. Divided by ``R^2`` and summed over beacons (in a common
+    frame) it is the information on the receiver position.
+    """
+    u = unit_vectors(directions)
+    jacobian, e1, e2 = _jacobian(camera, u)
+    metric = np.swapaxes(jacobian, -1, -2) @ jacobian / positive(sigma_px, "sigma_px") ** 2
+    basis = np.stack([e1, e2], axis=-2)
+    return np.asarray(np.swapaxes(basis, -1, -2) @ metric @ basis)
+
+
+@dataclass(frozen=True)
+class AngularSigma:
+    """Angular standard deviations of a bearing against its polar angle.
+
+    Attributes
+    ----------
+    polar_rad : ndarray
+        Polar angles evaluated [rad].
+    radial_rad, tangential_rad : ndarray
+        Standard deviation along the polar direction and across it (the physical angle) [rad].
+    azimuth_rad : ndarray
+        Standard deviation of the azimuth, ``tangential / sin(theta)`` [rad] (infinite at the axis).
+    isotropic_rad : ndarray
+        ``sqrt((radial^2 + tangential^2) / 2)``: the single sigma of the isotropic convention [rad].
+    """
+
+    polar_rad: FloatArray
+    radial_rad: FloatArray
+    tangential_rad: FloatArray
+    azimuth_rad: FloatArray
+    isotropic_rad: FloatArray
+
+
+def angular_sigma(
+    camera: CameraModel, polar_rad: ArrayLike, sigma_px: float = 0.3, azimuth_rad: float = 0.0
+) -> AngularSigma:
+    """Predicted angular error of a bearing at polar angles ``polar_rad`` [rad] for centroid noise
+    ``sigma_px`` [px] per axis; NaN outside the field of view.
+
+    Use it to turn a camera into the ``sigma_a(theta)`` the DOP analysis needs, instead of a constant
+    1 deg (:func:`optiloc.planning.camera_room_map`).
+    """
+    theta = np.atleast_1d(np.asarray(polar_rad, dtype=np.float64))
+    u = direction_from_azimuth_polar(np.full(theta.shape, float(azimuth_rad)), theta)
+    jacobian, e1, e2 = _jacobian(camera, u)
+    covariance = positive(sigma_px, "sigma_px") ** 2 * np.linalg.pinv(
+        np.swapaxes(jacobian, -1, -2) @ jacobian
+    )
+    # express along e_theta (radial) and e_phi (tangential)
+    polar_direction = np.stack(
+        [np.cos(theta) * np.cos(azimuth_rad), np.cos(theta) * np.sin(azimuth_rad), -np.sin(theta)], axis=-1
+    )
+    a = np.stack([np.sum(polar_direction * e1, axis=-1), np.sum(polar_direction * e2, axis=-1)], axis=-1)
+    b = np.stack([-a[..., 1], a[..., 0]], axis=-1)  # the perpendicular in the tangent plane
+    radial = np.sqrt(np.einsum("...i,...ij,...j->...", a, covariance, a))
+    tangential = np.sqrt(np.einsum("...i,...ij,...j->...", b, covariance, b))
+    with np.errstate(divide="ignore"):
+        azimuth = tangential / np.sin(theta)
+    return AngularSigma(theta, radial, tangential, azimuth, np.sqrt((radial**2 + tangential**2) / 2.0))
