@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
+from optiloc.camera import AngularSigma
 from optiloc.errors import OutputError
 from optiloc.montecarlo import MonteCarloResult
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
@@ -21,6 +22,7 @@ from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMa
 __all__ = [
     "LAYOUT_COLOURS",
     "new_figure",
+    "plot_angular_sigma",
     "plot_height_ratio_sweep",
     "plot_monte_carlo",
     "plot_room_map",
@@ -218,3 +220,23 @@ def plot_monte_carlo(results: Sequence[MonteCarloResult], axes: Sequence[Axes] |
     scatter_ax.grid(alpha=0.3)
     scatter_ax.legend(fontsize=9)
     return [map_ax, scatter_ax]
+
+
+def plot_angular_sigma(sigma: AngularSigma, ax: Axes | None = None, *, title: str = "") -> Axes:
+    """Angular error components of a camera's bearings against the polar angle [deg]."""
+    axes = _axes(ax)
+    polar = np.degrees(sigma.polar_rad)
+    axes.plot(polar, np.degrees(sigma.radial_rad), label="radial (polar angle)")
+    axes.plot(polar, np.degrees(sigma.tangential_rad), label="tangential")
+    with np.errstate(invalid="ignore"):
+        azimuth = np.where(np.isfinite(sigma.azimuth_rad), np.degrees(sigma.azimuth_rad), np.nan)
+    axes.plot(polar, azimuth, linestyle="--", label="azimuth")
+    finite = np.concatenate([np.degrees(sigma.radial_rad), np.degrees(sigma.tangential_rad)])
+    top = float(np.nanmax(finite)) if np.any(np.isfinite(finite)) else 1.0
+    axes.set_ylim(0.0, 3.0 * top)
+    axes.set_xlabel("polar angle [deg]")
+    axes.set_ylabel("angular error [deg]")
+    axes.set_title(title or "Angular error of a bearing", fontsize=10)
+    axes.grid(alpha=0.3)
+    axes.legend(fontsize=9)
+    return axes

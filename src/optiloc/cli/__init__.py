@@ -16,6 +16,7 @@ from rich.table import Table
 from optiloc import __version__
 from optiloc.cli._common import JsonOption, cm, emit, progress, stderr, stdout
 from optiloc.cli.beacons import beacons_app
+from optiloc.cli.camera import camera_app
 from optiloc.cli.dop import dop_app, table_i_table
 from optiloc.cli.solve import montecarlo, solve_app
 from optiloc.errors import OptilocError
@@ -34,6 +35,7 @@ app = typer.Typer(
 app.add_typer(dop_app, name="dop")
 app.add_typer(beacons_app, name="beacons")
 app.add_typer(solve_app, name="solve")
+app.add_typer(camera_app, name="camera")
 app.command("montecarlo")(montecarlo)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any
@@ -367,26 +368,49 @@ def dop_map(
     fov_deg: FovOption = None,
     min_polar_deg: MinPolarOption = 0.0,
     min_beacons: Annotated[int, typer.Option("--min-beacons", help="Beacons a fix needs (AOA: 2).")] = 2,
+    camera: Annotated[
+        Path | None,
+        typer.Option(
+            "--camera",
+            help="A camera file: its FOV and per-bearing angular error replace --fov-deg, --sigma-deg.",
+        ),
+    ] = None,
+    sigma_px: Annotated[float, typer.Option("--sigma-px", help="With --camera: centroid noise [px].")] = 0.3,
     plot: PlotOption = None,
     csv: Annotated[
         Path | None, typer.Option("--csv", help="Write x_m,y_m,dop,sigma_p_m per grid point.")
     ] = None,
     as_json: JsonOption = False,
 ) -> None:
-    """DOP / sigma_p map of any beacon map over a plane of a room, with coverage."""
-    from optiloc.planning import room_map
+    """DOP / sigma_p map of any beacon map over a plane of a room, with coverage.
+
+    With --camera, a real camera sets the field of view and each bearing's angular error (from its
+    projection and --sigma-px); the DOP column is then relative to the camera's on-axis error.
+    """
+    from optiloc.camera import load_camera
+    from optiloc.planning import camera_room_map, room_map
 
     beacon_map = load_beacons(beacons)
-    room = room_map(
-        beacon_map,
-        receiver_height_m=height_m,
-        area=parse_area(area),
-        step_m=step_m,
-        sigma_rad=sigma_option(sigma_deg),
-        convention=convention,
-        fov=fov_option(fov_deg, min_polar_deg),
-        min_beacons=min_beacons,
-    )
+    if camera is not None:
+        if fov_deg is not None or min_polar_deg:
+            raise InputError("--camera sets the field of view; leave out --fov-deg and --min-polar-deg")
+        convention = Convention.ISOTROPIC
+        room = camera_room_map(
+            beacon_map, load_camera(camera), sigma_px=sigma_px, receiver_height_m=height_m,
+            area=parse_area(area), step_m=step_m, min_beacons=min_beacons,
+        )  # fmt: skip
+        sigma_deg = math.degrees(room.sigma_rad)
+    else:
+        room = room_map(
+            beacon_map,
+            receiver_height_m=height_m,
+            area=parse_area(area),
+            step_m=step_m,
+            sigma_rad=sigma_option(sigma_deg),
+            convention=convention,
+            fov=fov_option(fov_deg, min_polar_deg),
+            min_beacons=min_beacons,
+        )
     if csv is not None:
         gx, gy = np.meshgrid(room.x_m, room.y_m)
         columns = np.column_stack([gx.ravel(), gy.ravel(), room.result.dop.ravel(), room.sigma_p_m().ravel()])

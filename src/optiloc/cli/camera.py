@@ -1,0 +1,147 @@
+"""``optiloc camera``: check a camera file, calibrate it, predict its angular precision."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from optiloc.beacons import load_beacons
+from optiloc.camera import angular_sigma, calibrate, load_camera, load_observations, save_camera
+from optiloc.cli._common import JsonOption, PlotOption, emit, print_written, save_plot, stdout
+from optiloc.errors import InputError
+
+__all__ = ["camera_app"]
+
+camera_app = typer.Typer(
+    rich_markup_mode=None, help="Camera receivers: check, calibrate, angular precision.", no_args_is_help=True
+)
+CameraArgument = Annotated[Path, typer.Option("--camera", help="Camera file (.yaml, .json).")]
+
+
+@camera_app.command("check")
+def camera_check(
+    camera_file: Annotated[Path, typer.Argument(help="Camera file (.yaml, .json).")],
+    as_json: JsonOption = False,
+) -> None:
+    """Validate a camera file and summarise it (model, sensor, field of view)."""
+    camera = load_camera(camera_file)
+    document = {
+        **camera.as_dict(),
+        "max_polar_deg": math.degrees(camera.max_polar_rad),
+        "principal_point": list(camera.principal_point),
+        "inverted": camera.inverted,
+    }
+
+    def render() -> None:
+        fov = 2 * math.degrees(camera.max_polar_rad)
+        shutter = f", rolling shutter {camera.row_rate_hz:g} rows/s" if camera.row_rate_hz else ""
+        stdout.print(
+            f"ok {camera_file}: {camera.model}, {camera.width_px} x {camera.height_px} px of "
+            f"{1e6 * camera.pixel_pitch_m:g} um, field of view {fov:.1f} deg{shutter}"
+        )
+
+    emit(as_json, document, render)
+
+
+@camera_app.command("calibrate")
+def camera_calibrate(
+    camera_file: CameraArgument,
+    beacons: Annotated[Path, typer.Option("--beacons", help="Beacon map (.yaml, .json, .csv).")],
+    observations: Annotated[
+        Path, typer.Option("--observations", help="CSV: pose,x_m,y_m,z_m,qx,qy,qz,qw,id,u_px,v_px.")
+    ],
+    fit: Annotated[
+        str,
+        typer.Option(
+            "--fit", help="Parameters: k, principal_point, focal_length, distortion (comma-separated)."
+        ),
+    ] = "k,principal_point",
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Write the calibrated camera.")
+    ] = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Fit camera parameters to spots of known beacons seen from known poses (least squares)."""
+    camera = load_camera(camera_file)
+    names = tuple(name.strip() for name in fit.split(",") if name.strip())
+    if not names:
+        raise InputError("--fit: name at least one parameter")
+    result = calibrate(camera, load_beacons(beacons), load_observations(observations), names)
+    written = str(save_camera(result.camera, output)) if output is not None else None
+    document = {
+        "camera": result.camera.as_dict(),
+        "fitted": list(result.fitted),
+        "parameter_sigma": result.parameter_sigma.tolist(),
+        "rms_px": result.rms_px,
+        "spots": result.used,
+        "output": written,
+    }
+
+    def render() -> None:
+        stdout.print(
+            f"calibrated {', '.join(result.fitted)} from {result.used} spots: RMS reprojection "
+            f"{result.rms_px:.3f} px"
+        )
+        for key in ("k", "k_rad_per_m", "principal_point_px", "camera_matrix", "distortion"):
+            if key in document["camera"]:
+                stdout.print(f"  {key}: {document['camera'][key]}")
+        stdout.print(f"  parameter sigma: {np.array2string(result.parameter_sigma, precision=4)}")
+        if written:
+            stdout.print(f"wrote {written}")
+
+    emit(as_json, document, render)
+
+
+@camera_app.command("sigma")
+def camera_sigma(
+    camera_file: CameraArgument,
+    sigma_px: Annotated[float, typer.Option("--sigma-px", help="Centroid noise per axis [px].")] = 0.3,
+    step_deg: Annotated[float, typer.Option("--step-deg", help="Polar-angle step of the table [deg].")] = 5.0,
+    plot: PlotOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Angular error of a bearing against its polar angle, from centroid noise on the sensor."""
+    camera = load_camera(camera_file)
+    if not (math.isfinite(step_deg) and step_deg > 0):
+        raise InputError("--step-deg must be a positive number of degrees")
+    polar = np.radians(np.arange(0.0, math.degrees(camera.max_polar_rad) + 1e-9, step_deg))
+    result = angular_sigma(camera, polar, sigma_px)
+
+    def draw() -> Any:
+        from optiloc.plot import new_figure, plot_angular_sigma
+
+        figure, axes = new_figure(1, width_in=6.0)
+        plot_angular_sigma(result, axes[0], title=f"{camera_file.name}: {camera.model}, {sigma_px:g} px")
+        return figure
+
+    document = {
+        "sigma_px": sigma_px,
+        "polar_deg": np.degrees(result.polar_rad).tolist(),
+        "radial_deg": np.degrees(result.radial_rad).tolist(),
+        "tangential_deg": np.degrees(result.tangential_rad).tolist(),
+        "azimuth_deg": np.degrees(result.azimuth_rad).tolist(),
+        "isotropic_deg": np.degrees(result.isotropic_rad).tolist(),
+        "plot": save_plot(plot, draw),
+    }
+
+    def render() -> None:
+        table = Table(title=f"{camera_file.name}: angular error for {sigma_px:g} px centroid noise [deg]")
+        for column in ("polar", "radial", "tangential", "azimuth", "isotropic"):
+            table.add_column(column, justify="right")
+        for row in zip(
+            *(
+                document[key]
+                for key in ("polar_deg", "radial_deg", "tangential_deg", "azimuth_deg", "isotropic_deg")
+            ),
+            strict=True,
+        ):
+            table.add_row(*(f"{value:.4g}" for value in row))
+        stdout.print(table)
+        print_written(document)
+
+    emit(as_json, document, render)
