@@ -24,6 +24,18 @@ COMMANDS = [
     ["beacons", "check"],
     ["demo"],
     ["bench"],
+    ["solve"],
+    ["solve", "experiment"],
+    ["montecarlo"],
+    ["camera"],
+    ["camera", "check"],
+    ["camera", "calibrate"],
+    ["camera", "sigma"],
+    ["ids"],
+    ["ids", "capacity"],
+    ["ids", "alias"],
+    ["ids", "plan"],
+    ["ids", "roc"],
 ]
 
 
@@ -87,9 +99,7 @@ def test_dop_table_json(capsys):
 
 def test_dop_sweep_json_and_plot(capsys, tmp_path):
     plot = tmp_path / "fig6.png"
-    document = run_json(
-        capsys, "dop", "sweep", "--ratios", "0.5:1.5:0.25", "--step", "0.04", "--plot", str(plot)
-    )
+    document = run_json(capsys, "dop", "sweep", "--ratios", "0.5:1.5:0.25", "--step", "0.04", "--plot", str(plot))
     assert [sweep["layout"] for sweep in document["sweeps"]] == ["triangle", "square", "hexagon"]
     assert document["sweeps"][0]["ratios"] == [0.5, 0.75, 1.0, 1.25, 1.5]
     assert document["sweeps"][2]["min_ratio"] == pytest.approx(1.1547, abs=1e-4)
@@ -266,9 +276,7 @@ def test_min_ratio_reports_sigma_p_at_the_minimum(capsys):
 
 
 def test_sweep_markers_follow_the_fov(capsys):
-    document = run_json(
-        capsys, "dop", "sweep", "--layout", "square", "--ratios", "2:3:0.5", "--fov-deg", "60"
-    )
+    document = run_json(capsys, "dop", "sweep", "--layout", "square", "--ratios", "2:3:0.5", "--fov-deg", "60")
     assert document["marker_fov_deg"] == 60.0
     assert document["sweeps"][0]["min_ratio"] == pytest.approx(2.449, abs=1e-3)
     assert document["fov_deg"] == 60.0
@@ -279,9 +287,7 @@ def test_map_reports_points_below_a_beacon(capsys, tmp_path):
     paper = run_json(capsys, "dop", "map", "--beacons", str(beacons), "--step", "0.05")
     assert paper["n_undefined"] == 4  # the four corners of the area are below the beacons
     assert paper["coverage"] == pytest.approx(1 - 4 / 21**2)
-    iso = run_json(
-        capsys, "dop", "map", "--beacons", str(beacons), "--step", "0.05", "--convention", "isotropic"
-    )
+    iso = run_json(capsys, "dop", "map", "--beacons", str(beacons), "--step", "0.05", "--convention", "isotropic")
     assert iso["n_undefined"] == 0 and iso["coverage"] == 1.0
     code, out, _ = run(capsys, "dop", "map", "--beacons", str(beacons), "--step", "0.05")
     assert code == 0 and "4 grid points lie directly below a beacon" in out
@@ -318,15 +324,11 @@ def test_solve_command(capsys, tmp_path):
             assert key in fix
         assert fix["status"] == "ok"
         assert np.linalg.norm(np.array(fix["position_m"]) - [0.2 + 0.1 * k, 0.4, 0.3]) < 0.06
-    posed = run_json(
-        capsys, "solve", "--beacons", str(beacons), "--bearings", str(bearings), "--method", "pose"
-    )
+    posed = run_json(capsys, "solve", "--beacons", str(beacons), "--bearings", str(bearings), "--method", "pose")
     for fix in posed:
         turned = Rotation.from_quat(fix["rotation_quat"])
         assert (turned.inv() * rotation).magnitude() < math.radians(3.0)
-    code, out, _ = run(
-        capsys, "solve", "--beacons", str(beacons), "--bearings", str(bearings), "--method", "adoa"
-    )
+    code, out, _ = run(capsys, "solve", "--beacons", str(beacons), "--bearings", str(bearings), "--method", "adoa")
     assert code == 0 and "3 fixes by adoa" in out
 
 
@@ -362,9 +364,7 @@ def test_solve_command(capsys, tmp_path):
 )
 def test_solve_bad_input(capsys, tmp_path, args, message):
     beacons, bearings, _ = _bearings_file(tmp_path)
-    code, out, err = run(
-        capsys, *[arg.format(tmp=tmp_path, beacons=beacons, bearings=bearings) for arg in args]
-    )
+    code, out, err = run(capsys, *[arg.format(tmp=tmp_path, beacons=beacons, bearings=bearings) for arg in args])
     assert code == 2
     assert out == ""
     assert message in err
@@ -392,3 +392,81 @@ def test_experiment_and_montecarlo_commands(capsys, tmp_path):
             assert key in summary
         assert 0.7 < summary["ratio"] < 1.3
     assert plot.exists()
+
+
+def test_camera_commands(capsys, tmp_path):
+    from optiloc.camera import CameraModel, save_camera
+
+    camera = save_camera(
+        CameraModel(
+            "fisheye", 1920, 1080, 1.55e-6, camera_matrix=[[600, 0, 959.5], [0, 600, 539.5], [0, 0, 1]], fov_deg=170
+        ),
+        tmp_path / "camera.yaml",
+    )
+    checked = run_json(capsys, "camera", "check", str(camera))
+    assert checked["max_polar_deg"] == pytest.approx(85.0)
+    sigma = run_json(
+        capsys, "camera", "sigma", "--camera", str(camera), "--step-deg", "20", "--plot", str(tmp_path / "s.png")
+    )
+    assert sigma["polar_deg"] == pytest.approx([0.0, 20.0, 40.0, 60.0, 80.0])
+    assert all(value > 0 for value in sigma["radial_deg"])
+    beacons = save_beacons(grid_layout(3, 3, 1.0, 2.5, center=(1.0, 1.0)), tmp_path / "room.csv")
+    room = run_json(capsys, "dop", "map", "--beacons", str(beacons), "--camera", str(camera), "--step", "0.1")
+    assert room["convention"] == "isotropic" and 0 < room["mean_sigma_p_m"] < 0.01
+    code, _, err = run(capsys, "dop", "map", "--beacons", str(beacons), "--camera", str(camera), "--fov-deg", "90")
+    assert code == 2 and "--camera sets the field of view" in err
+
+
+def test_camera_calibrate_command(capsys, tmp_path):
+    from optiloc.camera import CameraModel, Observations, save_camera, save_observations
+
+    truth = CameraModel("linear", 1280, 1024, 6e-6, k_rad_per_m=300.0, principal_point_px=(645.0, 508.0))
+    beacons = grid_layout(5, 5, 0.5, 2.5, center=(1.0, 1.0))
+    rng = np.random.default_rng(2)
+    rows = []
+    for _ in range(15):
+        position = rng.uniform([0, 0, 0], [2, 2, 1])
+        rotation = Rotation.from_euler("xyz", rng.uniform(-8, 8, 3), degrees=True)
+        projected = truth.project(rotation.inv().apply(beacons.positions - position))
+        rows += [
+            (position, rotation.as_quat(), beacons.ids[i], projected.pixels[i] + rng.normal(0, 0.3, 2))
+            for i in np.flatnonzero(projected.visible)
+        ]
+    observations = Observations(
+        np.array([r[0] for r in rows]),
+        Rotation.from_quat(np.array([r[1] for r in rows])),
+        tuple(r[2] for r in rows),
+        np.array([r[3] for r in rows]),
+    )
+    paths = (
+        save_camera(truth.with_changes(k_rad_per_m=330.0, principal_point_px=None), tmp_path / "guess.yaml"),
+        save_beacons(beacons, tmp_path / "b.csv"),
+        save_observations(observations, tmp_path / "obs.csv"),
+    )
+    guess, beacon_file, observation_file = (str(path) for path in paths)
+    document = run_json(
+        capsys, "camera", "calibrate", "--camera", guess, "--beacons", beacon_file, "--observations", observation_file,
+        "-o", str(tmp_path / "fitted.yaml"),
+    )  # fmt: skip
+    assert document["camera"]["k_rad_per_m"] == pytest.approx(300.0, rel=0.005)
+    assert (tmp_path / "fitted.yaml").exists()
+
+
+def test_ids_commands(capsys, tmp_path):
+    plan = run_json(capsys, "ids", "plan", "--fps", "240", "--beacons", "9", "--colours", "3", "--window-s", "0.5")
+    assert plan["frequencies"] == [66.0, 70.0]
+    assert len(plan["beacon_codes"]) == 9
+    alias = run_json(capsys, "ids", "alias", "--fps", "240", "70", "207", "319")
+    assert alias["aliases_hz"] == [70.0, 33.0, 79.0]
+    paper = run_json(capsys, "ids", "alias", "--paper")
+    assert paper["paper_fig4"]["best_fps"] == 240.0
+    capacity = run_json(capsys, "ids", "capacity", "--frequencies", "2")
+    assert {"frequencies": 2, "colours": 3, "every-colour": 27, "at-least-one": 63} in capacity
+    beacons = save_beacons(grid_layout(3, 3, 0.5, 1.25), tmp_path / "grid.yaml")
+    run_json(capsys, "ids", "plan", "--map", str(beacons), "-o", str(tmp_path / "coded.yaml"))
+    assert len(load_beacons(tmp_path / "coded.yaml").codes) == 9
+    roc = run_json(capsys, "ids", "roc", "--trials", "27", "--plot", str(tmp_path / "roc.png"))
+    assert {row["window_s"] for row in roc["temporal"]} == {0.25, 0.5, 1.0}
+    assert all(row["wrong_confident"] == 0 for row in roc["temporal"])
+    code, _, err = run(capsys, "ids", "plan", "--fps", "-1")
+    assert code == 2 and "frame rate" in err

@@ -52,9 +52,9 @@ def test_isotropic_design_matrix_is_the_jacobian_of_the_tangent_components():
     )
     step = 1e-6
     for axis, e in enumerate(np.eye(3)):
-        du = (
-            directions_and_ranges(p + step * e, BEACONS)[0] - directions_and_ranges(p - step * e, BEACONS)[0]
-        ) / (2 * step)
+        du = (directions_and_ranges(p + step * e, BEACONS)[0] - directions_and_ranges(p - step * e, BEACONS)[0]) / (
+            2 * step
+        )
         np.testing.assert_allclose(H[:, :, axis], np.einsum("nkj,nj->nk", basis, du), rtol=1e-6, atol=1e-9)
 
 
@@ -62,9 +62,7 @@ def test_isotropic_design_matrix_is_the_jacobian_of_the_tangent_components():
 def test_information_matrix_is_h_transpose_h_and_dop_matches_the_reference_loop(convention):
     points = np.column_stack([RNG.uniform(-1.5, 1.5, (200, 2)), RNG.uniform(-0.5, 0.5, 200)])
     H = design_matrix(points, BEACONS, convention)
-    np.testing.assert_allclose(
-        information_matrix(points, BEACONS, convention), np.swapaxes(H, -1, -2) @ H, rtol=1e-12
-    )
+    np.testing.assert_allclose(information_matrix(points, BEACONS, convention), np.swapaxes(H, -1, -2) @ H, rtol=1e-12)
     result = dop(points, BEACONS, convention=convention)
     assert result.available.all()
     np.testing.assert_allclose(result.dop, dop_per_point_loop(points, BEACONS, convention), rtol=1e-10)

@@ -96,9 +96,7 @@ def test_body_global_round_trip_single_and_batch():
 
 
 def test_directions_and_ranges():
-    directions, ranges = directions_and_ranges(
-        [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]], [[0, 0, 2.0], [3.0, 4.0, 0]]
-    )
+    directions, ranges = directions_and_ranges([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]], [[0, 0, 2.0], [3.0, 4.0, 0]])
     assert directions.shape == (2, 2, 3)
     np.testing.assert_allclose(ranges, [[2.0, 5.0], [math.sqrt(6.0), math.sqrt(13.0)]])
     np.testing.assert_allclose(np.linalg.norm(directions, axis=-1), 1.0)
@@ -110,9 +108,7 @@ def test_field_of_view():
     fov = FieldOfView.from_degrees(120.0, 3.0)
     assert fov.max_polar_rad == pytest.approx(math.radians(60))
     assert fov.full_angle_rad == pytest.approx(math.radians(120))
-    inside = fov.contains(
-        direction_from_azimuth_polar(0.3, np.radians([0.0, 2.9, 3.0, 45.0, 60.0, 60.1, 170]))
-    )
+    inside = fov.contains(direction_from_azimuth_polar(0.3, np.radians([0.0, 2.9, 3.0, 45.0, 60.0, 60.1, 170])))
     np.testing.assert_array_equal(inside, [False, False, True, True, True, False, False])
 
 

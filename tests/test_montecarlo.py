@@ -48,9 +48,7 @@ def _numerical_pose_bound(position, beacons, rotation):
 
     x0 = np.concatenate([position, np.zeros(3)])
     step = 1e-7
-    jacobian = np.column_stack(
-        [(residual(x0 + step * e) - residual(x0 - step * e)) / (2 * step) for e in np.eye(6)]
-    )
+    jacobian = np.column_stack([(residual(x0 + step * e) - residual(x0 - step * e)) / (2 * step) for e in np.eye(6)])
     return math.sqrt(np.trace(np.linalg.inv(jacobian.T @ jacobian)[:3, :3]))
 
 

@@ -81,9 +81,7 @@ def test_fig6_trends():
 def test_sweep_agrees_with_cell_statistics_at_each_ratio():
     sweep = height_ratio_sweep("square", [0.4, 1.0, 2.5], a_m=2.0, sigma_rad=math.radians(0.5), step_m=0.04)
     for index, ratio in enumerate(sweep.ratios):
-        stats = cell_statistics(
-            "square", a_m=2.0, height_m=2.0 * ratio, sigma_rad=math.radians(0.5), step_m=0.04
-        )
+        stats = cell_statistics("square", a_m=2.0, height_m=2.0 * ratio, sigma_rad=math.radians(0.5), step_m=0.04)
         assert sweep.mean_sigma_p_m[index] == pytest.approx(stats.mean_sigma_p_m, rel=1e-9)
         assert sweep.std_sigma_p_m[index] == pytest.approx(stats.std_sigma_p_m, rel=1e-6)
         assert sweep.mean_dop[index] == pytest.approx(stats.mean_dop, rel=1e-9)
@@ -149,9 +147,7 @@ def test_room_map_shapes_region_and_defaults():
     np.testing.assert_allclose(room.sigma_p_m(), math.radians(1.0) * room.result.dop)
     default = room_map(beacons)
     xy = beacons.positions[:, :2]
-    assert default.x_m[0] == pytest.approx(xy[:, 0].min()) and default.y_m[-1] == pytest.approx(
-        xy[:, 1].max()
-    )
+    assert default.x_m[0] == pytest.approx(xy[:, 0].min()) and default.y_m[-1] == pytest.approx(xy[:, 1].max())
     cell = cell_map("square", step_m=0.02)
     assert 0.0 < cell.in_region().mean() <= 1.0
     assert cell.statistics.mean_sigma_p_m == pytest.approx(cell_statistics("square").mean_sigma_p_m, rel=0.01)

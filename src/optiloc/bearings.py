@@ -77,9 +77,7 @@ class Bearings:
             raise InputError(f"bearings: duplicate beacon ids {', '.join(duplicates)}")
         bad = ~np.isfinite(vectors).all(axis=1)
         if bad.any():
-            raise InputError(
-                f"bearings: NaN or infinite direction for {', '.join(np.asarray(id_tuple)[bad].tolist())}"
-            )
+            raise InputError(f"bearings: NaN or infinite direction for {', '.join(np.asarray(id_tuple)[bad].tolist())}")
         norms = np.linalg.norm(vectors, axis=1)
         if np.any(norms == 0.0):
             raise InputError(
@@ -107,9 +105,7 @@ class Bearings:
     def subset(self, keep: Sequence[int] | NDArray[np.intp] | NDArray[np.bool_]) -> Bearings:
         """The bearings at the given indices (or boolean mask), in that order."""
         index = np.arange(len(self))[np.asarray(keep)]
-        return Bearings(
-            [self.ids[k] for k in index], self.directions[index], self.sigma_rad[index], self.time_s
-        )
+        return Bearings([self.ids[k] for k in index], self.directions[index], self.sigma_rad[index], self.time_s)
 
 
 def _parse_float(path: Path, line: int, name: str, text: str) -> float:
@@ -155,9 +151,7 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
                 )
             continue
         if len(fields) != len(header):
-            raise FileFormatError(
-                file_path, f"line {line}", f"expected {len(header)} values, got {len(fields)}"
-            )
+            raise FileFormatError(file_path, f"line {line}", f"expected {len(header)} values, got {len(fields)}")
         values = dict(zip(header, fields, strict=True))
         time_s = _parse_float(file_path, line, "t_s", values["t_s"])
         if "ux" in values:
@@ -179,9 +173,7 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
             raise FileFormatError(file_path, f"line {line}", f"sigma must be positive, got {sigma!r} rad")
         rows = epochs.setdefault(time_s, [])
         if any(row[1] == values["id"] for row in rows):
-            raise FileFormatError(
-                file_path, f"line {line}", f"id {values['id']!r} appears twice at t = {time_s:g} s"
-            )
+            raise FileFormatError(file_path, f"line {line}", f"id {values['id']!r} appears twice at t = {time_s:g} s")
         rows.append((line, values["id"], direction, sigma))
     if header is None:
         raise FileFormatError(file_path, "", "the file is empty; expected a header such as t_s,id,ux,uy,uz")
@@ -204,9 +196,7 @@ def save_bearings(epochs: Iterable[Bearings], path: str | Path) -> Path:
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow((*_VECTOR_COLUMNS, "sigma_deg"))
     for bearings in epochs:
-        for beacon_id, direction, sigma in zip(
-            bearings.ids, bearings.directions, bearings.sigma_rad, strict=True
-        ):
+        for beacon_id, direction, sigma in zip(bearings.ids, bearings.directions, bearings.sigma_rad, strict=True):
             writer.writerow(
                 [repr(bearings.time_s), beacon_id, *map(repr, direction.tolist()), repr(math.degrees(sigma))]
             )

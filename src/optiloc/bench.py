@@ -42,9 +42,7 @@ class BenchRow:
         return cls(name, value, unit, baseline, baseline_name, value / baseline)
 
     @classmethod
-    def better_when_lower(
-        cls, name: str, value: float, unit: str, baseline: float, baseline_name: str
-    ) -> BenchRow:
+    def better_when_lower(cls, name: str, value: float, unit: str, baseline: float, baseline_name: str) -> BenchRow:
         """A row where less is better (latency, error)."""
         return cls(name, value, unit, baseline, baseline_name, baseline / value)
 
@@ -154,9 +152,7 @@ def _bench_solve(repeats: int) -> list[BenchRow]:
     noisy = perturb_directions(np.broadcast_to(exact, (trials, *exact.shape)), sigma, 2)
     batch = median_seconds(lambda: aoa_batch(beacons.positions, noisy, sigma, orientation=tilt), repeats)
     rows.append(
-        BenchRow.rate(
-            "aoa batch, 9 beacons", trials / batch, "fixes/s", 1.0 / single, "aoa single fixes in a loop"
-        )
+        BenchRow.rate("aoa batch, 9 beacons", trials / batch, "fixes/s", 1.0 / single, "aoa single fixes in a loop")
     )
 
     grid_fixes = 3  # the exhaustive search takes seconds per fix
@@ -215,7 +211,5 @@ def run_benchmarks(repeats: int = 5, only: Iterable[str] | None = None) -> list[
     names = list(BENCHMARKS) if only is None else list(only)
     unknown = [name for name in names if name not in BENCHMARKS]
     if unknown:
-        raise InputError(
-            f"unknown benchmark(s) {', '.join(unknown)}; expected some of {', '.join(BENCHMARKS)}"
-        )
+        raise InputError(f"unknown benchmark(s) {', '.join(unknown)}; expected some of {', '.join(BENCHMARKS)}")
     return [row for name in names for row in BENCHMARKS[name](repeats)]

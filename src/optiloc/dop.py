@@ -272,9 +272,7 @@ def information_matrix(
     """
     kind = as_convention(convention)
     p = as_vectors(receiver, "receiver positions")
-    blocks, _, undefined = _information_blocks(
-        p.reshape(-1, 3), beacon_positions(beacons), kind, EVERYWHERE, None
-    )
+    blocks, _, undefined = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), kind, EVERYWHERE, None)
     if undefined.any():
         raise InputError(_ZENITH_MESSAGE)
     xx, yy, zz, xy, xz, yz = blocks
@@ -394,9 +392,7 @@ def dop(
                 "for a tilted receiver"
             )
         if not orientation.single:
-            raise InputError(
-                f"dop takes one orientation for all positions, got a batch of {len(orientation)}"
-            )
+            raise InputError(f"dop takes one orientation for all positions, got a batch of {len(orientation)}")
         optical_axis = np.asarray(orientation.as_matrix()[:, 2])
     if int(min_beacons) != min_beacons or min_beacons < 1:
         raise InputError(f"min_beacons must be a positive integer, got {min_beacons!r}")
@@ -490,9 +486,7 @@ def orientation_free_dop(
     regular = (n_visible >= min_beacons) & (np.linalg.cond(n_ww) < _MAX_CONDITION)
     values = np.full(len(flat), np.nan)
     if regular.any():
-        schur = n_pp[regular] - n_pw[regular] @ np.linalg.solve(
-            n_ww[regular], np.swapaxes(n_pw[regular], -1, -2)
-        )
+        schur = n_pp[regular] - n_pw[regular] @ np.linalg.solve(n_ww[regular], np.swapaxes(n_pw[regular], -1, -2))
         good = np.linalg.cond(schur) < _MAX_CONDITION
         index = np.flatnonzero(regular)
         values[index[good]] = np.sqrt(np.trace(np.linalg.inv(schur[good]), axis1=1, axis2=2))

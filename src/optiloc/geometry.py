@@ -142,8 +142,7 @@ def _rotate(rotation: Rotation, vectors: ArrayLike, inverse: bool) -> FloatArray
         return np.asarray(v @ matrix.T)
     if v.ndim < 2 or v.shape[0] != matrix.shape[0]:
         raise InputError(
-            f"a batch of {matrix.shape[0]} rotations needs vectors of shape ({matrix.shape[0]}, ..., 3), "
-            f"got {v.shape}"
+            f"a batch of {matrix.shape[0]} rotations needs vectors of shape ({matrix.shape[0]}, ..., 3), got {v.shape}"
         )
     flat = v.reshape(v.shape[0], -1, 3)
     rotated: FloatArray = np.einsum("nij,nkj->nki", matrix, flat).reshape(v.shape)

@@ -291,13 +291,9 @@ def paper_experiment(
     for name in methods:
         if on_method is not None:
             on_method(name)
-        estimates, _ = solve_trials(
-            name, beacons, flat, sigma, bounds=EXPERIMENT_BOUNDS, grid_step_m=grid_step_m
-        )
+        estimates, _ = solve_trials(name, beacons, flat, sigma, bounds=EXPERIMENT_BOUNDS, grid_step_m=grid_step_m)
         ok = np.all(np.isfinite(estimates), axis=1)
-        errors = np.where(ok, np.linalg.norm(estimates - truth, axis=1), np.nan).reshape(
-            repetitions, positions
-        )
+        errors = np.where(ok, np.linalg.norm(estimates - truth, axis=1), np.nan).reshape(repetitions, positions)
         per_repetition = np.nanmean(errors, axis=1)
         paper = PAPER_000_RESULTS_M.get("aoa" if method(name).needs_orientation else "adoa")
         rows.append(

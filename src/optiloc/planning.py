@@ -105,9 +105,7 @@ def _masked_moments(
     clean = np.where(mask, values, 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         mean = clean.sum(axis=axis) / counts
-        centred = np.where(
-            mask, values - np.expand_dims(mean, axis) if axis is not None else values - mean, 0.0
-        )
+        centred = np.where(mask, values - np.expand_dims(mean, axis) if axis is not None else values - mean, 0.0)
         std = np.sqrt((centred * centred).sum(axis=axis) / counts)
     top = np.where(counts > 0, np.where(mask, values, -np.inf).max(axis=axis, initial=-np.inf), np.nan)
     return np.asarray(mean), np.asarray(std), np.asarray(top)
@@ -137,9 +135,7 @@ def default_cell_step_m(a_m: float) -> float:
     return positive(a_m, "a_m") / 100.0
 
 
-def cell_points(
-    layout: str, a_m: float = 1.0, step_m: float | None = None, z_m: float = 0.0
-) -> NDArray[np.float64]:
+def cell_points(layout: str, a_m: float = 1.0, step_m: float | None = None, z_m: float = 0.0) -> NDArray[np.float64]:
     """Receiver positions ``(P, 3)`` [m] on a square grid inside a cell, on the plane ``z = z_m``.
 
     The grid has step ``step_m`` (default :func:`default_cell_step_m`); each point is the centre of a
@@ -156,9 +152,7 @@ def cell_points(
     xy = np.column_stack([gx.ravel(), gy.ravel()])
     inside = _inside_convex(xy, vertices)
     if not inside.any():
-        raise InputError(
-            f"step_m = {step} m leaves no grid point inside the {layout} cell; choose a smaller step"
-        )
+        raise InputError(f"step_m = {step} m leaves no grid point inside the {layout} cell; choose a smaller step")
     return np.column_stack([xy[inside], np.full(int(inside.sum()), float(z_m))])
 
 
@@ -267,9 +261,7 @@ class TableRow:
         return asdict(self)
 
 
-def table_i(
-    step_m: float | None = None, convention: str | Convention = Convention.AZIMUTH_POLAR
-) -> list[TableRow]:
+def table_i(step_m: float | None = None, convention: str | Convention = Convention.AZIMUTH_POLAR) -> list[TableRow]:
     """Reproduce paper 001 Table I (``h = a = 1 m``, ``sigma_a = 1 deg``), single cell and array.
 
     The ``array_*`` columns put the same cell inside its tessellation: every value is lower, as the
@@ -316,10 +308,7 @@ class HeightRatioSweep:
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict of lists (JSON-ready)."""
-        return {
-            key: value.tolist() if isinstance(value, np.ndarray) else value
-            for key, value in asdict(self).items()
-        }
+        return {key: value.tolist() if isinstance(value, np.ndarray) else value for key, value in asdict(self).items()}
 
 
 def height_ratio_sweep(
@@ -462,9 +451,7 @@ def _room_grid(
         area = (float(x_min), float(y_min), float(x_max), float(y_max))
     x_min, y_min, x_max, y_max = area
     if not all(map(math.isfinite, area)) or x_max <= x_min or y_max <= y_min:
-        raise InputError(
-            f"area must be x_min,y_min,x_max,y_max with x_max > x_min and y_max > y_min, got {area}"
-        )
+        raise InputError(f"area must be x_min,y_min,x_max,y_max with x_max > x_min and y_max > y_min, got {area}")
     step = positive(step_m if step_m is not None else max(x_max - x_min, y_max - y_min) / 200.0, "step_m")
     n_x = max(2, round((x_max - x_min) / step) + 1)
     n_y = max(2, round((y_max - y_min) / step) + 1)
@@ -486,11 +473,7 @@ def _room(
 ) -> RoomMap:
     xs, ys, height, area, points = grid
     polygon = None if region is None else np.asarray(region, dtype=np.float64)
-    inside = (
-        np.ones(points.shape[:-1], dtype=bool)
-        if polygon is None
-        else _inside_convex(points[..., :2], polygon)
-    )
+    inside = np.ones(points.shape[:-1], dtype=bool) if polygon is None else _inside_convex(points[..., :2], polygon)
     picked = DopResult(
         result.dop[inside], result.available[inside], result.n_visible[inside], result.convention,
         result.undefined[inside],
@@ -564,7 +547,8 @@ def camera_dop(
         information[seen] = local / ranges.reshape(-1)[seen, None, None] ** 2
     information = np.nan_to_num(information).reshape(*offsets.shape[:-1], 3, 3).sum(axis=-3)
     n_visible = seen.reshape(offsets.shape[:-1]).sum(axis=-1).astype(np.int64)
-    reference = float(angular_sigma(camera, [max(camera.min_polar_rad, 1e-3)], sigma_px).isotropic_rad[0])
+    on_axis = max(camera.min_polar_rad + 1e-4, 1e-3)  # just inside the view: the azimuth needs a radius
+    reference = float(angular_sigma(camera, [on_axis], sigma_px).isotropic_rad[0])
     flat_info = information.reshape(-1, 3, 3)
     values = np.full(len(flat_info), np.nan)
     regular = (n_visible.reshape(-1) >= min_beacons) & (np.linalg.cond(flat_info) < 1e12)
@@ -572,9 +556,7 @@ def camera_dop(
         values[regular] = np.sqrt(np.trace(np.linalg.inv(flat_info[regular]), axis1=1, axis2=2)) / reference
     shape = p.shape[:-1]
     undefined = np.zeros(shape, dtype=bool)
-    result = DopResult(
-        values.reshape(shape), regular.reshape(shape), n_visible, Convention.ISOTROPIC, undefined
-    )
+    result = DopResult(values.reshape(shape), regular.reshape(shape), n_visible, Convention.ISOTROPIC, undefined)
     return result, reference
 
 

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from optiloc.camera import AngularSigma
 from optiloc.errors import OutputError
+from optiloc.ids.roc import RateRow
 from optiloc.montecarlo import MonteCarloResult
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
 
@@ -24,6 +25,7 @@ __all__ = [
     "new_figure",
     "plot_angular_sigma",
     "plot_height_ratio_sweep",
+    "plot_identification_rates",
     "plot_monte_carlo",
     "plot_room_map",
     "save_figure",
@@ -33,9 +35,7 @@ LAYOUT_COLOURS = {"triangle": "tab:red", "square": "tab:green", "hexagon": "tab:
 """Paper 001 Fig. 6 colours."""
 
 
-def new_figure(
-    n_columns: int = 1, width_in: float = 5.0, height_in: float = 4.2
-) -> tuple[Figure, list[Axes]]:
+def new_figure(n_columns: int = 1, width_in: float = 5.0, height_in: float = 4.2) -> tuple[Figure, list[Axes]]:
     """A figure with ``n_columns`` side-by-side Axes, built without pyplot (no global state)."""
     figure = Figure(figsize=(width_in * n_columns, height_in), layout="constrained")
     axes = [figure.add_subplot(1, n_columns, k + 1) for k in range(n_columns)]
@@ -54,9 +54,7 @@ def save_figure(figure: Figure, path: str | Path, dpi: int = 130) -> Path:
     formats = figure.canvas.get_supported_filetypes()
     if target.is_dir() or target.suffix.lower().lstrip(".") not in formats:
         expected = ", ".join(f".{name}" for name in ("png", "pdf", "svg") if name in formats)
-        raise OutputError(
-            target, f"expected a figure file ending in {expected} (or another matplotlib format)"
-        )
+        raise OutputError(target, f"expected a figure file ending in {expected} (or another matplotlib format)")
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         figure.savefig(target, dpi=dpi)
@@ -168,9 +166,9 @@ def plot_height_ratio_sweep(
             ax.axvline(ratio, color=LAYOUT_COLOURS.get(layout, "black"), linestyle="--", linewidth=1.0)
         ax.set_xlabel("h / a")
         ax.set_ylabel(rf"{what} of $\sigma_p$ [cm]")
-        ax.secondary_yaxis(
-            "right", functions=(partial(_cm_to_dop, sigma), partial(_dop_to_cm, sigma))
-        ).set_ylabel(f"{what} of DOP [m/rad]")
+        ax.secondary_yaxis("right", functions=(partial(_cm_to_dop, sigma), partial(_dop_to_cm, sigma))).set_ylabel(
+            f"{what} of DOP [m/rad]"
+        )
         ax.grid(alpha=0.3)
     heading = rf"$\sigma_a$ = {math.degrees(sigma):g} deg, a = {sweeps[0].a_m if sweeps else 1:g} m"
     if min_ratios:
@@ -240,3 +238,32 @@ def plot_angular_sigma(sigma: AngularSigma, ax: Axes | None = None, *, title: st
     axes.grid(alpha=0.3)
     axes.legend(fontsize=9)
     return axes
+
+
+def plot_identification_rates(
+    temporal: Sequence[RateRow], rolling: Sequence[RateRow], axes: Sequence[Axes] | None = None
+) -> list[Axes]:
+    """Correct-identification rate: temporal decoder vs SNR per window (left), rolling shutter vs
+    stripes across the spot (right)."""
+    if axes is None:
+        axes = new_figure(2, width_in=5.0)[1]
+    left, right = axes[0], axes[1]
+    for window in sorted({row.window_s for row in temporal}):
+        rows = [row for row in temporal if row.window_s == window]
+        left.plot(
+            [r.setting for r in rows], [100 * r.correct_rate for r in rows], marker="o", label=f"{window:g} s window"
+        )
+    left.set_xlabel("SNR per identifier [dB]")
+    left.set_ylabel("correct identification [%]")
+    wrong = sum(row.wrong for row in temporal)
+    confident = sum(row.wrong_confident for row in temporal)
+    left.set_title(f"temporal decoder: {wrong} wrong ids, {confident} of them confident", fontsize=10)
+    right.plot([r.setting for r in rolling], [100 * r.correct_rate for r in rolling], marker="o", color="tab:purple")
+    right.set_xlabel("stripes across the spot")
+    right.set_ylabel("correct identification [%]")
+    right.set_title("rolling-shutter decoder", fontsize=10)
+    for ax in (left, right):
+        ax.set_ylim(-2, 102)
+        ax.grid(alpha=0.3)
+    left.legend(fontsize=9)
+    return [left, right]

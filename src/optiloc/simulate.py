@@ -23,9 +23,7 @@ __all__ = ["body_directions", "perturb_directions", "simulate_bearings"]
 FloatArray = NDArray[np.float64]
 
 
-def body_directions(
-    position: ArrayLike, beacons: ArrayLike, orientation: Rotation | None = None
-) -> FloatArray:
+def body_directions(position: ArrayLike, beacons: ArrayLike, orientation: Rotation | None = None) -> FloatArray:
     """Exact unit bearings ``(..., n, 3)`` in the body frame from positions ``(..., 3)`` [m].
 
     ``orientation`` is one body-to-global rotation, or a batch matching the leading axis; level if

@@ -106,9 +106,7 @@ def _lattice(kind: CellLayout, side: float) -> tuple[NDArray[np.float64], NDArra
 def _check_area(area: Area) -> Area:
     x_min, y_min, x_max, y_max = (float(v) for v in area)
     if not all(math.isfinite(v) for v in (x_min, y_min, x_max, y_max)) or x_max <= x_min or y_max <= y_min:
-        raise InputError(
-            f"area must be (x_min, y_min, x_max, y_max) with x_max > x_min and y_max > y_min, got {area}"
-        )
+        raise InputError(f"area must be (x_min, y_min, x_max, y_max) with x_max > x_min and y_max > y_min, got {area}")
     return x_min, y_min, x_max, y_max
 
 

@@ -119,15 +119,9 @@ def load_observations(path: str | Path) -> Observations:
     return Observations(table[:, 0:3], Rotation.from_quat(table[:, 3:7]), tuple(ids), table[:, 7:9])
 
 
-def save_observations(
-    observations: Observations, path: str | Path, poses: NDArray[np.int64] | None = None
-) -> Path:
+def save_observations(observations: Observations, path: str | Path, poses: NDArray[np.int64] | None = None) -> Path:
     """Write observations as CSV; ``poses`` labels the rows (default: one pose per distinct position)."""
-    labels = (
-        poses
-        if poses is not None
-        else np.unique(observations.positions_m, axis=0, return_inverse=True)[1].ravel()
-    )
+    labels = poses if poses is not None else np.unique(observations.positions_m, axis=0, return_inverse=True)[1].ravel()
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(OBSERVATION_COLUMNS)
@@ -152,7 +146,7 @@ def _unpack(camera: CameraModel, fit: tuple[str, ...], vector: FloatArray) -> Ca
     """The camera with the fitted parameters from ``vector`` (in the order of ``fit``)."""
     changes: dict[str, Any] = {}
     cursor = 0
-    matrix = None if camera.camera_matrix is None else np.array(camera.camera_matrix)
+    matrix = None if camera.camera_matrix is None else camera.matrix
     for name in fit:
         if name == "k":
             key = "k" if camera.model == "thin-lens" else "k_rad_per_m"
@@ -169,7 +163,7 @@ def _unpack(camera: CameraModel, fit: tuple[str, ...], vector: FloatArray) -> Ca
             matrix[0, 0], matrix[1, 1] = vector[cursor], vector[cursor + 1]
             cursor += 2
         else:  # distortion
-            count = len(camera.distortion) or (5 if camera.model == "opencv" else 4)
+            count = len(camera.distortion_coefficients) or (5 if camera.model == "opencv" else 4)
             changes["distortion"] = tuple(float(v) for v in vector[cursor : cursor + count])
             cursor += count
     if matrix is not None:
@@ -186,11 +180,10 @@ def _pack(camera: CameraModel, fit: tuple[str, ...]) -> FloatArray:
         elif name == "principal_point":
             values.extend(camera.principal_point)
         elif name == "focal_length":
-            assert camera.camera_matrix is not None
-            values.extend([camera.camera_matrix[0][0], camera.camera_matrix[1][1]])
+            values.extend([camera.matrix[0, 0], camera.matrix[1, 1]])
         else:
-            count = len(camera.distortion) or (5 if camera.model == "opencv" else 4)
-            values.extend(camera.distortion or (0.0,) * count)
+            count = len(camera.distortion_coefficients) or (5 if camera.model == "opencv" else 4)
+            values.extend(camera.distortion_coefficients or (0.0,) * count)
     return np.array(values, dtype=np.float64)
 
 
@@ -238,17 +231,13 @@ def calibrate(
     wrong = [name for name in fit if name not in allowed]
     if wrong or not fit:
         asked = ", ".join(wrong) or "nothing"
-        raise InputError(
-            f"calibration of a {camera.model} camera fits some of {', '.join(allowed)}, not {asked}"
-        )
+        raise InputError(f"calibration of a {camera.model} camera fits some of {', '.join(allowed)}, not {asked}")
     directions = observations.directions(beacons)
     start = _pack(camera, fit)
     visible = camera.project(directions).in_fov
     if 2 * int(visible.sum()) < len(start) + 1:
         count = 2 * int(visible.sum())
-        raise InputError(
-            f"calibration needs more than {len(start)} coordinates of spots in view, got {count}"
-        )
+        raise InputError(f"calibration needs more than {len(start)} coordinates of spots in view, got {count}")
     seen, pixels = directions[visible], observations.pixels[visible]
 
     def residuals(vector: FloatArray) -> FloatArray:
@@ -258,9 +247,7 @@ def calibrate(
             return np.full(2 * len(seen), 1e6)
         return np.nan_to_num((projected - pixels).ravel(), nan=1e6)
 
-    result = least_squares(
-        residuals, start, x_scale="jac", method="lm" if 2 * len(seen) > len(start) else "trf"
-    )
+    result = least_squares(residuals, start, x_scale="jac", method="lm" if 2 * len(seen) > len(start) else "trf")
     fitted = _unpack(camera, fit, result.x)
     rms = math.sqrt(float(np.mean(result.fun**2)))
     dof = max(2 * len(seen) - len(start), 1)

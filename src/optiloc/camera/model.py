@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
@@ -80,12 +81,12 @@ class CameraModel:
     width_px: int
     height_px: int
     pixel_pitch_m: float
-    principal_point_px: tuple[float, float] | None = None
+    principal_point_px: Sequence[float] | None = None
     focal_length_m: float | None = None
     k: float | None = None
     k_rad_per_m: float | None = None
-    camera_matrix: tuple[tuple[float, float, float], ...] | None = None
-    distortion: tuple[float, ...] = ()
+    camera_matrix: Sequence[Sequence[float]] | NDArray[np.float64] | None = None
+    distortion: Sequence[float] | NDArray[np.float64] = ()
     image_inverted: bool | None = None
     fov_deg: float | None = None
     min_polar_deg: float = 0.0
@@ -98,8 +99,8 @@ class CameraModel:
             matrix = np.asarray(self.camera_matrix, dtype=np.float64)
             object.__setattr__(self, "camera_matrix", tuple(tuple(float(v) for v in row) for row in matrix))
         if self.principal_point_px is not None:
-            object.__setattr__(self, "principal_point_px", tuple(float(v) for v in self.principal_point_px))
-        object.__setattr__(self, "distortion", tuple(float(v) for v in self.distortion))
+            object.__setattr__(self, "principal_point_px", tuple(float(v) for v in np.ravel(self.principal_point_px)))
+        object.__setattr__(self, "distortion", tuple(float(v) for v in np.ravel(self.distortion_coefficients)))
         problem = _problem(self)
         if problem:
             raise InputError(f"camera: {problem}")
@@ -111,9 +112,11 @@ class CameraModel:
         """``(c_u, c_v)`` [px]: from the camera matrix for opencv/fisheye, else the given one or the
         image centre."""
         if self.camera_matrix is not None:
-            return float(self.camera_matrix[0][2]), float(self.camera_matrix[1][2])
+            matrix = self.matrix
+            return float(matrix[0, 2]), float(matrix[1, 2])
         if self.principal_point_px is not None:
-            return float(self.principal_point_px[0]), float(self.principal_point_px[1])
+            u, v = np.asarray(self.principal_point_px, dtype=np.float64)
+            return float(u), float(v)
         return (self.width_px - 1) / 2.0, (self.height_px - 1) / 2.0
 
     @property
@@ -127,12 +130,24 @@ class CameraModel:
             focal_length_m=self.focal_length_m or 0.0,
             k=self.k if self.k is not None else 1.0,
             k_rad_per_m=self.k_rad_per_m or 0.0,
-            distortion=self.distortion,
+            distortion=self.distortion_coefficients,
         )
 
+    @property
+    def matrix(self) -> FloatArray:
+        """The 3x3 camera matrix [px] (opencv, fisheye)."""
+        if self.camera_matrix is None:
+            raise InputError(f"camera: the {self.model} model has no camera matrix")
+        return np.array(self.camera_matrix, dtype=np.float64)
+
+    @property
+    def distortion_coefficients(self) -> tuple[float, ...]:
+        """The distortion coefficients, as a tuple."""
+        return tuple(float(v) for v in np.ravel(self.distortion))
+
     def _focal_px(self) -> tuple[float, float]:
-        assert self.camera_matrix is not None
-        return float(self.camera_matrix[0][0]), float(self.camera_matrix[1][1])
+        matrix = self.matrix
+        return float(matrix[0, 0]), float(matrix[1, 1])
 
     @property
     def model_limit_rad(self) -> float:
@@ -168,29 +183,33 @@ class CameraModel:
         ``in_fov = False``; those landing off the sensor keep their pixels with ``in_image = False``.
         """
         u = unit_vectors(directions)
-        azimuth, polar = _angles(u)
+        _, polar = _angles(u)
         in_fov = (polar <= self.max_polar_rad + 1e-12) & (polar >= self.min_polar_rad - 1e-12)
+        pixels = self.model_pixels(np.where(in_fov[..., None], u, np.nan))
+        return Projection(pixels, np.asarray(in_fov), self.in_image(pixels))
+
+    def model_pixels(self, directions: FloatArray) -> FloatArray:
+        """The projection formula itself for unit directions ``(..., 3)``, with no field-of-view test
+        (NaN only where the model cannot represent a direction, such as behind a pinhole)."""
+        u = directions
+        azimuth, polar = _angles(u)
         cu, cv = self.principal_point
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.model == "opencv":
-                z = np.where(in_fov, u[..., 2], np.nan)
-                xd, yd = projection.distort(u[..., 0] / z, u[..., 1] / z, self.distortion)
+                z = np.where(polar <= self.model_limit_rad, u[..., 2], np.nan)
+                xd, yd = projection.distort(u[..., 0] / z, u[..., 1] / z, self.distortion_coefficients)
                 fx, fy = self._focal_px()
-                pixels = np.stack([fx * xd + cu, fy * yd + cv], axis=-1)
+                return np.stack([fx * xd + cu, fy * yd + cv], axis=-1)
+            theta = np.where(polar <= self.model_limit_rad, polar, np.nan)
+            radial = projection.theta_to_radial(self.model, theta, self._radial_parameters())
+            if self.model == "fisheye":
+                fx, fy = self._focal_px()
+                du, dv = fx * radial * np.cos(azimuth), fy * radial * np.sin(azimuth)
             else:
-                radial = projection.theta_to_radial(
-                    self.model, np.where(in_fov, polar, np.nan), self._radial_parameters()
-                )
-                if self.model == "fisheye":
-                    fx, fy = self._focal_px()
-                    du, dv = fx * radial * np.cos(azimuth), fy * radial * np.sin(azimuth)
-                else:
-                    sign = -1.0 if self.inverted else 1.0
-                    du = sign * radial * np.cos(azimuth) / self.pixel_pitch_m
-                    dv = sign * radial * np.sin(azimuth) / self.pixel_pitch_m
-                pixels = np.stack([du + cu, dv + cv], axis=-1)
-        in_image = self.in_image(pixels)
-        return Projection(np.where(in_fov[..., None], pixels, np.nan), np.asarray(in_fov), in_image)
+                sign = -1.0 if self.inverted else 1.0
+                du = sign * radial * np.cos(azimuth) / self.pixel_pitch_m
+                dv = sign * radial * np.sin(azimuth) / self.pixel_pitch_m
+            return np.stack([du + cu, dv + cv], axis=-1)
 
     def in_image(self, pixels: ArrayLike) -> NDArray[np.bool_]:
         """``True`` for pixels ``(..., 2)`` on the sensor (pixel edges included); ``False`` for NaN."""
@@ -227,7 +246,7 @@ class CameraModel:
         du, dv = p[..., 0] - cu, p[..., 1] - cv
         if self.model == "opencv":
             fx, fy = self._focal_px()
-            x, y = projection.undistort(du / fx, dv / fy, self.distortion)  # NaN where not invertible
+            x, y = projection.undistort(du / fx, dv / fy, self.distortion_coefficients)  # NaN where not invertible
             return np.stack([x, y, np.ones_like(x)], axis=-1) / np.sqrt(x * x + y * y + 1.0)[..., None]
         if self.model == "fisheye":
             fx, fy = self._focal_px()
@@ -296,24 +315,18 @@ def _problem(camera: CameraModel) -> str:
             return f"{name}: expected a positive number, got {value!r}"
     if camera.model in ("opencv", "fisheye"):
         matrix = np.asarray(camera.camera_matrix, dtype=np.float64)
-        if (
-            matrix.shape != (3, 3)
-            or not np.all(np.isfinite(matrix))
-            or matrix[0, 0] <= 0
-            or matrix[1, 1] <= 0
-        ):
-            return (
-                "camera_matrix: expected a 3x3 matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0"
-            )
+        if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)) or matrix[0, 0] <= 0 or matrix[1, 1] <= 0:
+            return "camera_matrix: expected a 3x3 matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0"
         if camera.principal_point_px is not None:
             return "principal_point_px: the opencv and fisheye models take it from camera_matrix"
         allowed = (4, 5, 8, 12) if camera.model == "opencv" else (4,)
-        if camera.distortion and len(camera.distortion) not in allowed:
-            counts, given = " or ".join(map(str, allowed)), len(camera.distortion)
+        given = len(camera.distortion_coefficients)
+        if given and given not in allowed:
+            counts = " or ".join(map(str, allowed))
             return f"distortion: the {camera.model} model takes {counts} coefficients, not {given}"
-    elif camera.distortion:
+    elif camera.distortion_coefficients:
         return f"distortion: the {camera.model} model has none"
-    if not all(math.isfinite(v) for v in camera.distortion):
+    if not all(math.isfinite(v) for v in camera.distortion_coefficients):
         return "distortion: coefficients must be finite"
     if camera.fov_deg is not None and not (math.isfinite(camera.fov_deg) and 0 < camera.fov_deg <= 360):
         return f"fov_deg: expected a full angle in (0, 360] deg, got {camera.fov_deg!r}"
@@ -337,9 +350,9 @@ class _CameraFile(BaseModel):
     focal_length_m: float | None = Field(default=None, gt=0)
     k: float | None = Field(default=None, gt=0)
     k_rad_per_m: float | None = Field(default=None, gt=0)
-    camera_matrix: (
-        tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None
-    ) = None
+    camera_matrix: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None = (
+        None
+    )
     distortion: tuple[float, ...] = ()
     image_inverted: bool | None = None
     fov_deg: float | None = Field(default=None, gt=0, le=360)

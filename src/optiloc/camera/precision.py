@@ -30,11 +30,13 @@ def _jacobian(camera: CameraModel, directions: FloatArray) -> tuple[FloatArray, 
     """``d pixel / d (angle along e1, e2)`` ``(..., 2, 2)`` by central differences, and the basis."""
     e1, e2 = tangent_basis(directions)
     columns = []
-    for e in (e1, e2):
-        plus = camera.project(directions + _STEP_RAD * e).pixels
-        minus = camera.project(directions - _STEP_RAD * e).pixels
+    for e in (e1, e2):  # the formula itself: a bearing at the edge of the view still has a slope
+        plus = camera.model_pixels(unit_vectors(directions + _STEP_RAD * e))
+        minus = camera.model_pixels(unit_vectors(directions - _STEP_RAD * e))
         columns.append((plus - minus) / (2.0 * _STEP_RAD))
-    return np.stack(columns, axis=-1), e1, e2
+    jacobian = np.stack(columns, axis=-1)
+    outside = ~camera.project(directions).in_fov
+    return np.where(outside[..., None, None], np.nan, jacobian), e1, e2
 
 
 def bearing_information(camera: CameraModel, directions: ArrayLike, sigma_px: float) -> FloatArray:
@@ -86,9 +88,10 @@ def angular_sigma(
     theta = np.atleast_1d(np.asarray(polar_rad, dtype=np.float64))
     u = direction_from_azimuth_polar(np.full(theta.shape, float(azimuth_rad)), theta)
     jacobian, e1, e2 = _jacobian(camera, u)
-    covariance = positive(sigma_px, "sigma_px") ** 2 * np.linalg.pinv(
-        np.swapaxes(jacobian, -1, -2) @ jacobian
-    )
+    metric = np.swapaxes(jacobian, -1, -2) @ jacobian
+    finite = np.all(np.isfinite(metric), axis=(-1, -2))
+    covariance = np.full(metric.shape, np.nan)
+    covariance[finite] = positive(sigma_px, "sigma_px") ** 2 * np.linalg.pinv(metric[finite])
     # express along e_theta (radial) and e_phi (tangential)
     polar_direction = np.stack(
         [np.cos(theta) * np.cos(azimuth_rad), np.cos(theta) * np.sin(azimuth_rad), -np.sin(theta)], axis=-1

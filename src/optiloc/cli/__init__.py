@@ -18,6 +18,7 @@ from optiloc.cli._common import JsonOption, cm, emit, progress, stderr, stdout
 from optiloc.cli.beacons import beacons_app
 from optiloc.cli.camera import camera_app
 from optiloc.cli.dop import dop_app, table_i_table
+from optiloc.cli.ids import ids_app
 from optiloc.cli.solve import montecarlo, solve_app
 from optiloc.errors import OptilocError
 
@@ -36,6 +37,7 @@ app.add_typer(dop_app, name="dop")
 app.add_typer(beacons_app, name="beacons")
 app.add_typer(solve_app, name="solve")
 app.add_typer(camera_app, name="camera")
+app.add_typer(ids_app, name="ids")
 app.command("montecarlo")(montecarlo)
 
 
@@ -57,9 +59,7 @@ def _root(
 
 @app.command("demo")
 def demo(
-    out: Annotated[Path, typer.Option("--out", help="Folder for the table and figures.")] = Path(
-        "demo-output"
-    ),
+    out: Annotated[Path, typer.Option("--out", help="Folder for the table and figures.")] = Path("demo-output"),
     as_json: JsonOption = False,
 ) -> None:
     """Reproduce paper 001's DOP analysis (Table I, Figs. 5 and 6) and map a tessellated room."""
@@ -84,8 +84,7 @@ def demo(
             f"mean sigma_p {cm(report.room_mean_sigma_p_m)} cm"
         )
         stdout.print(
-            f"wrote {len(report.files)} files to {report.out_dir}/: "
-            + ", ".join(p.name for p in report.files)
+            f"wrote {len(report.files)} files to {report.out_dir}/: " + ", ".join(p.name for p in report.files)
         )
 
     emit(as_json, document, render)

@@ -21,9 +21,7 @@ from optiloc.dop import Convention
 from optiloc.errors import InputError
 from optiloc.geometry import FieldOfView
 
-stdout = Console(
-    highlight=False, markup=False, width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else 120
-)
+stdout = Console(highlight=False, markup=False, width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else 120)
 stderr = Console(stderr=True, highlight=False, markup=False)
 
 

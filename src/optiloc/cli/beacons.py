@@ -46,9 +46,7 @@ def _report_map(beacon_map: BeaconMap, path: Path, as_json: bool, verb: str) -> 
     emit(as_json, document, render)
 
 
-OutputOption = Annotated[
-    Path, typer.Option("-o", "--output", help="Beacon file to write (.yaml, .json, .csv).")
-]
+OutputOption = Annotated[Path, typer.Option("-o", "--output", help="Beacon file to write (.yaml, .json, .csv).")]
 
 
 @beacons_app.command("cell")
@@ -68,9 +66,7 @@ def beacons_cell(
 def beacons_tessellate(
     output: OutputOption,
     area: Annotated[str, typer.Option("--area", help="Room rectangle x0,y0,x1,y1 [m].")],
-    layout: Annotated[
-        LayoutName, typer.Option("--layout", help="Cell to tile the room with.")
-    ] = LayoutName.HEXAGON,
+    layout: Annotated[LayoutName, typer.Option("--layout", help="Cell to tile the room with.")] = LayoutName.HEXAGON,
     a_m: Annotated[float, typer.Option("--a", help="Density parameter a [m].")] = 1.0,
     height_m: Annotated[float, typer.Option("--height", help="Beacon height z [m].")] = 1.0,
     as_json: JsonOption = False,

@@ -57,13 +57,9 @@ def camera_calibrate(
     ],
     fit: Annotated[
         str,
-        typer.Option(
-            "--fit", help="Parameters: k, principal_point, focal_length, distortion (comma-separated)."
-        ),
+        typer.Option("--fit", help="Parameters: k, principal_point, focal_length, distortion (comma-separated)."),
     ] = "k,principal_point",
-    output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="Write the calibrated camera.")
-    ] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write the calibrated camera.")] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Fit camera parameters to spots of known beacons seen from known poses (least squares)."""
@@ -84,8 +80,7 @@ def camera_calibrate(
 
     def render() -> None:
         stdout.print(
-            f"calibrated {', '.join(result.fitted)} from {result.used} spots: RMS reprojection "
-            f"{result.rms_px:.3f} px"
+            f"calibrated {', '.join(result.fitted)} from {result.used} spots: RMS reprojection {result.rms_px:.3f} px"
         )
         for key in ("k", "k_rad_per_m", "principal_point_px", "camera_matrix", "distortion"):
             if key in document["camera"]:
@@ -134,10 +129,7 @@ def camera_sigma(
         for column in ("polar", "radial", "tangential", "azimuth", "isotropic"):
             table.add_column(column, justify="right")
         for row in zip(
-            *(
-                document[key]
-                for key in ("polar_deg", "radial_deg", "tangential_deg", "azimuth_deg", "isotropic_deg")
-            ),
+            *(document[key] for key in ("polar_deg", "radial_deg", "tangential_deg", "azimuth_deg", "isotropic_deg")),
             strict=True,
         ):
             table.add_row(*(f"{value:.4g}" for value in row))

@@ -90,17 +90,13 @@ def dop_cell(
         LayoutName, typer.Option("--layout", help="Equal-density cell (paper 001 Fig. 4).")
     ] = LayoutName.SQUARE,
     a_m: Annotated[float, typer.Option("--a", help="Density parameter a [m]: one beacon per a^2.")] = 1.0,
-    height_m: Annotated[
-        float, typer.Option("--height", help="Beacon height above the receiver plane [m].")
-    ] = 1.0,
+    height_m: Annotated[float, typer.Option("--height", help="Beacon height above the receiver plane [m].")] = 1.0,
     sigma_deg: SigmaOption = 1.0,
     step_m: StepOption = None,
     convention: ConventionOption = Convention.AZIMUTH_POLAR,
     fov_deg: FovOption = None,
     min_polar_deg: MinPolarOption = 0.0,
-    tessellated: Annotated[
-        bool, typer.Option("--tessellated", help="Surround the cell by its tessellation.")
-    ] = False,
+    tessellated: Annotated[bool, typer.Option("--tessellated", help="Surround the cell by its tessellation.")] = False,
     plot: PlotOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -186,9 +182,7 @@ def dop_table(
 def _ratios(text: str) -> np.ndarray:
     start, stop, step = parse_floats(text, 3, ":", "--ratios")
     if step <= 0.0 or stop < start or start <= 0.0:
-        raise InputError(
-            f"--ratios: expected start:stop:step with 0 < start <= stop and step > 0, got {text!r}"
-        )
+        raise InputError(f"--ratios: expected start:stop:step with 0 < start <= stop and step > 0, got {text!r}")
     return np.round(np.arange(start, stop + step * 1e-6, step), 12)
 
 
@@ -207,9 +201,7 @@ def dop_sweep(
     min_polar_deg: MinPolarOption = 0.0,
     marker_fov_deg: Annotated[
         float | None,
-        typer.Option(
-            "--marker-fov-deg", help="FOV [deg] whose minimum h/a is marked; default --fov-deg, else 120."
-        ),
+        typer.Option("--marker-fov-deg", help="FOV [deg] whose minimum h/a is marked; default --fov-deg, else 120."),
     ] = None,
     plot: PlotOption = None,
     as_json: JsonOption = False,
@@ -259,9 +251,7 @@ def dop_sweep(
     }
 
     def render() -> None:
-        table = Table(
-            title=f"mean / std of sigma_p [cm] against h/a (a = {a_m:g} m, sigma_a = {sigma_deg:g} deg)"
-        )
+        table = Table(title=f"mean / std of sigma_p [cm] against h/a (a = {a_m:g} m, sigma_a = {sigma_deg:g} deg)")
         table.add_column("h/a", justify="right")
         for sweep in sweeps:
             table.add_column(f"{sweep.layout} mean", justify="right")
@@ -325,9 +315,7 @@ def dop_min_ratio(
     }
 
     def render() -> None:
-        table = Table(
-            title=f"minimum h/a for a {fov_deg:g} deg FOV; sigma_p there (a = 1 m, sigma_a = 1 deg)"
-        )
+        table = Table(title=f"minimum h/a for a {fov_deg:g} deg FOV; sigma_p there (a = 1 m, sigma_a = 1 deg)")
         for column in (
             "cell",
             f"{rule.value} rule",
@@ -357,12 +345,8 @@ def dop_min_ratio(
 def dop_map(
     beacons: Annotated[Path, typer.Option("--beacons", help="Beacon map (.yaml, .json, .csv).")],
     height_m: Annotated[float, typer.Option("--height-m", help="Height of the receiver plane z [m].")] = 0.0,
-    area: Annotated[
-        str | None, typer.Option("--area", help="x0,y0,x1,y1 [m]; default: the beacons' extent.")
-    ] = None,
-    step_m: Annotated[
-        float | None, typer.Option("--step", help="Grid step [m]; default 1/200 of the area.")
-    ] = None,
+    area: Annotated[str | None, typer.Option("--area", help="x0,y0,x1,y1 [m]; default: the beacons' extent.")] = None,
+    step_m: Annotated[float | None, typer.Option("--step", help="Grid step [m]; default 1/200 of the area.")] = None,
     sigma_deg: SigmaOption = 1.0,
     convention: ConventionOption = Convention.AZIMUTH_POLAR,
     fov_deg: FovOption = None,
@@ -377,9 +361,7 @@ def dop_map(
     ] = None,
     sigma_px: Annotated[float, typer.Option("--sigma-px", help="With --camera: centroid noise [px].")] = 0.3,
     plot: PlotOption = None,
-    csv: Annotated[
-        Path | None, typer.Option("--csv", help="Write x_m,y_m,dop,sigma_p_m per grid point.")
-    ] = None,
+    csv: Annotated[Path | None, typer.Option("--csv", help="Write x_m,y_m,dop,sigma_p_m per grid point.")] = None,
     as_json: JsonOption = False,
 ) -> None:
     """DOP / sigma_p map of any beacon map over a plane of a room, with coverage.
@@ -454,9 +436,7 @@ def dop_map(
     }
 
     def render() -> None:
-        table = Table(
-            title=f"{beacons.name}: {len(beacon_map)} beacons, plane z = {height_m:g} m, {convention.value}"
-        )
+        table = Table(title=f"{beacons.name}: {len(beacon_map)} beacons, plane z = {height_m:g} m, {convention.value}")
         for column in ("grid", "coverage", "mean sigma_p [cm]", "std [cm]", "max [cm]", "mean DOP"):
             table.add_column(column, justify="right")
         table.add_row(

@@ -60,9 +60,7 @@ def _bounds(text: str | None) -> Bounds | None:
 @solve_app.callback(invoke_without_command=True)
 def solve(
     context: typer.Context,
-    beacons: Annotated[
-        Path | None, typer.Option("--beacons", help="Beacon map (.yaml, .json, .csv).")
-    ] = None,
+    beacons: Annotated[Path | None, typer.Option("--beacons", help="Beacon map (.yaml, .json, .csv).")] = None,
     bearings: Annotated[
         Path | None, typer.Option("--bearings", help="CSV: t_s,id,ux,uy,uz or t_s,id,azimuth_deg,polar_deg.")
     ] = None,
@@ -106,9 +104,7 @@ def solve(
         options["orientation"] = _orientation(orientation)
     else:
         if orientation != "level":
-            raise InputError(
-                f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods"
-            )
+            raise InputError(f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods")
         options["bounds"] = _bounds(bounds)
         if entry.name == "adoa-grid":
             options["step_m"] = grid_step_m
@@ -164,14 +160,10 @@ def _report(fixes: list[Fix], name: str, summary: str, as_json: bool) -> None:
 
 @solve_app.command("experiment")
 def experiment(
-    positions: Annotated[
-        int, typer.Option("--positions", help="Random receiver positions (paper: 12).")
-    ] = 12,
+    positions: Annotated[int, typer.Option("--positions", help="Random receiver positions (paper: 12).")] = 12,
     repetitions: Annotated[int, typer.Option("--repetitions", help="Noise draws of those positions.")] = 20,
     sigma_deg: SigmaOption = 1.0,
-    grid_step_m: Annotated[
-        float, typer.Option("--grid-step", help="adoa-grid step [m] (paper: 0.01).")
-    ] = 0.01,
+    grid_step_m: Annotated[float, typer.Option("--grid-step", help="adoa-grid step [m] (paper: 0.01).")] = 0.01,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 2017,
     as_json: JsonOption = False,
 ) -> None:
@@ -223,9 +215,7 @@ def experiment(
                 str(row.failures),
             )
         stdout.print(table)
-        stdout.print(
-            "paper: mean errors measured with a GoPro (AOA 1.4 cm; ADOA 3.9 cm without its one blunder)"
-        )
+        stdout.print("paper: mean errors measured with a GoPro (AOA 1.4 cm; ADOA 3.9 cm without its one blunder)")
 
     emit(as_json, document, render)
 
@@ -233,17 +223,13 @@ def experiment(
 def montecarlo(
     layout: Annotated[LayoutName, typer.Option("--layout", help="Equal-density cell.")] = LayoutName.SQUARE,
     a_m: Annotated[float, typer.Option("--a", help="Density parameter a [m].")] = 1.0,
-    height_m: Annotated[
-        float, typer.Option("--height", help="Beacon height above the receiver plane [m].")
-    ] = 1.0,
+    height_m: Annotated[float, typer.Option("--height", help="Beacon height above the receiver plane [m].")] = 1.0,
     sigma_deg: SigmaOption = 1.0,
     method_names: Annotated[
         list[MethodName] | None, typer.Option("--method", help="Solver(s); repeat the option. Default: aoa.")
     ] = None,
     trials: Annotated[int, typer.Option("--trials", help="Noisy epochs per receiver position.")] = 200,
-    step_m: Annotated[
-        float | None, typer.Option("--step", help="Receiver grid step [m]; default a/10.")
-    ] = None,
+    step_m: Annotated[float | None, typer.Option("--step", help="Receiver grid step [m]; default a/10.")] = None,
     bounds: Annotated[
         str | None,
         typer.Option("--bounds", help="Orientation-free: x0,y0,z0,x1,y1,z1 [m] the receiver is in."),

@@ -143,9 +143,7 @@ def _exp_so3(w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
     k = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
     if angle < 1e-12:
         return np.eye(3) + k
-    return (
-        np.eye(3) + math.sin(angle) / angle * k + (1.0 - math.cos(angle)) / (angle * angle) * _matmul3(k, k)
-    )
+    return np.eye(3) + math.sin(angle) / angle * k + (1.0 - math.cos(angle)) / (angle * angle) * _matmul3(k, k)
 
 
 @njit(**_COMPILE)
@@ -246,9 +244,7 @@ def _azimuth_polar(d: np.ndarray) -> tuple[float, float]:  # pragma: no cover - 
 
 
 @njit(**_COMPILE)
-def paper_epoch(
-    beacons, m_global, w, start, max_iterations, tolerance, min_polar
-):  # pragma: no cover - compiled
+def paper_epoch(beacons, m_global, w, start, max_iterations, tolerance, min_polar):  # pragma: no cover - compiled
     """Paper 000's Gauss-Newton on azimuth and polar residuals (eqs. (3)-(6)) from ``start``.
 
     Returns ``(position, iterations, converged, valid)``: ``valid`` is ``False`` only when the very
@@ -424,9 +420,7 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:  # pragma: no cover - compile
 
 
 @njit(**_COMPILE)
-def adoa_epoch(
-    beacons, m_body, w, first, second, p0, max_iterations, tolerance
-):  # pragma: no cover - compiled
+def adoa_epoch(beacons, m_body, w, first, second, p0, max_iterations, tolerance):  # pragma: no cover - compiled
     """Levenberg-Marquardt on the angle differences of all used pairs (paper 000 eq. (8)) from ``p0``.
 
     Pair ``(a, b)`` has weight ``1 / (sigma_a^2 + sigma_b^2)``. Returns ``(position, iterations,

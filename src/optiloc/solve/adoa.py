@@ -94,9 +94,7 @@ def _grid_core(bounds: Bounds | None, step_m: float) -> Core:
         gx, gy, gz = search_grid(box, step_m)
         size = len(gx) * len(gy) * len(gz)
         if size > MAX_GRID_POINTS:
-            raise InputError(
-                f"the search grid has {size:.3g} points (step {step_m} m); use a larger step or bounds"
-            )
+            raise InputError(f"the search grid has {size:.3g} points (step {step_m} m); use a larger step or bounds")
         points = np.stack(np.meshgrid(gx, gy, gz, indexing="ij"), axis=-1).reshape(-1, 3)
         count, n = problem.weights.shape
         first, second = np.triu_indices(n, k=1)

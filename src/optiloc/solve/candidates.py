@@ -68,11 +68,7 @@ def check_bounds(bounds: Bounds | None) -> Bounds | None:
     if bounds is None:
         return None
     values = tuple(float(v) for v in bounds)
-    if (
-        len(values) != 6
-        or not all(map(math.isfinite, values))
-        or any(values[k] >= values[k + 3] for k in range(3))
-    ):
+    if len(values) != 6 or not all(map(math.isfinite, values)) or any(values[k] >= values[k + 3] for k in range(3)):
         raise InputError(
             f"bounds must be (x_min, y_min, z_min, x_max, y_max, z_max), minima below maxima, got {bounds}"
         )
@@ -352,9 +348,7 @@ def _refine(
     p0 = np.array([position for _, position, _ in starts])
     if refine == "pose":
         r0 = np.ascontiguousarray(np.array([rotation for _, _, rotation in starts]))
-        found = _kernels.loop("pose", len(owner))(
-            problem.beacons, measured, weights, p0, r0, max_iterations, tolerance
-        )
+        found = _kernels.loop("pose", len(owner))(problem.beacons, measured, weights, p0, r0, max_iterations, tolerance)
     else:
         first, second = np.triu_indices(n, k=1)
         found = _kernels.loop("adoa", len(owner))(
@@ -367,9 +361,7 @@ def _refine(
         problem.beacons, measured, weights, positions, rotations, False, converged, valid, flags, flags,
         chi_square_table(2 * n),
     )[0]  # fmt: skip
-    return _Candidates(
-        owner, positions, rotations, iterations, converged, valid, costs, codes == _kernels.STATUS_OK
-    )
+    return _Candidates(owner, positions, rotations, iterations, converged, valid, costs, codes == _kernels.STATUS_OK)
 
 
 def _merge(a: _Candidates, b: _Candidates) -> _Candidates:

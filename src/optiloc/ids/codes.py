@@ -1,0 +1,215 @@
+"""Identifier codes: which frequencies each beacon carries on each colour, and how many codes exist.
+
+Paper 000 section II.B.2 (colour-frequency identification): a camera separates beacons in space, so
+they may reuse frequencies as long as each has a unique *combination*; an RGB beacon can carry
+different frequencies on each colour, "e.g., frequency 1 on red, DC on green, and both frequencies
+1 and 2 on blue. In this system, a DC signal acts as no frequency."
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from optiloc.beacons import BeaconMap
+from optiloc.errors import InputError
+
+__all__ = [
+    "COLOURS",
+    "SCHEMES",
+    "Code",
+    "Scheme",
+    "assign_codes",
+    "capacity",
+    "code_table",
+    "enumerate_codes",
+    "hamming",
+    "select_codes",
+]
+
+COLOURS: tuple[str, ...] = ("red", "green", "blue")
+Scheme = Literal["at-least-one", "every-colour"]
+SCHEMES: tuple[str, ...] = ("at-least-one", "every-colour")
+
+
+@dataclass(frozen=True, order=True)
+class Code:
+    """Identifier frequencies [Hz] on each colour channel; an empty tuple is DC.
+
+    ``frequencies[c]`` are the frequencies on colour ``colours[c]``, sorted.
+    """
+
+    colours: tuple[str, ...]
+    frequencies: tuple[tuple[float, ...], ...]
+
+    def __post_init__(self) -> None:
+        if len(self.colours) != len(self.frequencies) or not self.colours:
+            raise InputError(f"code: {len(self.frequencies)} frequency sets for colours {self.colours}")
+        cleaned = []
+        for colour, values in zip(self.colours, self.frequencies, strict=True):
+            numbers = tuple(sorted(float(v) for v in values))
+            if any(not (math.isfinite(v) and v > 0) for v in numbers) or len(set(numbers)) != len(numbers):
+                raise InputError(f"code: {colour}: frequencies must be distinct positive numbers [Hz], got {values}")
+            cleaned.append(numbers)
+        object.__setattr__(self, "frequencies", tuple(cleaned))
+        if not any(self.frequencies):
+            raise InputError("code: all colours DC; a beacon needs at least one frequency on one colour")
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any], colours: Sequence[str] = COLOURS) -> Code:
+        """From ``{"red": [70.0], "green": [], ...}``; colours not named are DC."""
+        unknown = sorted(set(mapping) - set(colours))
+        if unknown:
+            raise InputError(f"code: unknown colour(s) {', '.join(unknown)}; expected {', '.join(colours)}")
+        sets = []
+        for colour in colours:
+            values = mapping.get(colour, [])
+            if isinstance(values, int | float):
+                values = [values]
+            sets.append(tuple(values))
+        return cls(tuple(colours), tuple(sets))
+
+    def as_mapping(self) -> dict[str, list[float]]:
+        """``{"red": [...], "green": [...], ...}`` (for :attr:`BeaconMap.codes`)."""
+        return {colour: list(values) for colour, values in zip(self.colours, self.frequencies, strict=True)}
+
+    @property
+    def all_frequencies(self) -> tuple[float, ...]:
+        """Every frequency the code uses, on any colour, sorted."""
+        return tuple(sorted({f for values in self.frequencies for f in values}))
+
+    def __str__(self) -> str:
+        parts = [
+            f"{colour}: {'+'.join(f'{f:g}' for f in values) or 'DC'}"
+            for colour, values in zip(self.colours, self.frequencies, strict=True)
+        ]
+        return ", ".join(parts)
+
+
+def capacity(n_frequencies: int, n_colours: int) -> dict[str, int]:
+    """Number of distinct identifier codes with ``n_frequencies`` frequencies and ``n_colours`` colours.
+
+    Returns
+    -------
+    dict
+        ``every-colour``: ``(2**n_f - 1)**n_c``, each colour carrying at least one frequency (the
+        paper's formula); ``at-least-one``: ``2**(n_f * n_c) - 1``, at least one frequency on at least
+        one colour, DC allowed on the others (what the paper's own example does).
+
+    Notes
+    -----
+    Paper 000 section II.B.2 gives ``(2^n_f - 1)^n_c`` "because each optical beacon must have at least
+    one identifier frequency on at least one colour"; but that count requires a frequency on *every*
+    colour, and the paper's example puts DC on green. Both counts are given; the planner uses
+    ``at-least-one`` by default.
+    """
+    if int(n_frequencies) != n_frequencies or int(n_colours) != n_colours or n_frequencies < 0 or n_colours < 1:
+        raise InputError(
+            f"capacity: need integers n_frequencies >= 0 and n_colours >= 1, got {n_frequencies}, {n_colours}"
+        )
+    return {
+        "every-colour": (2**n_frequencies - 1) ** n_colours,
+        "at-least-one": 2 ** (n_frequencies * n_colours) - 1,
+    }
+
+
+def enumerate_codes(
+    frequencies: Sequence[float], colours: Sequence[str] = COLOURS, scheme: Scheme = "at-least-one"
+) -> list[Code]:
+    """Every code over ``frequencies`` and ``colours`` for a scheme, simplest first.
+
+    Order: fewest (colour, frequency) pairs first (each carries more of the beacon's modulation
+    depth), then by the frequencies used (lower first).
+    """
+    if scheme not in SCHEMES:
+        raise InputError(f"unknown code scheme {scheme!r}; expected one of {', '.join(SCHEMES)}")
+    values = sorted(float(f) for f in frequencies)
+    subsets = [tuple(combo) for size in range(len(values) + 1) for combo in itertools.combinations(values, size)]
+    codes = []
+    for sets in itertools.product(subsets, repeat=len(colours)):
+        if scheme == "every-colour" and not all(sets):
+            continue
+        if not any(sets):
+            continue
+        codes.append(Code(tuple(colours), tuple(sets)))
+    codes.sort(key=lambda code: (sum(len(s) for s in code.frequencies), [tuple(s) for s in code.frequencies]))
+    return codes
+
+
+def hamming(a: Code, b: Code) -> int:
+    """How many (colour, frequency) memberships differ between two codes: the number of FFT-bin
+    decisions that would have to go wrong to read one as the other."""
+    return sum(len(set(x) ^ set(y)) for x, y in zip(a.frequencies, b.frequencies, strict=True))
+
+
+def select_codes(candidates: Iterable[Code], count: int, min_distance: int = 2) -> list[Code]:
+    """The first ``count`` codes (in the given order) at least ``min_distance`` apart (:func:`hamming`).
+
+    With ``min_distance = 2`` one wrong bin decision makes an invalid code (``unknown``), never another
+    beacon's; the greedy pick may return fewer than ``count`` when the candidates run out.
+    """
+    chosen: list[Code] = []
+    for code in candidates:
+        if all(hamming(code, kept) >= min_distance for kept in chosen):
+            chosen.append(code)
+            if len(chosen) == count:
+                break
+    return chosen
+
+
+def assign_codes(beacons: BeaconMap, codes: Iterable[Code]) -> BeaconMap:
+    """The map with one code per beacon (in id order), stored as mappings in :attr:`BeaconMap.codes`.
+
+    Raises
+    ------
+    InputError
+        Fewer codes than beacons, or two equal codes.
+    """
+    chosen = list(itertools.islice(codes, len(beacons)))
+    if len(chosen) < len(beacons):
+        raise InputError(f"{len(chosen)} codes for {len(beacons)} beacons")
+    if len(set(chosen)) != len(chosen):
+        raise InputError("two beacons would get the same code")
+    return BeaconMap(
+        beacons.ids,
+        beacons.positions,
+        {b: code.as_mapping() for b, code in zip(beacons.ids, chosen, strict=True)},
+    )
+
+
+def code_table(
+    beacons: BeaconMap, colours: Sequence[str] = COLOURS, frequencies: Sequence[float] | None = None
+) -> dict[Code, str]:
+    """The decoder's lookup: code -> beacon id, from the codes stored in a beacon map.
+
+    ``frequencies``, when given (a plan's), are the only ones codes may use.
+
+    Raises
+    ------
+    InputError
+        A beacon without a code, a colour or frequency the plan does not have, or two beacons whose
+        codes collide.
+    """
+    table: dict[Code, str] = {}
+    allowed = None if frequencies is None else {float(f) for f in frequencies}
+    for beacon_id in beacons.ids:
+        if beacon_id not in beacons.codes:
+            raise InputError(f"beacon {beacon_id} has no identifier code")
+        try:
+            code = Code.from_mapping(beacons.codes[beacon_id], colours)
+        except InputError as error:
+            raise InputError(f"beacon {beacon_id}: {error}") from None
+        if allowed is not None:
+            stray = sorted(set(code.all_frequencies) - allowed)
+            if stray:
+                raise InputError(
+                    f"beacon {beacon_id}: code uses {', '.join(f'{f:g}' for f in stray)} Hz, not among the plan's "
+                    f"identifier frequencies {', '.join(f'{f:g}' for f in sorted(allowed))} Hz"
+                )
+        if code in table:
+            raise InputError(f"beacons {table[code]} and {beacon_id} have the same code ({code})")
+        table[code] = beacon_id
+    return table

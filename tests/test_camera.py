@@ -1,0 +1,216 @@
+import math
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from optiloc.beacons import grid_layout
+from optiloc.camera import CameraModel, Observations, angular_sigma, calibrate, load_camera, save_camera
+from optiloc.errors import FileFormatError, InputError
+from optiloc.geometry import direction_from_azimuth_polar
+from optiloc.planning import camera_dop
+
+CAMERAS = {
+    "thin-lens": CameraModel("thin-lens", 1920, 1080, 1.55e-6, focal_length_m=2.9e-3, k=1.02),
+    "linear": CameraModel("linear", 1280, 1024, 6e-6, k_rad_per_m=1 / 3.2e-3, fov_deg=120, min_polar_deg=3),
+    "opencv": CameraModel(
+        "opencv",
+        1920,
+        1080,
+        1.55e-6,
+        camera_matrix=[[1400, 0, 955], [0, 1390, 545], [0, 0, 1]],
+        distortion=(-0.12, 0.03, 0.001, -0.0005, -0.002),
+    ),
+    "fisheye": CameraModel(
+        "fisheye",
+        1920,
+        1080,
+        1.55e-6,
+        camera_matrix=[[600, 0, 960], [0, 600, 540], [0, 0, 1]],
+        distortion=(0.05, -0.01, 0.002, -0.0003),
+        fov_deg=190,
+    ),
+}
+
+
+def _angle(a, b):
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+@pytest.mark.parametrize("name", list(CAMERAS))
+@given(fraction=st.floats(0.0, 1.0), azimuth=st.floats(-math.pi, math.pi))
+def test_project_and_unproject_are_inverse(name, fraction, azimuth):
+    camera = CAMERAS[name]
+    polar = camera.min_polar_rad + fraction * (camera.max_polar_rad - camera.min_polar_rad)
+    direction = direction_from_azimuth_polar(azimuth, polar)
+    projected = camera.project(direction)
+    assert projected.in_fov
+    if projected.in_image:
+        assert _angle(camera.unproject(projected.pixels), direction) < 1e-9
+
+
+def test_opencv_models_agree_with_opencv():
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(500, 3))
+    d[:, 2] = np.abs(d[:, 2]) + 1.5
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    for name, project in (("opencv", cv2.projectPoints), ("fisheye", cv2.fisheye.projectPoints)):
+        camera = CAMERAS[name]
+        ours = camera.project(d)
+        theirs, _ = project(
+            d.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), np.array(camera.camera_matrix), np.array(camera.distortion)
+        )
+        ok = ours.in_fov
+        np.testing.assert_allclose(ours.pixels[ok], theirs.reshape(-1, 2)[ok], atol=1e-9)
+
+
+def linear_k(camera):
+    assert camera.k_rad_per_m is not None
+    return camera.k_rad_per_m
+
+
+def test_the_papers_formulas():
+    thin = CAMERAS["thin-lens"]
+    theta = math.radians(20.0)
+    pixel = thin.project(direction_from_azimuth_polar(0.0, theta)).pixels
+    rho_m = (pixel[0] - thin.principal_point[0]) * thin.pixel_pitch_m
+    assert thin.k is not None and thin.focal_length_m is not None and linear_k(CAMERAS["linear"]) > 0
+    assert math.atan(thin.k * rho_m / thin.focal_length_m) == pytest.approx(theta)  # paper 000 eq. (2)
+    linear = CAMERAS["linear"]
+    pixel = linear.project(direction_from_azimuth_polar(0.0, theta)).pixels
+    # paper 001 eqs. (2)-(3): theta = k rho, the image inverted (azimuth - 180 deg)
+    assert pixel[0] < linear.principal_point[0]
+    rho = math.hypot(*(np.asarray(pixel) - linear.principal_point)) * linear.pixel_pitch_m
+    assert linear_k(linear) * rho == pytest.approx(theta)
+
+
+def test_outside_the_view_is_reported_not_projected():
+    camera = CAMERAS["thin-lens"]
+    outside = camera.project([[1.0, 0.0, 0.2], [0.0, 0.0, -1.0], [0.0, 0.0, 1.0]])
+    np.testing.assert_array_equal(outside.in_fov, [False, False, True])
+    assert np.all(np.isnan(outside.pixels[:2]))
+    wide = CAMERAS["fisheye"].project(direction_from_azimuth_polar(math.pi / 2, math.radians(80.0)))
+    assert wide.in_fov and not wide.in_image  # beyond the short side of the sensor
+    blind = CAMERAS["linear"].project(direction_from_azimuth_polar(0.0, math.radians(1.0)))
+    assert not blind.in_fov  # below the 3 deg minimum polar angle
+    with pytest.raises(InputError, match="off the"):
+        camera.unproject([[-5.0, 10.0]])
+    with pytest.raises(InputError, match="NaN"):
+        camera.unproject([[np.nan, 10.0]])
+
+
+def test_camera_files(tmp_path):
+    for name, camera in CAMERAS.items():
+        for suffix in (".yaml", ".json"):
+            loaded = load_camera(save_camera(camera, tmp_path / f"{name}{suffix}"))
+            assert loaded == camera
+
+
+@pytest.mark.parametrize(
+    ("text", "where", "message"),
+    [
+        ("model: thin-lens\nwidth_px: 10\n", "height_px", "Field required"),
+        ("model: pinhole\nwidth_px: 10\nheight_px: 10\npixel_pitch_m: 1e-6\n", "model", "Input should be"),
+        ("model: thin-lens\nwidth_px: 10\nheight_px: 10\npixel_pitch_m: 1e-6\n", "focal_length_m", "required"),
+        ("model: linear\nwidth_px: 10\nheight_px: 10\npixel_pitch_m: -1\nk_rad_per_m: 1\n", "pixel_pitch_m", "greater"),
+        (
+            "model: opencv\nwidth_px: 10\nheight_px: 10\npixel_pitch_m: 1e-6\nprincipal_point_px: [5, 5]\n"
+            "camera_matrix: [[10, 0, 5], [0, 10, 5], [0, 0, 1]]\n",
+            "principal_point_px",
+            "from camera_matrix",
+        ),
+        (
+            "model: linear\nwidth_px: 10\nheight_px: 10\npixel_pitch_m: 1e-6\nk_rad_per_m: 1\nfocus: 3\n",
+            "focus",
+            "Extra",
+        ),
+    ],
+)
+def test_bad_camera_files(tmp_path, text, where, message):
+    path = tmp_path / "camera.yaml"
+    path.write_text(text)
+    with pytest.raises(FileFormatError) as caught:
+        load_camera(path)
+    assert caught.value.where == where
+    assert message in caught.value.message
+
+
+def _observations(camera, beacons, rng, poses=20, noise_px=0.3):
+    positions, quaternions, ids, pixels = [], [], [], []
+    for _ in range(poses):
+        position = np.array([rng.uniform(0, 2), rng.uniform(0, 2), rng.uniform(0, 1)])
+        rotation = Rotation.from_euler("xyz", rng.uniform(-10, 10, 3), degrees=True)
+        projected = camera.project(rotation.inv().apply(beacons.positions - position))
+        for index in np.flatnonzero(projected.visible):
+            positions.append(position)
+            quaternions.append(rotation.as_quat())
+            ids.append(beacons.ids[index])
+            pixels.append(projected.pixels[index] + rng.normal(0, noise_px, 2))
+    return Observations(np.array(positions), Rotation.from_quat(np.array(quaternions)), tuple(ids), np.array(pixels))
+
+
+@pytest.mark.parametrize(
+    ("truth", "guess"),
+    [
+        (
+            CameraModel(
+                "thin-lens", 1920, 1080, 1.55e-6, focal_length_m=2.0e-3, k=1.07, principal_point_px=(965.0, 532.0)
+            ),
+            {"k": 1.0, "principal_point_px": None},
+        ),
+        (
+            CameraModel("linear", 1280, 1024, 6e-6, k_rad_per_m=300.0, principal_point_px=(645.0, 508.0)),
+            {"k_rad_per_m": 320.0, "principal_point_px": None},
+        ),
+    ],
+)
+def test_calibration_recovers_k_within_half_a_percent(truth, guess):
+    rng = np.random.default_rng(1)
+    beacons = grid_layout(5, 5, 0.5, 2.5, center=(1.0, 1.0))
+    observations = _observations(truth, beacons, rng)
+    result = calibrate(truth.with_changes(**guess), beacons, observations)
+    scale = result.camera.k if truth.model == "thin-lens" else result.camera.k_rad_per_m
+    expected = truth.k if truth.model == "thin-lens" else truth.k_rad_per_m
+    assert scale == pytest.approx(expected, rel=0.005)
+    assert result.camera.principal_point == pytest.approx(truth.principal_point, abs=0.5)
+    assert 0.2 < result.rms_px < 0.4
+    with pytest.raises(InputError, match="fits some of"):
+        calibrate(truth, beacons, observations, ("distortion",))
+
+
+def test_angular_sigma_follows_the_projection():
+    sigma_px = 0.3
+    linear = CameraModel("linear", 1280, 1024, 6e-6, k_rad_per_m=300.0)
+    result = angular_sigma(linear, np.radians([5.0, 20.0, 45.0]), sigma_px)
+    np.testing.assert_allclose(result.radial_rad, 300.0 * 6e-6 * sigma_px, rtol=1e-5)  # constant: paper 001
+    assert np.all(np.diff(result.azimuth_rad) < 0)  # the azimuth error grows towards the centre
+    thin = CAMERAS["thin-lens"]
+    theta = np.radians([0.0, 10.0, 25.0])
+    assert thin.k is not None and thin.focal_length_m is not None
+    expected = sigma_px * thin.pixel_pitch_m * thin.k / thin.focal_length_m * np.cos(theta) ** 2
+    np.testing.assert_allclose(angular_sigma(thin, theta, sigma_px).radial_rad, expected, rtol=1e-5)
+
+
+def test_camera_dop_against_a_hand_sum():
+    camera = CAMERAS["linear"]
+    beacons = grid_layout(2, 2, 1.0, 2.0, center=(0.0, 0.0)).positions
+    receiver = np.array([0.1, -0.2, 0.0])
+    result, reference = camera_dop(receiver, beacons, camera, sigma_px=0.3)
+    information = np.zeros((3, 3))
+    for beacon in beacons:
+        d = beacon - receiver
+        distance = np.linalg.norm(d)
+        u = d / distance
+        polar = math.acos(u[2])
+        sigma = angular_sigma(camera, [polar], 0.3, azimuth_rad=math.atan2(u[1], u[0]))  # radial, tangential
+        azimuth = math.atan2(u[1], u[0])
+        e_polar = np.array([math.cos(polar) * math.cos(azimuth), math.cos(polar) * math.sin(azimuth), -math.sin(polar)])
+        e_azimuth = np.cross(u, e_polar)
+        information += (
+            np.outer(e_polar, e_polar) / sigma.radial_rad[0] ** 2
+            + np.outer(e_azimuth, e_azimuth) / sigma.tangential_rad[0] ** 2
+        ) / distance**2
+    assert reference * result.dop == pytest.approx(math.sqrt(np.trace(np.linalg.inv(information))), rel=1e-4)
