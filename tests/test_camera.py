@@ -214,3 +214,67 @@ def test_camera_dop_against_a_hand_sum():
             + np.outer(e_azimuth, e_azimuth) / sigma.tangential_rad[0] ** 2
         ) / distance**2
     assert reference * result.dop == pytest.approx(math.sqrt(np.trace(np.linalg.inv(information))), rel=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("model", "distortion"),
+    [("opencv", [-0.3, 0.0, 0.0, 0.0, 0.0]), ("opencv", [-0.5, 0.0, 0.0, 0.0, 0.0]), ("fisheye", [-0.2, 0, 0, 0])],
+)
+def test_strong_distortion_stops_at_its_fold(model, distortion):
+    """Past the fold the image radius shrinks again: two directions would share a pixel."""
+    focal = 1000.0 if model == "opencv" else 600.0
+    camera = CameraModel(
+        model, 1920, 1080, 1e-6, camera_matrix=[[focal, 0, 959.5], [0, focal, 539.5], [0, 0, 1]], distortion=distortion
+    )
+    fold = camera.model_limit_rad
+    assert fold < (math.radians(89.9) if model == "opencv" else math.pi)
+    polar = np.radians(np.arange(1.0, 179.0, 0.5))
+    directions = direction_from_azimuth_polar(np.full(polar.shape, 0.3), polar)
+    projected = camera.project(directions)
+    assert not projected.in_fov[polar > fold + 1e-6].any()  # nothing past the fold is projected
+    visible = projected.visible
+    back = camera.unproject(projected.pixels[visible])
+    assert np.max(np.linalg.norm(back - directions[visible], axis=1)) < 1e-8
+    radius = np.hypot(*(projected.pixels[visible] - camera.principal_point).T)
+    assert np.all(np.diff(radius) > 0)  # one pixel, one direction
+
+
+def test_a_linear_lens_past_half_a_turn_is_cut_at_180_deg():
+    camera = CameraModel("linear", 4000, 4000, 6e-6, k_rad_per_m=300.0)
+    assert camera.max_polar_rad == pytest.approx(math.pi)
+    with pytest.raises(InputError, match="cannot be inverted"):
+        camera.unproject([[0.0, 0.0]])  # the corner: 5.1 rad from the axis
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"pixel_pitch_m": None}, "pixel_pitch_m"),
+        ({"principal_point_px": (1.0, 2.0, 3.0)}, "two numbers"),
+        ({"principal_point_px": (math.nan, 2.0)}, "finite"),
+        ({"width_px": math.nan}, "width_px"),
+        ({"focal_length_m": 2e-3}, "not a parameter of the linear model"),
+    ],
+)
+def test_cameras_built_in_code_get_clear_errors(changes, message):
+    fields = {"model": "linear", "width_px": 10, "height_px": 10, "pixel_pitch_m": 1e-6, "k_rad_per_m": 1.0}
+    with pytest.raises(InputError, match=message):
+        CameraModel(**{**fields, **changes})
+
+
+def test_calibration_refuses_bad_observations():
+    truth = CameraModel("linear", 1280, 1024, 6e-6, k_rad_per_m=300.0)
+    beacons = grid_layout(5, 5, 0.5, 2.5, center=(1.0, 1.0))
+    observations = _observations(truth, beacons, np.random.default_rng(2))
+    with pytest.raises(InputError, match="more than once"):
+        calibrate(truth, beacons, observations, ("k", "k"))
+    off = Observations(
+        observations.positions_m,
+        observations.rotations,
+        observations.ids,
+        observations.pixels + np.array([5000.0, 0.0]),
+    )
+    with pytest.raises(InputError, match="off the 1280 x 1024 sensor"):
+        calibrate(truth, beacons, off)
+    narrow = truth.with_changes(fov_deg=40.0)  # the guess's view does not limit which spots count
+    assert calibrate(narrow, beacons, observations).used == len(observations.ids)

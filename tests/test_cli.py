@@ -454,7 +454,7 @@ def test_camera_calibrate_command(capsys, tmp_path):
 
 def test_ids_commands(capsys, tmp_path):
     plan = run_json(capsys, "ids", "plan", "--fps", "240", "--beacons", "9", "--colours", "3", "--window-s", "0.5")
-    assert plan["frequencies"] == [66.0, 70.0]
+    assert plan["frequencies"] == [66.0, 74.0]
     assert len(plan["beacon_codes"]) == 9
     alias = run_json(capsys, "ids", "alias", "--fps", "240", "70", "207", "319")
     assert alias["aliases_hz"] == [70.0, 33.0, 79.0]

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
+
+import yaml
 
 from optiloc.errors import FileFormatError, OutputError
 
-__all__ = ["read_text", "write_text"]
+__all__ = ["parse_document", "read_text", "write_text"]
 
 
 def read_text(path: Path) -> str:
@@ -41,3 +45,25 @@ def write_text(path: Path, text: str) -> Path:
     except OSError as error:
         raise OutputError(path, f"cannot write the file: {error.strerror or error}") from None
     return path
+
+
+def parse_document(path: Path, text: str, kind: str) -> Any:
+    """Parse ``text`` as ``kind`` (``json`` or ``yaml``).
+
+    Raises
+    ------
+    FileFormatError
+        Naming the line and the problem, on one line.
+    """
+    if kind == "json":
+        try:
+            return json.loads(text)
+        except json.JSONDecodeError as error:
+            raise FileFormatError(path, f"line {error.lineno}", f"invalid JSON: {error.msg}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        mark = getattr(error, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(error, "problem", None) or " ".join(str(error).split())
+        raise FileFormatError(path, where, f"invalid YAML: {problem}") from None

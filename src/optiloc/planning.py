@@ -536,8 +536,10 @@ def camera_dop(
     offsets = positions - p[..., None, :]
     ranges = np.linalg.norm(offsets, axis=-1)
     flat = offsets.reshape(-1, 3)
+    apart = ranges.reshape(-1) > 0.0  # a receiver on a beacon has no bearing to it
+    flat = np.where(apart[:, None], flat, [0.0, 0.0, 1.0])
     body = flat if orientation is None else global_to_body(orientation, flat)
-    seen = camera.project(body).visible & (ranges.reshape(-1) > 0.0)
+    seen = camera.project(body).visible & apart
     information = np.zeros((len(flat), 3, 3))
     if seen.any():
         local = bearing_information(camera, body[seen], sigma_px)

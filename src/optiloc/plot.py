@@ -253,15 +253,19 @@ def plot_identification_rates(
         left.plot(
             [r.setting for r in rows], [100 * r.correct_rate for r in rows], marker="o", label=f"{window:g} s window"
         )
-    left.set_xlabel("SNR per identifier [dB]")
+    left.set_xlabel("SNR per identifier and sample [dB]")
     left.set_ylabel("correct identification [%]")
     wrong = sum(row.wrong for row in temporal)
     confident = sum(row.wrong_confident for row in temporal)
     left.set_title(f"temporal decoder: {wrong} wrong ids, {confident} of them confident", fontsize=10)
-    right.plot([r.setting for r in rolling], [100 * r.correct_rate for r in rolling], marker="o", color="tab:purple")
+    striped = [r for r in rolling if r.setting > 0]
+    right.plot([r.setting for r in striped], [100 * r.correct_rate for r in striped], marker="o", color="tab:purple")
     right.set_xlabel("stripes across the spot")
     right.set_ylabel("correct identification [%]")
-    right.set_title("rolling-shutter decoder", fontsize=10)
+    false_ids = sum(r.wrong for r in rolling if r.setting == 0)
+    unmodulated = sum(r.trials for r in rolling if r.setting == 0)
+    title = "rolling-shutter decoder" + (f": {false_ids} ids on {unmodulated} unmodulated spots" if unmodulated else "")
+    right.set_title(title, fontsize=10)
     for ax in (left, right):
         ax.set_ylim(-2, 102)
         ax.grid(alpha=0.3)

@@ -24,7 +24,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from optiloc._files import read_text, write_text
+from optiloc._files import parse_document, read_text, write_text
 from optiloc.beacons.map import BeaconMap, MapEntryError
 from optiloc.errors import FileFormatError
 
@@ -67,21 +67,6 @@ def _file_kind(path: Path) -> str:
             f"unknown beacon file type {path.suffix!r}; expected .yaml, .yml, .json or .csv",
         )
     return kind
-
-
-def _parse_document(path: Path, text: str, kind: str) -> Any:
-    if kind == "json":
-        try:
-            return json.loads(text)
-        except json.JSONDecodeError as error:
-            raise FileFormatError(path, f"line {error.lineno}", f"invalid JSON: {error.msg}") from None
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        mark = getattr(error, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else ""
-        problem = getattr(error, "problem", None) or str(error)
-        raise FileFormatError(path, where, f"invalid YAML: {problem}") from None
 
 
 def _from_document(path: Path, document: Any) -> BeaconMap:
@@ -173,7 +158,7 @@ def load_beacons(path: str | Path) -> BeaconMap:
     text = read_text(file_path)
     if kind == "csv":
         return _from_csv(file_path, text)
-    return _from_document(file_path, _parse_document(file_path, text, kind))
+    return _from_document(file_path, parse_document(file_path, text, kind))
 
 
 def _as_document(beacons: BeaconMap) -> dict[str, Any]:

@@ -126,7 +126,7 @@ class BeaconMap:
         """
         lookup = {beacon_id: index for index, beacon_id in enumerate(self.ids)}
         wanted = list(ids)
-        missing = [beacon_id for beacon_id in wanted if beacon_id not in lookup]
+        missing = list(dict.fromkeys(beacon_id for beacon_id in wanted if beacon_id not in lookup))
         if missing:
             raise InputError(f"beacon ids not in the map: {', '.join(map(str, missing))}")
         return np.array([lookup[beacon_id] for beacon_id in wanted], dtype=np.intp)

@@ -198,7 +198,7 @@ class Calibration:
     parameter_sigma: FloatArray
     """Standard deviation of each fitted parameter, from the Jacobian at the solution and the RMS."""
     used: int
-    """Spots used (those that project into the field of view at the start)."""
+    """Spots used (every one whose direction the projection model can represent)."""
 
 
 def calibrate(
@@ -232,29 +232,42 @@ def calibrate(
     if wrong or not fit:
         asked = ", ".join(wrong) or "nothing"
         raise InputError(f"calibration of a {camera.model} camera fits some of {', '.join(allowed)}, not {asked}")
+    repeated = sorted({name for name in fit if fit.count(name) > 1})
+    if repeated:
+        raise InputError(f"calibration: {', '.join(repeated)} named more than once")
+    off = np.flatnonzero(~camera.in_image(observations.pixels))
+    if len(off):
+        raise InputError(
+            f"observations: {len(off)} spot(s) off the {camera.width_px} x {camera.height_px} sensor "
+            f"(the first is spot {off[0] + 1}, at {observations.pixels[off[0]].tolist()} px)"
+        )
     directions = observations.directions(beacons)
     start = _pack(camera, fit)
-    visible = camera.project(directions).in_fov
+    # every spot the model can represent counts, even outside the starting guess's field of view
+    visible = np.arccos(np.clip(directions[:, 2], -1.0, 1.0)) <= camera.model_limit_rad
     if 2 * int(visible.sum()) < len(start) + 1:
         count = 2 * int(visible.sum())
         raise InputError(f"calibration needs more than {len(start)} coordinates of spots in view, got {count}")
     seen, pixels = directions[visible], observations.pixels[visible]
+    unlimited = camera.with_changes(fov_deg=None, min_polar_deg=0.0)
 
     def residuals(vector: FloatArray) -> FloatArray:
         try:
-            projected = _unpack(camera, fit, vector).project(seen).pixels
+            projected = _unpack(unlimited, fit, vector).model_pixels(seen)
         except InputError:
             return np.full(2 * len(seen), 1e6)
         return np.nan_to_num((projected - pixels).ravel(), nan=1e6)
 
-    result = least_squares(residuals, start, x_scale="jac", method="lm" if 2 * len(seen) > len(start) else "trf")
+    result = least_squares(residuals, start, x_scale="jac", method="lm")
     fitted = _unpack(camera, fit, result.x)
     rms = math.sqrt(float(np.mean(result.fun**2)))
     dof = max(2 * len(seen) - len(start), 1)
     jacobian = np.asarray(result.jac, dtype=np.float64)
-    try:
-        covariance = np.linalg.inv(jacobian.T @ jacobian) * float(result.fun @ result.fun) / dof
-        sigma = np.sqrt(np.diag(covariance))
-    except np.linalg.LinAlgError:
-        sigma = np.full(len(start), np.nan)
+    information = jacobian.T @ jacobian
+    if not np.all(np.isfinite(information)) or np.linalg.cond(information) > 1e14:
+        raise InputError(
+            f"calibration: the {len(seen)} spots do not constrain {', '.join(fit)} (a degenerate geometry: spread "
+            "the spots over the image, or fit fewer parameters)"
+        )
+    sigma = np.sqrt(np.diag(np.linalg.inv(information) * float(result.fun @ result.fun) / dof))
     return Calibration(fitted, fit, rms, sigma, int(visible.sum()))

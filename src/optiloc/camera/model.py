@@ -32,7 +32,7 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from optiloc._files import read_text, write_text
+from optiloc._files import parse_document, read_text, write_text
 from optiloc.camera import projection
 from optiloc.errors import FileFormatError, InputError
 from optiloc.geometry import unit_vectors
@@ -96,11 +96,21 @@ class CameraModel:
 
     def __post_init__(self) -> None:
         if self.camera_matrix is not None:
-            matrix = np.asarray(self.camera_matrix, dtype=np.float64)
+            matrix = _numbers(self.camera_matrix, "camera_matrix", (3, 3))
             object.__setattr__(self, "camera_matrix", tuple(tuple(float(v) for v in row) for row in matrix))
         if self.principal_point_px is not None:
-            object.__setattr__(self, "principal_point_px", tuple(float(v) for v in np.ravel(self.principal_point_px)))
-        object.__setattr__(self, "distortion", tuple(float(v) for v in np.ravel(self.distortion_coefficients)))
+            point = _numbers(self.principal_point_px, "principal_point_px", (2,))
+            object.__setattr__(self, "principal_point_px", (float(point[0]), float(point[1])))
+        object.__setattr__(self, "distortion", tuple(float(v) for v in _numbers(self.distortion, "distortion", None)))
+        for name in ("pixel_pitch_m", "min_polar_deg", "focal_length_m", "k", "k_rad_per_m", "fov_deg", "row_rate_hz"):
+            value = getattr(self, name)
+            if value is not None or name in ("pixel_pitch_m", "min_polar_deg"):
+                object.__setattr__(self, name, float(_numbers(value, name, ())))
+        for name in ("width_px", "height_px"):
+            value = float(_numbers(getattr(self, name), name, ()))
+            if not (math.isfinite(value) and value.is_integer()):
+                raise InputError(f"camera: {name}: expected a positive integer, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, int(value))
         problem = _problem(self)
         if problem:
             raise InputError(f"camera: {problem}")
@@ -151,8 +161,33 @@ class CameraModel:
 
     @property
     def model_limit_rad(self) -> float:
-        """Largest polar angle the projection model itself can represent [rad]."""
+        """Largest polar angle the projection model itself can represent [rad]: 89.9 deg through a
+        pinhole (thin-lens, opencv), 180 deg otherwise, and never beyond the first fold of the
+        distortion (where the image radius stops growing with the polar angle, a strong negative
+        distortion: past it two directions share a pixel)."""
+        if "fold" not in self._cache:
+            self._cache["fold"] = self._fold_rad(self._formula_limit_rad)
+        return float(self._cache["fold"])
+
+    @property
+    def _formula_limit_rad(self) -> float:
         return _PINHOLE_LIMIT_RAD if self.model in ("thin-lens", "opencv") else math.pi
+
+    def _fold_rad(self, nominal: float) -> float:
+        """First polar angle (scanned every 0.01 deg along 16 azimuths) past which the distance from the
+        principal point decreases, or ``nominal``."""
+        if not self.distortion_coefficients:
+            return nominal
+        theta = np.linspace(0.0, nominal, int(math.degrees(nominal) * 100) + 1)
+        azimuth = np.linspace(0.0, 2 * math.pi, 16, endpoint=False)
+        s, c = np.sin(theta)[:, None], np.cos(theta)[:, None]
+        u = np.stack([s * np.cos(azimuth), s * np.sin(azimuth), np.broadcast_to(c, (len(theta), len(azimuth)))], -1)
+        with np.errstate(invalid="ignore", over="ignore"):
+            pixels = self.model_pixels(u[1:])
+            radius = np.hypot(pixels[..., 0] - self.principal_point[0], pixels[..., 1] - self.principal_point[1])
+            bad = ~(np.diff(radius, axis=0, prepend=0.0) > 0.0)
+        rows = np.flatnonzero(bad.any(axis=1))
+        return nominal if len(rows) == 0 else float(theta[rows[0]])
 
     @property
     def max_polar_rad(self) -> float:
@@ -166,7 +201,9 @@ class CameraModel:
                  [self.width_px - 0.5, self.height_px - 0.5]]
             )  # fmt: skip
             _, polar = _angles(self._unproject_unchecked(corners))
-            self._cache["max_polar"] = float(min(np.nanmax(polar), self.model_limit_rad))
+            polar = polar[np.isfinite(polar)]  # a corner beyond the model's limit: the limit binds
+            reach = float(polar.max()) if len(polar) == 4 else self.model_limit_rad
+            self._cache["max_polar"] = min(reach, self.model_limit_rad)
         return float(self._cache["max_polar"])
 
     @property
@@ -196,11 +233,11 @@ class CameraModel:
         cu, cv = self.principal_point
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.model == "opencv":
-                z = np.where(polar <= self.model_limit_rad, u[..., 2], np.nan)
+                z = np.where(polar <= self._formula_limit_rad, u[..., 2], np.nan)
                 xd, yd = projection.distort(u[..., 0] / z, u[..., 1] / z, self.distortion_coefficients)
                 fx, fy = self._focal_px()
                 return np.stack([fx * xd + cu, fy * yd + cv], axis=-1)
-            theta = np.where(polar <= self.model_limit_rad, polar, np.nan)
+            theta = np.where(polar <= self._formula_limit_rad, polar, np.nan)
             radial = projection.theta_to_radial(self.model, theta, self._radial_parameters())
             if self.model == "fisheye":
                 fx, fy = self._focal_px()
@@ -242,11 +279,16 @@ class CameraModel:
         return directions
 
     def _unproject_unchecked(self, p: FloatArray) -> FloatArray:
+        """Directions of pixels; NaN where the model has no direction on its valid branch (beyond its
+        limit or a fold of the distortion)."""
         cu, cv = self.principal_point
         du, dv = p[..., 0] - cu, p[..., 1] - cv
+        limit = self.model_limit_rad + 1e-9
         if self.model == "opencv":
             fx, fy = self._focal_px()
             x, y = projection.undistort(du / fx, dv / fy, self.distortion_coefficients)  # NaN where not invertible
+            beyond = ~(np.arctan(np.hypot(x, y)) <= limit)
+            x, y = np.where(beyond, np.nan, x), np.where(beyond, np.nan, y)
             return np.stack([x, y, np.ones_like(x)], axis=-1) / np.sqrt(x * x + y * y + 1.0)[..., None]
         if self.model == "fisheye":
             fx, fy = self._focal_px()
@@ -256,6 +298,7 @@ class CameraModel:
             nx, ny = sign * du * self.pixel_pitch_m, sign * dv * self.pixel_pitch_m
         radial = np.hypot(nx, ny)
         theta = projection.radial_to_theta(self.model, radial, self._radial_parameters())
+        theta = np.where(theta <= limit, theta, np.nan)
         azimuth = np.arctan2(ny, nx)
         sin_theta = np.sin(theta)
         return np.stack([sin_theta * np.cos(azimuth), sin_theta * np.sin(azimuth), np.cos(theta)], axis=-1)
@@ -290,6 +333,28 @@ def _angles(u: FloatArray) -> tuple[FloatArray, FloatArray]:
     return np.arctan2(u[..., 1], u[..., 0]), np.arctan2(rho, u[..., 2])
 
 
+def _numbers(value: Any, name: str, shape: tuple[int, ...] | None) -> NDArray[np.float64]:
+    """``value`` as floats of ``shape`` (any 1-D length for ``None``), or :class:`InputError` naming it."""
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or (array.shape != shape if shape is not None else array.ndim > 1):
+        expected = {(): "a number", (2,): "two numbers", (3, 3): "a 3x3 matrix"}.get(shape or (0,), "a list of numbers")
+        raise InputError(f"camera: {name}: expected {expected}, got {value!r}")
+    return array
+
+
+_USED_BY = {
+    "focal_length_m": ("thin-lens",),
+    "k": ("thin-lens",),
+    "k_rad_per_m": ("linear",),
+    "camera_matrix": ("opencv", "fisheye"),
+    "principal_point_px": ("thin-lens", "linear"),  # opencv and fisheye take it from camera_matrix
+    "image_inverted": ("thin-lens", "linear"),
+}
+
+
 def _problem(camera: CameraModel) -> str:
     """What is wrong with a camera's fields, or ``""``."""
     if camera.model not in MODELS:
@@ -309,6 +374,12 @@ def _problem(camera: CameraModel) -> str:
     for name in needs:
         if getattr(camera, name) is None:
             return f"{name}: required by the {camera.model} model"
+    for name, models in _USED_BY.items():
+        if getattr(camera, name) is not None and camera.model not in models:
+            hint = " (it takes the principal point from camera_matrix)" if name == "principal_point_px" else ""
+            return f"{name}: not a parameter of the {camera.model} model{hint}; used by {', '.join(models)}"
+    if camera.principal_point_px is not None and not all(math.isfinite(v) for v in camera.principal_point_px):
+        return f"principal_point_px: expected two finite pixel coordinates, got {camera.principal_point_px}"
     for name in ("focal_length_m", "k", "k_rad_per_m", "row_rate_hz"):
         value = getattr(camera, name)
         if value is not None and not (math.isfinite(value) and value > 0):
@@ -317,8 +388,6 @@ def _problem(camera: CameraModel) -> str:
         matrix = np.asarray(camera.camera_matrix, dtype=np.float64)
         if matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)) or matrix[0, 0] <= 0 or matrix[1, 1] <= 0:
             return "camera_matrix: expected a 3x3 matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0"
-        if camera.principal_point_px is not None:
-            return "principal_point_px: the opencv and fisheye models take it from camera_matrix"
         allowed = (4, 5, 8, 12) if camera.model == "opencv" else (4,)
         given = len(camera.distortion_coefficients)
         if given and given not in allowed:
@@ -375,14 +444,10 @@ def load_camera(path: str | Path) -> CameraModel:
         Naming the file and the field (missing, of the wrong type, or inconsistent with the model).
     """
     file_path = Path(path)
-    text = read_text(file_path)
     suffix = file_path.suffix.lower()
-    try:
-        document = json.loads(text) if suffix == ".json" else yaml.safe_load(text)
-    except (json.JSONDecodeError, yaml.YAMLError) as error:
-        raise FileFormatError(file_path, "", f"cannot parse the file: {error}") from None
     if suffix not in (".json", ".yaml", ".yml"):
         raise FileFormatError(file_path, "", "unknown camera file type; expected .yaml, .yml or .json")
+    document = parse_document(file_path, read_text(file_path), "json" if suffix == ".json" else "yaml")
     if not isinstance(document, dict):
         raise FileFormatError(file_path, "", "expected a mapping of camera fields")
     try:

@@ -74,7 +74,8 @@ def theta_to_radial(model: str, theta: FloatArray, parameters: Radial) -> FloatA
 
 
 def radial_to_theta(model: str, radial: FloatArray, parameters: Radial) -> FloatArray:
-    """Inverse of :func:`theta_to_radial`; the fisheye polynomial by Newton's method to 1e-15 rad."""
+    """Inverse of :func:`theta_to_radial`; the fisheye polynomial by Newton's method to 1e-15 rad (NaN
+    where it does not converge). Roots beyond a fold of the distortion are the caller's to reject."""
     if model == "thin-lens":
         return np.asarray(np.arctan(parameters.k * radial / parameters.focal_length_m))
     if model == "linear":
@@ -82,12 +83,14 @@ def radial_to_theta(model: str, radial: FloatArray, parameters: Radial) -> Float
     if model == "fisheye":
         distortion = parameters.distortion
         theta = np.array(radial, dtype=np.float64)
-        for _ in range(_NEWTON_STEPS):
-            step = (fisheye_theta_d(theta, distortion) - radial) / _fisheye_slope(theta, distortion)
-            theta = theta - step
-            if np.all(np.abs(step) < _NEWTON_TOLERANCE):
-                break
-        return theta
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for _ in range(_NEWTON_STEPS):
+                step = (fisheye_theta_d(theta, distortion) - radial) / _fisheye_slope(theta, distortion)
+                theta = theta - step
+                if np.all(np.abs(step[np.isfinite(step)]) < _NEWTON_TOLERANCE):
+                    break
+            converged = np.abs(fisheye_theta_d(theta, distortion) - radial) < 1e-10
+        return np.where(converged & (theta >= 0.0), theta, np.nan)
     raise ValueError(f"{model} is not a radial model")
 
 

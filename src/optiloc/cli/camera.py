@@ -104,7 +104,7 @@ def camera_sigma(
     camera = load_camera(camera_file)
     if not (math.isfinite(step_deg) and step_deg > 0):
         raise InputError("--step-deg must be a positive number of degrees")
-    polar = np.radians(np.arange(0.0, math.degrees(camera.max_polar_rad) + 1e-9, step_deg))
+    polar = np.radians(np.arange(camera.min_polar_deg, math.degrees(camera.max_polar_rad) + 1e-9, step_deg))
     result = angular_sigma(camera, polar, sigma_px)
 
     def draw() -> Any:

@@ -347,8 +347,13 @@ def dop_map(
     height_m: Annotated[float, typer.Option("--height-m", help="Height of the receiver plane z [m].")] = 0.0,
     area: Annotated[str | None, typer.Option("--area", help="x0,y0,x1,y1 [m]; default: the beacons' extent.")] = None,
     step_m: Annotated[float | None, typer.Option("--step", help="Grid step [m]; default 1/200 of the area.")] = None,
-    sigma_deg: SigmaOption = 1.0,
-    convention: ConventionOption = Convention.AZIMUTH_POLAR,
+    sigma_deg: Annotated[
+        float | None, typer.Option("--sigma-deg", help="Angular error sigma_a [deg]; default 1.")
+    ] = None,
+    convention: Annotated[
+        Convention | None,
+        typer.Option("--convention", help="Noise convention: the papers' azimuth-polar (default), or isotropic."),
+    ] = None,
     fov_deg: FovOption = None,
     min_polar_deg: MinPolarOption = 0.0,
     min_beacons: Annotated[int, typer.Option("--min-beacons", help="Beacons a fix needs (AOA: 2).")] = 2,
@@ -359,7 +364,9 @@ def dop_map(
             help="A camera file: its FOV and per-bearing angular error replace --fov-deg, --sigma-deg.",
         ),
     ] = None,
-    sigma_px: Annotated[float, typer.Option("--sigma-px", help="With --camera: centroid noise [px].")] = 0.3,
+    sigma_px: Annotated[
+        float | None, typer.Option("--sigma-px", help="With --camera: centroid noise [px]; default 0.3.")
+    ] = None,
     plot: PlotOption = None,
     csv: Annotated[Path | None, typer.Option("--csv", help="Write x_m,y_m,dop,sigma_p_m per grid point.")] = None,
     as_json: JsonOption = False,
@@ -376,13 +383,19 @@ def dop_map(
     if camera is not None:
         if fov_deg is not None or min_polar_deg:
             raise InputError("--camera sets the field of view; leave out --fov-deg and --min-polar-deg")
+        if sigma_deg is not None or convention is not None:
+            raise InputError("--camera sets each bearing's error (--sigma-px); leave out --sigma-deg, --convention")
         convention = Convention.ISOTROPIC
         room = camera_room_map(
-            beacon_map, load_camera(camera), sigma_px=sigma_px, receiver_height_m=height_m,
-            area=parse_area(area), step_m=step_m, min_beacons=min_beacons,
+            beacon_map, load_camera(camera), sigma_px=0.3 if sigma_px is None else sigma_px,
+            receiver_height_m=height_m, area=parse_area(area), step_m=step_m, min_beacons=min_beacons,
         )  # fmt: skip
         sigma_deg = math.degrees(room.sigma_rad)
     else:
+        if sigma_px is not None:
+            raise InputError("--sigma-px is the centroid noise of a --camera; without one give --sigma-deg")
+        sigma_deg = 1.0 if sigma_deg is None else sigma_deg
+        convention = Convention.AZIMUTH_POLAR if convention is None else convention
         room = room_map(
             beacon_map,
             receiver_height_m=height_m,

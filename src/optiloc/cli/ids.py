@@ -189,15 +189,16 @@ def ids_roc(
 
     def render() -> None:
         table = Table(title=f"temporal decoder, default plan for 9 beacons at {fps:g} fps")
-        for column in ("window [s]", "SNR [dB]", "correct", "wrong", "wrong and confident", "no id", "decodes"):
+        columns = ("window [s]", "SNR/sample [dB]", "correct", "wrong", "wrong+confident", "no id", "weak", "decodes")
+        for column in columns:
             table.add_column(column, justify="right")
         for row in temporal:
             table.add_row(
                 f"{row.window_s:g}", f"{row.setting:g}", f"{100 * row.correct_rate:.2f}%", str(row.wrong),
-                str(row.wrong_confident), str(row.no_id), str(row.trials),
+                str(row.wrong_confident), str(row.no_id), str(row.weak), str(row.trials),
             )  # fmt: skip
         stdout.print(table)
-        stripes = Table(title="rolling-shutter decoder, 5 identifiers 25 % apart")
+        stripes = Table(title="rolling-shutter decoder, 5 identifiers 25 % apart (0 stripes: unmodulated spots)")
         for column in ("stripes", "correct", "wrong", "no id", "decodes"):
             stripes.add_column(column, justify="right")
         for row in rolling:

@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from optiloc._validate import positive
+from optiloc.errors import InputError
 
 __all__ = ["PAPER_FIG4", "Fig4Fit", "alias_bin", "alias_frequency", "fit_paper_fig4"]
 
@@ -25,6 +26,9 @@ def alias_frequency(frequency_hz: ArrayLike, fps: float) -> NDArray[np.float64]:
     """The apparent frequency [Hz] of ``frequency_hz`` sampled at ``fps``, folded into ``[0, fps/2]``."""
     rate = positive(fps, "frame rate fps [Hz]")
     f = np.asarray(frequency_hz, dtype=np.float64)
+    bad = ~(np.isfinite(f) & (f >= 0.0))
+    if np.any(bad):
+        raise InputError(f"frequencies must be finite and >= 0 [Hz], got {float(f[bad].flat[0])}")
     return np.asarray(np.abs(f - rate * np.round(f / rate)))
 
 
@@ -58,10 +62,13 @@ def fit_paper_fig4(low: float = 230.0, high: float = 250.0, step: float = 0.01) 
     rates = np.arange(low, high + step / 2, step)
     errors = np.abs(frequencies[None, :] - rates[:, None] * np.round(frequencies[None, :] / rates[:, None])) - observed
     best = float(rates[np.argmin(np.sum(errors**2, axis=1))])
+    nominal = 240.0
     exact = []
-    for f, peak in PAPER_FIG4:
-        candidates = [f + peak, f - peak]  # fs with |f - fs| = peak (one fold)
-        exact.append(float(min((c for c in candidates if c > 0), key=lambda c: abs(c - 240.0))) if f > 120 else 240.0)
+    for f, peak in PAPER_FIG4:  # every fs with |f - n fs| = peak, the nearest to the nominal rate
+        candidates = [(f + sign * peak) / n for n in range(1, 8) for sign in (1.0, -1.0) if f + sign * peak > 0]
+        if peak == f:
+            candidates = [nominal] if f <= nominal / 2 else candidates
+        exact.append(round(float(min(candidates, key=lambda c: abs(c - nominal))), 6))
     return Fig4Fit(
         best_fps=round(best, 2),
         residuals_hz=tuple(round(float(v), 6) for v in alias_frequency(frequencies, best) - observed),

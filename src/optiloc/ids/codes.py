@@ -14,6 +14,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numpy as np
+
 from optiloc.beacons import BeaconMap
 from optiloc.errors import InputError
 
@@ -24,7 +26,9 @@ __all__ = [
     "Scheme",
     "assign_codes",
     "capacity",
+    "choose_codes",
     "code_table",
+    "codes_available",
     "enumerate_codes",
     "hamming",
     "select_codes",
@@ -151,13 +155,93 @@ def select_codes(candidates: Iterable[Code], count: int, min_distance: int = 2) 
     With ``min_distance = 2`` one wrong bin decision makes an invalid code (``unknown``), never another
     beacon's; the greedy pick may return fewer than ``count`` when the candidates run out.
     """
-    chosen: list[Code] = []
-    for code in candidates:
-        if all(hamming(code, kept) >= min_distance for kept in chosen):
-            chosen.append(code)
-            if len(chosen) == count:
-                break
-    return chosen
+    codes = list(candidates)
+    bits: dict[tuple[int, float], int] = {}
+    for code in codes:
+        for c, values in enumerate(code.frequencies):
+            for f in values:
+                bits.setdefault((c, f), len(bits))
+    if len(bits) > 63:
+        raise InputError(f"codes: {len(bits)} (colour, frequency) pairs; at most 63 are supported")
+    masks = np.array(
+        [sum(1 << bits[(c, f)] for c, values in enumerate(code.frequencies) for f in values) for code in codes],
+        dtype=np.uint64,
+    )
+    chosen: list[int] = []
+    kept = np.empty(max(count, 0), dtype=np.uint64)
+    for index, mask in enumerate(masks):
+        if len(chosen) == count:
+            break
+        if not chosen or np.bitwise_count(kept[: len(chosen)] ^ mask).min() >= min_distance:
+            kept[len(chosen)] = mask
+            chosen.append(index)
+    return [codes[i] for i in chosen]
+
+
+_ENUMERATION_LIMIT_BITS = 18
+"""Largest ``n_frequencies * n_colours`` for which code counts are found by enumeration."""
+
+
+def _weight(code: Code) -> int:
+    return sum(len(values) for values in code.frequencies)
+
+
+def choose_codes(candidates: Iterable[Code], count: int, min_distance: int = 2, nested: bool = False) -> list[Code]:
+    """``count`` codes ``min_distance`` apart, simplest first.
+
+    With ``nested = False`` (the planner's default) every code has the same number of (colour,
+    frequency) pairs, the fewest that give ``count`` codes: no code then contains another, so an
+    identifier lost in the noise makes a pattern that is nobody's code (``unknown``), never another
+    beacon's; only a false detection could. With ``nested = True`` codes of every size are mixed
+    (:func:`select_codes` over all candidates): more codes per frequency, but a beacon whose code
+    holds another's can be read as that one when its extra identifiers are missed.
+    """
+    codes = list(candidates)
+    if nested:
+        return select_codes(codes, count, min_distance)
+    best: list[Code] = []
+    for weight in sorted({_weight(code) for code in codes}):
+        picked = select_codes([code for code in codes if _weight(code) == weight], count, min_distance)
+        if len(picked) >= count:
+            return picked
+        best = max(best, picked, key=len)
+    return best
+
+
+def codes_available(
+    n_frequencies: int, n_colours: int, scheme: Scheme = "at-least-one", min_distance: int = 2, nested: bool = False
+) -> int:
+    """How many codes :func:`choose_codes` finds over ``n_frequencies`` x ``n_colours``.
+
+    In closed form for ``at-least-one`` and ``min_distance <= 2``, with ``L = n_frequencies *
+    n_colours`` (colour, frequency) pairs: not nested, the largest layer ``C(L, floor(L / 2))`` (two
+    distinct codes of one size differ in at least 2 pairs); nested, ``2**L - 1`` codes at distance 1
+    and ``2**(L - 1)`` at distance 2 (the greedy pick takes every code with an odd number of pairs).
+    By enumeration otherwise.
+
+    Raises
+    ------
+    InputError
+        Enumeration would need more than ``2**18`` codes.
+    """
+    bits = int(n_frequencies) * int(n_colours)
+    if scheme == "at-least-one" and min_distance <= 2 and not nested:
+        return math.comb(bits, bits // 2)
+    if scheme == "at-least-one" and min_distance <= 2:
+        return int(2**bits - 1 if min_distance <= 1 else 2 ** (bits - 1))
+    if bits > _ENUMERATION_LIMIT_BITS:
+        raise InputError(
+            f"codes: counting {scheme} codes {min_distance} apart over {n_frequencies} frequencies x {n_colours} "
+            f"colours needs more than 2^{_ENUMERATION_LIMIT_BITS} candidates"
+        )
+    colours = tuple(f"c{k}" for k in range(n_colours))
+    candidates = enumerate_codes([float(k + 1) for k in range(n_frequencies)], colours, scheme)
+    if nested:
+        return len(select_codes(candidates, len(candidates), min_distance))
+    return max(
+        len(select_codes([code for code in candidates if _weight(code) == weight], len(candidates), min_distance))
+        for weight in {_weight(code) for code in candidates}
+    )
 
 
 def assign_codes(beacons: BeaconMap, codes: Iterable[Code]) -> BeaconMap:

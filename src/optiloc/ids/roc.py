@@ -2,8 +2,14 @@
 
 For the temporal decoder, against the per-sample SNR of an identifier and the analysis window; for
 the rolling-shutter decoder, against the number of stripes across the spot. Every trial is a fresh
-noisy simulation; outcomes are correct, wrong (a different beacon named), and no id (``unknown`` or
-``ambiguous``); ``wrong_confident`` counts wrong ids the decoder was confident about (it should be 0).
+noisy simulation; outcomes are correct (``ok`` and the right beacon), wrong (``ok`` and a different
+beacon), and no id (``unknown``, ``ambiguous`` or ``weak``: a ``weak`` decode names a beacon but is not
+an identification, and is counted in ``weak`` too); ``wrong_confident`` counts wrong ids the decoder
+was confident about (it should be 0). For the rolling-shutter decoder a setting of 0 stripes means an
+unmodulated spot: every id named there is wrong.
+
+The temporal SNR is per sample (:func:`optiloc.ids.temporal.simulate_series`): about 16 dB less than
+the identifier's peak over the noise in the spectrum of a 120-frame window.
 """
 
 from __future__ import annotations
@@ -16,10 +22,9 @@ from typing import Any
 import numpy as np
 
 from optiloc.beacons import grid_layout
-from optiloc.ids.codes import code_table
 from optiloc.ids.planner import plan_frequencies
 from optiloc.ids.rolling import decode_stripes, stripe_spot
-from optiloc.ids.temporal import decode_series, simulate_series
+from optiloc.ids.temporal import DecodeStatus, decode_series, simulate_series
 
 __all__ = ["RateRow", "rolling_rates", "temporal_rates"]
 
@@ -36,6 +41,7 @@ class RateRow:
     wrong: int
     wrong_confident: int
     no_id: int
+    weak: int = 0
 
     @property
     def correct_rate(self) -> float:
@@ -68,29 +74,31 @@ def temporal_rates(
     rows = []
     for window in windows_s:
         plan = plan_frequencies(fps, beacons, colours=colours, window_s=window)
-        table = code_table(plan.assign(grid_layout(beacons, 1, 1.0, 1.0)))
+        table = plan.table(plan.assign(grid_layout(beacons, 1, 1.0, 1.0)))
         per_code = max(1, math.ceil(trials / len(table)))
         for snr in snr_db:
             if on_step is not None:
                 on_step(f"temporal decoder: window {window:g} s, SNR {snr:g} dB")
-            correct = wrong = confident = none = 0
+            correct = wrong = confident = none = weak = 0
             for code, beacon in table.items():
                 for decode in decode_series(
                     simulate_series(code, plan, snr_db=snr, count=per_code, rng=rng), plan, table
                 ):
-                    if decode.beacon_id == beacon:
-                        correct += 1
-                    elif decode.beacon_id is None:
+                    if decode.status is not DecodeStatus.OK:
                         none += 1
+                        weak += decode.status is DecodeStatus.WEAK
+                    elif decode.beacon_id == beacon:
+                        correct += 1
                     else:
                         wrong += 1
                         confident += decode.confident
-            rows.append(RateRow(float(snr), float(window), per_code * len(table), correct, wrong, confident, none))
+            total = per_code * len(table)
+            rows.append(RateRow(float(snr), float(window), total, correct, wrong, confident, none, weak))
     return rows
 
 
 def rolling_rates(
-    stripes: Sequence[float] = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0),
+    stripes: Sequence[float] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0),
     *,
     row_rate_hz: float = 30_000.0,
     spot_sigma_px: float = 8.0,
@@ -105,6 +113,7 @@ def rolling_rates(
 
     ``identifiers`` frequencies ``f0 (1 + spacing k)``; ``f0`` is chosen for each setting so that the
     middle identifier draws that many stripes across the spot's 10 %-of-peak extent (about 4.3 sigma).
+    At 0 stripes the spot is unmodulated (the identifiers those of 4 stripes): any id is wrong.
     """
     rng = np.random.default_rng(seed)
     extent = 2.0 * spot_sigma_px * math.sqrt(2.0 * math.log(10.0))
@@ -113,7 +122,7 @@ def rolling_rates(
     for count in stripes:
         if on_step is not None:
             on_step(f"rolling-shutter decoder: {count:g} stripes")
-        middle = count * row_rate_hz / extent
+        middle = (count or 4.0) * row_rate_hz / extent
         base = middle / (1.0 + spacing * (identifiers - 1) / 2.0)
         table = {base * (1.0 + spacing * k): f"B{k + 1}" for k in range(identifiers)}
         correct = wrong = none = 0
@@ -123,10 +132,10 @@ def rolling_rates(
             centre = (size / 2.0 + rng.uniform(-0.5, 0.5), size / 2.0 + rng.uniform(-0.5, 0.5))
             image = stripe_spot(
                 (size, size), centre, spot_sigma_px, truth, row_rate_hz, noise_sigma=noise_sigma,
-                phase_rad=rng.uniform(0, 2 * math.pi), rng=rng,
+                phase_rad=rng.uniform(0, 2 * math.pi), rng=rng, modulation=0.8 if count else 0.0,
             )  # fmt: skip
             decode = decode_stripes(image, row_rate_hz, table)
-            if decode.beacon_id == table[truth]:
+            if decode.beacon_id == table[truth] and count:
                 correct += 1
             elif decode.beacon_id is None:
                 none += 1

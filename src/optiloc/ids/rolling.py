@@ -6,8 +6,10 @@ decoder takes the spot's profile along the readout direction, divides out the sp
 envelope (a Gaussian fitted to the profile), finds the stripe frequency by a zero-padded FFT with
 parabolic interpolation of the peak, and names the nearest identifier within a tolerance. With fewer
 than ``min_stripes`` periods across the spot the frequency cannot be measured well enough and the
-answer is ``unknown``. It reports the frequency, the residual to the identifier and the number of
-stripes it saw.
+answer is ``unknown``; so it is when the stripe peak does not stand out of the spectrum's noise (a
+CFAR test on the profile's spectrum: noise alone, or an unmodulated spot, never names a beacon but
+with probability ``false_alarm``). It reports the frequency, the residual to the identifier, the
+number of stripes it saw and the peak's SNR.
 """
 
 from __future__ import annotations
@@ -27,6 +29,10 @@ __all__ = ["StripeDecode", "decode_stripes", "stripe_profile", "stripe_spot"]
 FloatArray = NDArray[np.float64]
 _PAD = 16
 """Zero-padding factor of the stripe FFT."""
+_IN_BAND_NOISE = 2.0
+"""In the stripe band the envelope-normalised profile's spectrum is about twice as noisy as its median
+says (measured on noise-only patches and unmodulated spots: 99.9th percentile of the peak ratio 11.3
+to 11.7 dB); the detection threshold scales by it."""
 
 
 def stripe_profile(patch: ArrayLike, readout: str = "rows") -> FloatArray:
@@ -53,6 +59,8 @@ class StripeDecode:
     """Measured minus the named identifier's frequency [Hz] (NaN without a name)."""
     stripes: float
     """Stripe periods across the spot (its width at 10 % of the peak)."""
+    snr_db: float = math.nan
+    """Stripe peak over the mean noise of the profile's spectrum [dB]."""
 
 
 def decode_stripes(
@@ -64,6 +72,7 @@ def decode_stripes(
     tolerance_hz: float | None = None,
     min_stripes: float = 2.0,
     background: float = 0.0,
+    false_alarm: float = 1e-3,
 ) -> StripeDecode:
     """Identify a beacon from the stripes in its spot.
 
@@ -82,8 +91,13 @@ def decode_stripes(
         Fewest stripe periods across the spot (its 10 %-of-peak extent) for a decision.
     background : float
         Level to subtract from the patch before profiling.
+    false_alarm : float
+        Probability that a patch without stripes (noise only, or an unmodulated spot) shows a peak
+        above the detection threshold; below it the answer is ``unknown``.
     """
     rate = positive(row_rate_hz, "row_rate_hz [1/s]")
+    if not 0.0 < false_alarm < 1.0:
+        raise InputError(f"false_alarm must be in (0, 1), got {false_alarm!r}")
     if not identifiers:
         raise InputError("identifiers: need at least one frequency")
     profile = stripe_profile(np.asarray(patch, dtype=np.float64) - background, readout)
@@ -108,11 +122,20 @@ def decode_stripes(
     size = _PAD * max(len(rows), 64)
     spectrum = np.abs(np.fft.rfft(modulation, n=size)) ** 2
     cycles = np.fft.rfftfreq(size)  # cycles per row
-    band = (cycles * rate >= 0.5 * frequencies.min()) & (cycles * rate <= 1.5 * frequencies.max())
-    band &= cycles >= 1.0 / len(rows)  # at least one stripe period across the spot
+    usable = cycles >= 1.0 / len(rows)  # at least one stripe period across the spot
+    band = usable & (cycles * rate >= 0.5 * frequencies.min()) & (cycles * rate <= 1.5 * frequencies.max())
     if not band.any():
         return nothing
     index = int(np.flatnonzero(band)[np.argmax(spectrum[band])])
+    # the noise: the spectrum's median away from the peak (an exponential's median is ln 2 of its mean)
+    reference = usable & (np.abs(np.arange(len(spectrum)) - index) > 2 * _PAD)
+    if np.count_nonzero(reference) < 4 * _PAD:
+        return nothing
+    noise = float(np.median(spectrum[reference])) / math.log(2.0)
+    snr = float(spectrum[index] / noise) if noise > 0 else math.inf
+    independent = max(np.count_nonzero(band) / _PAD, 1.0)
+    if snr < _IN_BAND_NOISE * -math.log(false_alarm / independent):  # no stripes stand out of the noise
+        return StripeDecode(DecodeStatus.UNKNOWN, None, math.nan, math.nan, 0.0, _db(snr))
     if 0 < index < len(spectrum) - 1:
         left, centre, right = np.log(spectrum[index - 1 : index + 2] + 1e-300)
         offset = 0.5 * (left - right) / (left - 2 * centre + right) if left - 2 * centre + right < 0 else 0.0
@@ -120,15 +143,17 @@ def decode_stripes(
         offset = 0.0
     measured = (index + offset) / size * rate
     stripes = measured / rate * len(rows)
-    if stripes < min_stripes:  # too few periods to measure a frequency reliably
-        return StripeDecode(DecodeStatus.UNKNOWN, None, measured, math.nan, stripes)
     close = np.flatnonzero(np.abs(frequencies - measured) <= tolerance)
-    if len(close) == 0:
-        return StripeDecode(DecodeStatus.UNKNOWN, None, measured, math.nan, stripes)
+    if stripes < min_stripes or len(close) == 0:  # too few periods to measure a frequency, or no identifier
+        return StripeDecode(DecodeStatus.UNKNOWN, None, measured, math.nan, stripes, _db(snr))
     if len(close) > 1:
-        return StripeDecode(DecodeStatus.AMBIGUOUS, None, measured, math.nan, stripes)
+        return StripeDecode(DecodeStatus.AMBIGUOUS, None, measured, math.nan, stripes, _db(snr))
     nearest = float(frequencies[close[0]])
-    return StripeDecode(DecodeStatus.OK, identifiers[nearest], measured, measured - nearest, stripes)
+    return StripeDecode(DecodeStatus.OK, identifiers[nearest], measured, measured - nearest, stripes, _db(snr))
+
+
+def _db(ratio: float) -> float:
+    return 10.0 * math.log10(ratio) if ratio > 0 else -math.inf
 
 
 def stripe_spot(
