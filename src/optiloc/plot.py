@@ -16,17 +16,21 @@ from numpy.typing import NDArray
 
 from optiloc.camera import AngularSigma
 from optiloc.errors import OutputError
+from optiloc.evaluate import Evaluation
 from optiloc.ids.roc import RateRow
 from optiloc.montecarlo import MonteCarloResult
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
 
 __all__ = [
     "LAYOUT_COLOURS",
+    "evaluation_figure",
     "new_figure",
     "plot_angular_sigma",
+    "plot_error_cdf",
     "plot_height_ratio_sweep",
     "plot_identification_rates",
     "plot_monte_carlo",
+    "plot_positions",
     "plot_room_map",
     "save_figure",
 ]
@@ -271,3 +275,57 @@ def plot_identification_rates(
         ax.grid(alpha=0.3)
     left.legend(fontsize=9)
     return [left, right]
+
+
+def plot_positions(
+    evaluation: Evaluation, beacons_m: NDArray[np.float64] | None = None, ax: Axes | None = None
+) -> Axes:
+    """True (circles) and estimated (crosses) receiver positions in 3D, like paper 000's Figs. 7 and 9;
+    ``ax`` must be a 3D Axes (a new figure's if omitted)."""
+    if ax is None:
+        figure = Figure(figsize=(5.5, 5.0), layout="constrained")
+        ax = figure.add_subplot(projection="3d")
+    kinds = np.array(evaluation.kind)
+    for kind, colour in (("static", "tab:orange"), ("moving", "tab:green")):
+        chosen = kinds == kind
+        if not chosen.any():
+            continue
+        truth, estimate = evaluation.truth_m[chosen], evaluation.estimate_m[chosen]
+        ax.scatter(*truth.T, marker="o", facecolors="none", edgecolors="tab:blue", s=28,  # type: ignore[misc]
+                   label=f"true ({kind})")  # fmt: skip
+        ax.scatter(*estimate.T, marker="x", color=colour, s=22, label=f"estimated ({kind})")  # type: ignore[misc]
+    if beacons_m is not None and len(beacons_m):
+        ax.scatter(*np.asarray(beacons_m).T, marker="*", color="gold", edgecolors="k", s=90, label="beacons")  # type: ignore[misc]
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")  # type: ignore[union-attr]
+    ax.legend(fontsize=8, loc="upper left")
+    return ax
+
+
+def plot_error_cdf(evaluation: Evaluation, ax: Axes | None = None) -> Axes:
+    """Cumulative distribution of the 3D error [mm] of the scored fixes, static and moving."""
+    ax = _axes(ax)
+    kinds = np.array(evaluation.kind)
+    for kind, colour in (("static", "tab:orange"), ("moving", "tab:green")):
+        errors = np.sort(evaluation.errors_m[kinds == kind]) * 1000.0
+        if len(errors) == 0:
+            continue
+        ax.step(errors, np.arange(1, len(errors) + 1) / len(errors), where="post", color=colour,
+                label=f"{kind}: {len(errors)} fixes, median {np.median(errors):.2f} mm")  # fmt: skip
+    ax.set_xlabel("3D position error [mm]")
+    ax.set_ylabel("fraction of fixes")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="lower right")
+    return ax
+
+
+def evaluation_figure(evaluation: Evaluation, beacons_m: NDArray[np.float64] | None = None, title: str = "") -> Figure:
+    """True vs estimated positions (left) and the error CDF (right)."""
+    figure = Figure(figsize=(11.0, 4.8), layout="constrained")
+    plot_positions(evaluation, beacons_m, figure.add_subplot(1, 2, 1, projection="3d"))
+    plot_error_cdf(evaluation, figure.add_subplot(1, 2, 2))
+    if title:
+        figure.suptitle(title, fontsize=11)
+    return figure

@@ -1,6 +1,6 @@
 """Beacon maps, layout generators and beacon files."""
 
-from optiloc.beacons.io import CSV_COLUMNS, load_beacons, save_beacons
+from optiloc.beacons.io import CSV_COLUMNS, beacons_from_document, load_beacons, save_beacons
 from optiloc.beacons.layouts import (
     LAYOUTS,
     Area,
@@ -20,6 +20,7 @@ __all__ = [
     "Area",
     "BeaconMap",
     "CellLayout",
+    "beacons_from_document",
     "cell_layout",
     "cell_side_m",
     "cell_vertices",

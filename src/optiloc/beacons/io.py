@@ -28,7 +28,7 @@ from optiloc._files import parse_document, read_text, write_text
 from optiloc.beacons.map import BeaconMap, MapEntryError
 from optiloc.errors import FileFormatError
 
-__all__ = ["CSV_COLUMNS", "load_beacons", "save_beacons"]
+__all__ = ["CSV_COLUMNS", "beacons_from_document", "load_beacons", "save_beacons"]
 
 CSV_COLUMNS = ("id", "x_m", "y_m", "z_m")
 _SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".json": "json", ".csv": "csv"}
@@ -69,7 +69,14 @@ def _file_kind(path: Path) -> str:
     return kind
 
 
-def _from_document(path: Path, document: Any) -> BeaconMap:
+def beacons_from_document(document: Any, path: str | Path) -> BeaconMap:
+    """A beacon map from a parsed document with a ``beacons`` list (a beacon file, or a scene).
+
+    Raises
+    ------
+    FileFormatError
+        Naming ``path`` and the field (``beacons[2].x_m``).
+    """
     if not isinstance(document, dict):
         raise FileFormatError(path, "", "expected a mapping with a 'beacons' list at the top level")
     try:
@@ -158,7 +165,7 @@ def load_beacons(path: str | Path) -> BeaconMap:
     text = read_text(file_path)
     if kind == "csv":
         return _from_csv(file_path, text)
-    return _from_document(file_path, parse_document(file_path, text, kind))
+    return beacons_from_document(parse_document(file_path, text, kind), file_path)
 
 
 def _as_document(beacons: BeaconMap) -> dict[str, Any]:

@@ -8,7 +8,7 @@ from optiloc.camera.calibrate import (
     load_observations,
     save_observations,
 )
-from optiloc.camera.model import MODELS, CameraModel, Projection, load_camera, save_camera
+from optiloc.camera.model import MODELS, CameraModel, Projection, camera_from_document, load_camera, save_camera
 from optiloc.camera.precision import AngularSigma, angular_sigma, bearing_information
 
 __all__ = [
@@ -22,6 +22,7 @@ __all__ = [
     "angular_sigma",
     "bearing_information",
     "calibrate",
+    "camera_from_document",
     "load_camera",
     "load_observations",
     "save_camera",

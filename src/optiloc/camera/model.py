@@ -37,7 +37,7 @@ from optiloc.camera import projection
 from optiloc.errors import FileFormatError, InputError
 from optiloc.geometry import unit_vectors
 
-__all__ = ["MODELS", "CameraModel", "Projection", "load_camera", "save_camera"]
+__all__ = ["MODELS", "CameraModel", "Projection", "camera_from_document", "load_camera", "save_camera"]
 
 ModelName = Literal["thin-lens", "linear", "opencv", "fisheye"]
 MODELS: tuple[str, ...] = ("thin-lens", "linear", "opencv", "fisheye")
@@ -448,20 +448,31 @@ def load_camera(path: str | Path) -> CameraModel:
     if suffix not in (".json", ".yaml", ".yml"):
         raise FileFormatError(file_path, "", "unknown camera file type; expected .yaml, .yml or .json")
     document = parse_document(file_path, read_text(file_path), "json" if suffix == ".json" else "yaml")
+    return camera_from_document(document, file_path)
+
+
+def camera_from_document(document: Any, path: str | Path, where: str = "") -> CameraModel:
+    """A camera from a parsed mapping of camera fields (a camera file, or a scene's ``camera``).
+
+    Raises
+    ------
+    FileFormatError
+        Naming ``path`` and the field, prefixed with ``where`` (``camera.width_px``).
+    """
+    prefix = f"{where}." if where else ""
     if not isinstance(document, dict):
-        raise FileFormatError(file_path, "", "expected a mapping of camera fields")
+        raise FileFormatError(path, where, "expected a mapping of camera fields")
     try:
         parsed = _CameraFile.model_validate(document)
     except ValidationError as error:
         first = error.errors()[0]
-        where = ".".join(str(part) for part in first["loc"])
-        raise FileFormatError(file_path, where, first["msg"]) from None
+        raise FileFormatError(path, prefix + ".".join(str(part) for part in first["loc"]), first["msg"]) from None
     try:
         return CameraModel(**parsed.model_dump())
     except InputError as error:
         message = str(error).removeprefix("camera: ")
         field_name, _, detail = message.partition(": ")
-        raise FileFormatError(file_path, field_name, detail or message) from None
+        raise FileFormatError(path, prefix + field_name, detail or message) from None
 
 
 def save_camera(camera: CameraModel, path: str | Path) -> Path:

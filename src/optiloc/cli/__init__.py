@@ -20,6 +20,7 @@ from optiloc.cli.camera import camera_app
 from optiloc.cli.dop import dop_app, table_i_table
 from optiloc.cli.ids import ids_app
 from optiloc.cli.solve import montecarlo, solve_app
+from optiloc.cli.video import evaluate, locate, locate_image, render, scene_app
 from optiloc.errors import OptilocError
 
 __all__ = ["app", "main"]
@@ -27,7 +28,7 @@ __all__ = ["app", "main"]
 app = typer.Typer(
     rich_markup_mode=None,
     name="optiloc",
-    help="Optical (visible-light) indoor positioning: beacons, DOP, room design, position solvers.",
+    help="Optical (visible-light) indoor positioning: beacons, DOP, room design, solvers, video to positions.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
@@ -39,6 +40,11 @@ app.add_typer(solve_app, name="solve")
 app.add_typer(camera_app, name="camera")
 app.add_typer(ids_app, name="ids")
 app.command("montecarlo")(montecarlo)
+app.add_typer(scene_app, name="scene")
+app.command("render")(render)
+app.command("locate")(locate)
+app.command("locate-image")(locate_image)
+app.command("evaluate")(evaluate)
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,121 @@
+"""Compiled spot finding and measuring (numba) for the extractor.
+
+Measured first: OpenCV's connected components took 12-18 ms on a 1920x1080 frame, ten times the H.264
+decoding of the same frame. Spots are few and small, so a scan for pixels above a threshold followed by
+a flood fill of each blob is far cheaper, and measuring tracked spots touches only their boxes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+STATS = 10
+"""Columns of a blob's statistics: area, sum w, sum w u, sum w v, u min, u max, v min, v max, peak w,
+touches the border (w = pixel - background)."""
+
+
+@njit(cache=True)
+def detect(
+    plane: np.ndarray,
+    background: float,
+    threshold: float,
+    visited: np.ndarray,
+    generation: int,
+    max_blobs: int,
+    stack: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Blobs of 8-connected pixels above ``background + threshold``, up to ``max_blobs``.
+
+    ``visited`` (same shape, int32) marks pixels with ``generation`` (a fresh number per call, so it is
+    never cleared); ``stack`` is scratch for the flood fill (its length caps a blob's pixels).
+    """
+    rows, columns = plane.shape
+    stats = np.zeros((max_blobs, STATS))
+    count = 0
+    level = background + threshold
+    for r in range(rows):
+        for c in range(columns):
+            if plane[r, c] <= level or visited[r, c] == generation:
+                continue
+            if count == max_blobs:
+                return stats[:count]
+            visited[r, c] = generation
+            top = 0
+            stack[0, 0], stack[0, 1] = r, c
+            top = 1
+            area = 0
+            s = su = sv = 0.0
+            umin, umax, vmin, vmax = c, c, r, r
+            peak = 0.0
+            border = 0.0
+            while top > 0:
+                top -= 1
+                y, x = stack[top, 0], stack[top, 1]
+                w = float(plane[y, x]) - background
+                area += 1
+                s += w
+                su += w * x
+                sv += w * y
+                umin, umax = min(umin, x), max(umax, x)
+                vmin, vmax = min(vmin, y), max(vmax, y)
+                peak = max(peak, w)
+                if y == 0 or x == 0 or y == rows - 1 or x == columns - 1:
+                    border = 1.0
+                for dy in range(-1, 2):
+                    for dx in range(-1, 2):
+                        ny, nx = y + dy, x + dx
+                        if ny < 0 or nx < 0 or ny >= rows or nx >= columns or visited[ny, nx] == generation:
+                            continue
+                        if plane[ny, nx] > level:
+                            visited[ny, nx] = generation
+                            if top < stack.shape[0]:
+                                stack[top, 0], stack[top, 1] = ny, nx
+                                top += 1
+                            else:
+                                border = 2.0  # too big to follow: reported as such
+            stats[count, 0], stats[count, 1], stats[count, 2], stats[count, 3] = area, s, su, sv
+            stats[count, 4], stats[count, 5], stats[count, 6], stats[count, 7] = umin, umax, vmin, vmax
+            stats[count, 8], stats[count, 9] = peak, border
+            count += 1
+    return stats[:count]
+
+
+MEASURES = 8
+"""Columns of a box's raw measures: sum p, sum p u, sum p v, peak p, border mean, pixels, sum u, sum v
+(``p`` the pixel values; the caller subtracts its own background estimate)."""
+
+
+@njit(cache=True)
+def measure(plane: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """Raw :data:`MEASURES` of boxes ``(2 r + 1)^2`` around integer ``centres`` (u, v), clipped to the
+    plane (a box entirely off it has 0 pixels)."""
+    rows, columns = plane.shape
+    out = np.zeros((len(centres), MEASURES))
+    for k in range(len(centres)):
+        cu, cv, radius = centres[k, 0], centres[k, 1], radii[k]
+        u0, u1 = max(cu - radius, 0), min(cu + radius, columns - 1)
+        v0, v1 = max(cv - radius, 0), min(cv + radius, rows - 1)
+        if u0 > u1 or v0 > v1:
+            continue
+        s = su = sv = 0.0
+        peak = -1e300
+        for v in range(v0, v1 + 1):
+            for u in range(u0, u1 + 1):
+                p = float(plane[v, u])
+                s += p
+                su += p * u
+                sv += p * v
+                peak = max(peak, p)
+        border = 0.0
+        for u in range(u0, u1 + 1):
+            border += float(plane[v0, u]) + float(plane[v1, u])
+        for v in range(v0 + 1, v1):
+            border += float(plane[v, u0]) + float(plane[v, u1])
+        edge = 2 * (u1 - u0 + 1) + 2 * max(v1 - v0 - 1, 0)
+        width, height = u1 - u0 + 1, v1 - v0 + 1
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3] = s, su, sv, peak
+        out[k, 4], out[k, 5] = border / edge, width * height
+        out[k, 6] = height * (u0 + u1) * width / 2.0
+        out[k, 7] = width * (v0 + v1) * height / 2.0
+    return out

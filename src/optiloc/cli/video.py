@@ -1,0 +1,382 @@
+"""``optiloc scene``, ``render``, ``locate``, ``locate-image``, ``evaluate``: the end-to-end job."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import typer
+from rich.table import Table
+from scipy.spatial.transform import Rotation
+
+from optiloc.cli._common import (
+    JsonOption,
+    PlotOption,
+    emit,
+    parse_floats,
+    print_written,
+    progress_bar,
+    save_plot,
+    stdout,
+)
+from optiloc.errors import InputError, OptilocError
+
+__all__ = ["evaluate", "locate", "locate_image", "render", "scene_app"]
+
+scene_app = typer.Typer(rich_markup_mode=None, help="Scene files: the embedded default, and what a scene holds.")
+
+SceneArgument = Annotated[
+    str, typer.Argument(help="A scene file (.yaml, .json), or 'default' / 'rolling-photo' (embedded scenes).")
+]
+
+
+def _mm(metres: float) -> str:
+    return "n/a" if not math.isfinite(metres) else f"{1000.0 * metres:.3f}"
+
+
+@scene_app.command("default")
+def scene_default(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Where to write the scene (.yaml).")],
+    name: Annotated[str, typer.Option("--name", help="Which embedded scene: default or rolling-photo.")] = "default",
+) -> None:
+    """Write an embedded scene to a file, to read or edit (every field is commented)."""
+    from optiloc._files import write_text
+    from optiloc.scene import embedded_scene_text
+
+    path = write_text(output, embedded_scene_text(name))
+    stdout.print(f"wrote {path}")
+
+
+@scene_app.command("show")
+def scene_show(scene: SceneArgument = "default", as_json: JsonOption = False) -> None:
+    """What a scene holds: beacons and codes, the plan, camera, sensor, trajectory, calibration error."""
+    from optiloc.scene import load_scene
+
+    loaded = load_scene(scene)
+    error = loaded.calibration_error_rad()
+    document = {
+        "name": loaded.name,
+        "source": loaded.source,
+        "fps": loaded.fps,
+        "frames": loaded.frame_count,
+        "duration_s": loaded.duration_s,
+        "beacons": {
+            b: {"position_m": p.tolist(), "code": loaded.beacons.codes.get(b)}
+            for b, p in zip(loaded.beacons.ids, loaded.beacons.positions, strict=True)
+        },
+        "plan": None if loaded.plan is None else loaded.plan.as_dict(),
+        "identification": loaded.identification.model_dump(),
+        "camera": loaded.camera.as_dict(),
+        "sensor": loaded.sensor.model_dump(),
+        "calibration_error": loaded.calibration_error.model_dump(),
+        "bearing_error_rms_deg": math.degrees(error),
+        "waypoints": len(loaded.trajectory.waypoints),
+    }
+
+    def render_text() -> None:
+        stdout.print(f"scene {loaded.name} ({loaded.source}): {loaded.description}")
+        stdout.print(
+            f"{loaded.frame_count} frames at {loaded.fps:g} fps ({loaded.duration_s:g} s), "
+            f"{len(loaded.trajectory.waypoints)} waypoints; {loaded.camera.model} camera "
+            f"{loaded.camera.width_px}x{loaded.camera.height_px}, {loaded.sensor.shutter} shutter, "
+            f"{loaded.sensor.colour} {loaded.sensor.bit_depth}-bit sensor"
+        )
+        table = Table(title=f"{len(loaded.beacons)} beacons ({loaded.identification.method} identification)")
+        for column in ("id", "x [m]", "y [m]", "z [m]", "code"):
+            table.add_column(column, justify="right")
+        for beacon_id, position in zip(loaded.beacons.ids, loaded.beacons.positions, strict=True):
+            code = loaded.beacons.codes.get(beacon_id, {})
+            text = ", ".join(f"{c}: {'+'.join(f'{f:g}' for f in v) or 'DC'}" for c, v in code.items())
+            table.add_row(beacon_id, *(f"{v:.3f}" for v in position), text)
+        stdout.print(table)
+        if loaded.plan is not None:
+            plan = loaded.plan
+            stdout.print(
+                f"plan: {', '.join(f'{f:g}' for f in plan.frequencies)} Hz on {', '.join(plan.colours)}; "
+                f"{plan.frames}-frame window ({plan.bin_hz:g} Hz bins), a fix every {loaded.hop_s:g} s"
+            )
+        stdout.print(f"bearing error of the calibration error (RMS over the clip): {math.degrees(error):.3f} deg")
+
+    emit(as_json, document, render_text)
+
+
+def render(
+    scene: SceneArgument = "default",
+    output: Annotated[
+        Path, typer.Option("-o", "--output", help="clip.mkv/.mp4/.mov/.avi, a folder (PNG frames), or photo.png.")
+    ] = Path("clip.mkv"),
+    truth: Annotated[Path | None, typer.Option("--truth", help="Write the ground truth CSV.")] = None,
+    codec: Annotated[str | None, typer.Option("--codec", help="ffv1 (lossless, default for video), h264, png.")] = None,
+    crf: Annotated[int, typer.Option("--crf", help="H.264 quality: 0 (lossless luma) to 51.")] = 12,
+    start_s: Annotated[float, typer.Option("--start-s", help="First frame's time [s] (a still: its time).")] = 0.0,
+    duration_s: Annotated[float | None, typer.Option("--duration-s", help="Render this long [s]; default all.")] = None,
+    ideal_sensor: Annotated[bool, typer.Option("--ideal-sensor", help="No noise: each pixel its mean.")] = False,
+    as_json: JsonOption = False,
+) -> None:
+    """Render a scene's frames to a video, a PNG folder or one still, with the ground truth beside."""
+    from optiloc.render import Renderer, TruthWriter
+    from optiloc.scene import load_scene
+    from optiloc.video import VideoWriter
+
+    loaded = load_scene(scene)
+    if not (math.isfinite(start_s) and start_s >= 0):
+        raise InputError(f"--start-s must be a time >= 0 s, got {start_s}")
+    first = round(start_s * loaded.fps)
+    still = output.suffix.lower() == ".png"
+    count = 1 if still else loaded.frame_count - first
+    if duration_s is not None:
+        if not (math.isfinite(duration_s) and duration_s > 0):
+            raise InputError(f"--duration-s must be a positive time, got {duration_s}")
+        count = min(count, max(1, round(duration_s * loaded.fps)))
+    if count < 1 or first >= loaded.frame_count:
+        raise InputError(f"--start-s {start_s:g} s is past the scene's end ({loaded.duration_s:g} s)")
+    renderer = Renderer(loaded, noise=not ideal_sensor)
+    camera = loaded.true_camera
+    writer = VideoWriter(
+        output, loaded.fps, camera.width_px, camera.height_px, colour=loaded.sensor.colour,
+        bit_depth=loaded.sensor.bit_depth, codec=codec, crf=crf,
+    )  # fmt: skip
+    truth_writer = TruthWriter(truth, loaded.beacons.ids) if truth is not None else None
+    try:
+        with progress_bar("rendering", not as_json) as advance:
+            for done, frame in enumerate(renderer.frames(first, first + count), start=1):
+                writer.write(frame.image)
+                if truth_writer is not None:
+                    truth_writer.write(frame.truth)
+                advance(done, count)
+    finally:
+        writer.close()
+        if truth_writer is not None:
+            truth_writer.close()
+    document = {"scene": loaded.name, "output": str(output), "codec": writer.codec, "frames": count,
+                "fps": loaded.fps, "truth": None if truth is None else str(truth)}  # fmt: skip
+    emit(as_json, document, lambda: stdout.print(
+        f"wrote {count} frame{'s' if count > 1 else ''} of {loaded.name} to {output} ({writer.codec})"
+        + (f", truth to {truth}" if truth is not None else "")
+    ))  # fmt: skip
+
+
+def _inputs(scene: str | None, beacons: Path | None, camera: Path | None) -> tuple[Any, Any, Any]:
+    """(scene or None, beacon map, camera) from --scene, or --beacons and --camera."""
+    from optiloc.beacons import load_beacons
+    from optiloc.camera import load_camera
+    from optiloc.scene import load_scene
+
+    if scene is not None:
+        if beacons is not None or camera is not None:
+            raise InputError("give --scene, or --beacons and --camera, not both")
+        loaded = load_scene(scene)
+        return loaded, loaded.beacons, loaded.camera
+    if beacons is None or camera is None:
+        raise InputError("give --scene, or both --beacons (with codes) and --camera")
+    return None, load_beacons(beacons), load_camera(camera)
+
+
+def _orientation_option(text: str, scene: Any) -> Any:
+    if text == "level":
+        return None
+    if text == "scene":
+        if scene is None:
+            raise InputError("--orientation scene needs --scene (its trajectory's orientation)")
+        return lambda time: scene.trajectory.poses(time).rotations[0]
+    x, y, z, w = parse_floats(text, 4, ",", "--orientation")
+    if x * x + y * y + z * z + w * w == 0.0:
+        raise InputError("--orientation: the quaternion x,y,z,w is zero")
+    return Rotation.from_quat([x, y, z, w])
+
+
+def locate(
+    video: Annotated[Path, typer.Argument(help="A video (mp4, mov, mkv, avi, ...), an image folder or an image.")],
+    scene: Annotated[str | None, typer.Option("--scene", help="The scene it was filmed in ('default' too).")] = None,
+    beacons: Annotated[Path | None, typer.Option("--beacons", help="Beacon map with codes (.yaml, .json).")] = None,
+    camera: Annotated[Path | None, typer.Option("--camera", help="Camera file (.yaml, .json).")] = None,
+    method_name: Annotated[
+        str, typer.Option("--method", help="Solver: aoa, aoa-gauss-newton, adoa, adoa-grid, pose.")
+    ] = "aoa",
+    window_s: Annotated[
+        float | None, typer.Option("--window-s", help="Decoder window [s]; default the scene's, else 0.5.")
+    ] = None,
+    hop_s: Annotated[
+        float | None, typer.Option("--hop-s", help="Time between fixes [s]; default half the window.")
+    ] = None,
+    orientation: Annotated[
+        str | None,
+        typer.Option(
+            "--orientation",
+            help="AOA: 'level', 'scene' (its trajectory's) or a quaternion x,y,z,w; default scene with --scene.",
+        ),
+    ] = None,
+    sigma_deg: Annotated[float, typer.Option("--sigma-deg", help="Smallest angular error of a bearing [deg].")] = 0.05,
+    fps: Annotated[
+        float | None, typer.Option("--fps", help="Frame rate of an image folder without video.json.")
+    ] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write the fixes CSV.")] = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Positions from a video: spots, tracks, identification, bearings, one fix per window.
+
+    Fixes are written to --output as they come; if reading fails part-way, the fixes before are kept.
+    """
+    from optiloc.ids import plan_from_codes
+    from optiloc.locate import FixesWriter, locate_video
+    from optiloc.solve import method
+    from optiloc.video import open_video
+
+    loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
+    entry = method(method_name)
+    if loaded is not None and window_s is None and loaded.plan is not None:
+        plan = loaded.plan
+    else:
+        with open_video(video, fps) as reader:
+            rate = reader.info.fps
+        window = window_s if window_s is not None else (loaded.identification.window_s if loaded else 0.5)
+        waveform: Literal["sine", "square"] = loaded.identification.waveform if loaded else "sine"
+        plan = plan_from_codes(beacon_map, rate, window_s=window, waveform=waveform)
+    hop = hop_s if hop_s is not None else (loaded.hop_s if loaded is not None and window_s is None else None)
+    text = orientation or ("scene" if loaded is not None else "level")
+    if not entry.needs_orientation and orientation is not None:
+        raise InputError(f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods")
+    rotation = _orientation_option(text, loaded) if entry.needs_orientation else None
+    writer = FixesWriter(output) if output is not None else None
+    rows: list[dict[str, Any]] = []
+    try:
+        with progress_bar(f"locating ({entry.name})", not as_json) as advance:
+            for located in locate_video(
+                video, beacon_map, camera_model, plan, method_name=entry.name, hop_s=hop, orientation=rotation,
+                sigma_floor_deg=sigma_deg, fps=fps, on_frame=advance,
+            ):  # fmt: skip
+                rows.append(located.as_row())
+                if writer is not None:
+                    writer.write(located)
+    except OptilocError:
+        if rows and not output:
+            _report_fixes(rows, video, entry.name, as_json)
+        raise
+    finally:
+        if writer is not None:
+            writer.close()
+    if not rows:
+        raise InputError(f"{video}: shorter than one {plan.window_s:g} s window ({plan.frames} frames): no fix")
+    if all(row["spots"] == 0 for row in rows):
+        _report_fixes(rows, video, entry.name, as_json)
+        raise InputError(f"{video}: no beacon spots in any window (every fix too_few_beacons)")
+    _report_fixes(rows, video, entry.name, as_json, output)
+
+
+def _report_fixes(
+    rows: list[dict[str, Any]], video: Path, name: str, as_json: bool, output: Path | None = None
+) -> None:
+    statuses: dict[str, int] = {}
+    for row in rows:
+        statuses[row["status"]] = statuses.get(row["status"], 0) + 1
+    document = {"video": str(video), "method": name, "fixes": rows, "statuses": statuses,
+                "csv": None if output is None else str(output)}  # fmt: skip
+
+    def render_text() -> None:
+        table = Table(title=f"{len(rows)} fixes of {video.name} by {name}")
+        for column in ("t [s]", "status", "x [m]", "y [m]", "z [m]", "sigma [mm]", "DOP", "spots", "ids", "rejected"):
+            table.add_column(column, justify="right")
+        shown = rows if len(rows) <= 30 else rows[:12] + rows[-12:]
+        for k, row in enumerate(shown):
+            if len(rows) > 30 and k == 12:
+                table.add_row("...", *([""] * 9))
+            spread = math.sqrt(sum(row[f"sigma_{a}_m"] ** 2 for a in "xyz"))
+            table.add_row(
+                f"{row['t_s']:.3f}", row["status"], *(f"{row[a]:.4f}" for a in ("x_m", "y_m", "z_m")), _mm(spread),
+                f"{row['dop']:.3f}", str(row["spots"]), str(row["identified"]), row["rejected_ids"] or "-",
+            )  # fmt: skip
+        stdout.print(table)
+        stdout.print("statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())))
+        print_written({"csv": document["csv"]})
+
+    emit(as_json, document, render_text)
+
+
+def locate_image(
+    photo: Annotated[Path, typer.Argument(help="One photo from a rolling-shutter camera (png, jpg, tif).")],
+    scene: Annotated[
+        str | None, typer.Option("--scene", help="The scene it was taken in ('rolling-photo' too).")
+    ] = None,
+    beacons: Annotated[Path | None, typer.Option("--beacons", help="Beacon map, one frequency per beacon.")] = None,
+    camera: Annotated[Path | None, typer.Option("--camera", help="Camera file with row_rate_hz.")] = None,
+    method_name: Annotated[str, typer.Option("--method", help="Orientation-free solver: pose, adoa.")] = "pose",
+    sigma_deg: Annotated[float, typer.Option("--sigma-deg", help="Smallest angular error of a bearing [deg].")] = 0.05,
+    as_json: JsonOption = False,
+) -> None:
+    """The pose from one rolling-shutter photo: spots, stripe frequencies, bearings, 6-DoF pose."""
+    from optiloc.locate import locate_image as run
+    from optiloc.solve import method
+
+    _, beacon_map, camera_model = _inputs(scene, beacons, camera)
+    entry = method(method_name)
+    if entry.needs_orientation:
+        raise InputError(
+            f"a photo has no known orientation: use an orientation-free method (pose, adoa), not {entry.name}"
+        )
+    located = run(photo, beacon_map, camera_model, method_name=entry.name, sigma_floor_deg=sigma_deg)
+    fix = located.fix
+    euler = fix.orientation.as_euler("xyz", degrees=True).tolist() if fix.orientation is not None else None
+    document = {"photo": str(photo), **located.as_row(), "rotation_deg": euler, "spot_decodes": list(located.decodes)}
+
+    def render_text() -> None:
+        stdout.print(f"{photo.name}: {located.spots} spots, identified {', '.join(located.identified) or 'none'}")
+        stdout.print(f"status {fix.status.value}; position {' '.join(f'{v:.4f}' for v in fix.position_m)} m")
+        if euler is not None:
+            stdout.print(f"orientation roll, pitch, yaw {', '.join(f'{v:.2f}' for v in euler)} deg")
+        stdout.print(f"DOP {fix.dop:.3f}, RMS residual {math.degrees(fix.residual_rms_rad):.4f} deg")
+
+    emit(as_json, document, render_text)
+
+
+def evaluate(
+    fixes: Annotated[Path, typer.Argument(help="Fixes CSV from 'optiloc locate -o'.")],
+    truth: Annotated[Path, typer.Argument(help="Ground truth CSV from 'optiloc render --truth'.")],
+    plot: PlotOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Error statistics of fixes against the truth, per static position and for motion, with a plot."""
+    from optiloc.evaluate import evaluate_fixes
+    from optiloc.locate import load_fixes
+    from optiloc.render import load_truth
+
+    result = evaluate_fixes(load_fixes(fixes), load_truth(truth))
+
+    def draw() -> Any:
+        from optiloc.plot import evaluation_figure
+
+        return evaluation_figure(result, title=f"{fixes.name} against {truth.name}")
+
+    document = {**result.as_dict(), "plot": save_plot(plot, draw)}
+
+    def render_text() -> None:
+        table = Table(title=f"{fixes.name} against {truth.name}: 3D error [mm] of ok fixes")
+        for column in ("windows", "fixes", "mean", "median", "p95", "max", "RMS", "bias x, y, z", "RMS x, y, z"):
+            table.add_column(column, justify="right")
+        for label, stats in (("static", result.static), ("moving", result.moving)):
+            bias, spread = " ".join(map(_mm, stats.mean_axis_m)), " ".join(map(_mm, stats.rms_axis_m))
+            table.add_row(
+                label, str(stats.count), _mm(stats.mean_m), _mm(stats.median_m), _mm(stats.p95_m), _mm(stats.max_m),
+                _mm(stats.rms_m), bias, spread,
+            )  # fmt: skip
+        stdout.print(table)
+        if result.positions:
+            positions = Table(title="static positions")
+            for column in ("segment", "true x, y, z [m]", "mean fix x, y, z [m]", "fixes", "mean error [mm]"):
+                positions.add_column(column, justify="right")
+            for row in result.positions:
+                positions.add_row(
+                    str(row.segment), " ".join(f"{v:.3f}" for v in row.true_m),
+                    " ".join(f"{v:.4f}" for v in row.mean_fix_m), str(row.fixes), _mm(row.mean_error_m),
+                )  # fmt: skip
+            stdout.print(positions)
+        rate = 100.0 * result.identified / result.in_view if result.in_view else math.nan
+        stdout.print(
+            f"identification: {result.identified} of {result.in_view} beacon-windows in view ({rate:.2f}%); "
+            f"{result.windows_all_identified} of {result.scored_windows} windows with every beacon in view identified"
+        )
+        stdout.print("windows: " + ", ".join(f"{k} {v}" for k, v in sorted(result.windows.items()))
+                     + "; statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(result.statuses.items())))  # fmt: skip
+        print_written(document)
+
+    emit(as_json, document, render_text)

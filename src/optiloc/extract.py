@@ -1,0 +1,416 @@
+"""Frames -> spots -> tracks -> per-channel intensity series and centroids, window by window.
+
+Spots (paper 000 section II.B.2: the centre of a focal spot is "the geometric mean of the intensity
+profile"): pixels above the background by a threshold (a multiple of the background's noise, measured
+on a sparse sample of the frame), 8-connected blobs, intensity-weighted sub-pixel centroids; blobs too
+small, too large or touching the border are rejected.
+
+Tracks: a full-frame search runs on the first frame and every ``detect_every`` frames after; between,
+each track is measured only in a box around its predicted position (last position plus velocity), the
+box's border median its local background. A track is bright when its peak stands above the threshold;
+through dark frames (its modulation off) it keeps its predicted position; after ``max_dark_s`` without
+a bright frame it is dropped. Every frame each track records its background-subtracted sum per colour
+channel (the luma, or red/green/blue for colour codes) and, when bright, its centroid.
+
+Windows: every ``hop`` frames, the tracks that cover the last ``window`` frames hand over their
+intensity series (for the temporal decoder) and their centroid at the window's centre time (a weighted
+quadratic fit over the bright frames, so a moving receiver's spot is placed where it was mid-window).
+A track found by the search up to ``detect_every`` frames (at most a tenth of the window) after the
+window began still serves it: its missed first frames take its mean, where the decoder's Hann window
+gives them almost no weight (at a tenth of the window, 0.1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optiloc import _spots
+from optiloc.errors import InputError
+from optiloc.video import FramePlanes, rgb_from_yuv
+
+__all__ = ["ExtractSettings", "Tracker", "WindowSeries", "background_level", "find_spots"]
+
+FloatArray = NDArray[np.float64]
+_SAMPLE_STEP = 16
+"""The background is measured on every 16th pixel of every 16th row."""
+_VELOCITY_GAIN = 0.1
+"""How much of a prediction's miss [px/frame] goes into a track's velocity: a dim spot's centroid jitters
+by a pixel from frame to frame, its motion (0.5 m/s at 1 m: about 1 px/frame) is steady."""
+_BACKGROUND_RATE = 1.0 / 16.0
+"""Weight of a frame in a track's running background (about 16 frames' memory)."""
+_TRACK_ARRAYS = (
+    "alive",
+    "number",
+    "birth",
+    "last_bright",
+    "position",
+    "velocity",
+    "radius",
+    "sums",
+    "centroid",
+    "weight",
+    "background",
+)
+
+
+@dataclass(frozen=True)
+class ExtractSettings:
+    """How spots are found and followed.
+
+    Attributes
+    ----------
+    threshold_sigma : float
+        Detection threshold over the background, in background noise standard deviations.
+    min_contrast_dn : float
+        ... and at least this many pixel values.
+    min_area_px, max_area_px : int
+        Blobs outside this range are not spots (noise; a window, a lamp).
+    border_px : int
+        Blobs within this many pixels of the image border are rejected (a cut spot biases its centroid).
+    detect_every : int
+        Frames between full-frame searches for new spots.
+    max_dark_s : float
+        A track with no bright frame for this long is dropped [s].
+    margin_px : int
+        A track's box reaches this far beyond its spot's extent.
+    """
+
+    threshold_sigma: float = 8.0
+    min_contrast_dn: float = 3.0
+    min_area_px: int = 2
+    max_area_px: int = 5000
+    border_px: int = 3
+    detect_every: int = 12
+    max_dark_s: float = 0.1
+    margin_px: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("threshold_sigma", "min_contrast_dn", "max_dark_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(f"{name}: expected a positive number, got {value!r}")
+        for name in ("min_area_px", "max_area_px", "detect_every", "margin_px"):
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise InputError(f"{name}: expected a positive integer, got {value!r}")
+        if self.max_area_px < self.min_area_px:
+            raise InputError("max_area_px must be at least min_area_px")
+
+
+def background_level(plane: NDArray[np.generic]) -> tuple[float, float]:
+    """Background level and noise standard deviation of a frame, from a sparse sample: the median, and
+    1.4826 times the median absolute deviation (at least a pixel-value quantum's 1/sqrt(12))."""
+    sample = np.asarray(plane[::_SAMPLE_STEP, ::_SAMPLE_STEP], dtype=np.float64)
+    level = float(np.median(sample))
+    spread = 1.4826 * float(np.median(np.abs(sample - level)))
+    return level, max(spread, 1.0 / math.sqrt(12.0))
+
+
+def find_spots(
+    plane: NDArray[np.generic],
+    settings: ExtractSettings = ExtractSettings(),
+    *,
+    scratch: tuple[NDArray[np.int32], NDArray[np.int64]] | None = None,
+    generation: int = 1,
+    level: tuple[float, float] | None = None,
+) -> FloatArray:
+    """Spots of one image: rows of :data:`optiloc._spots.STATS` plus the centroid, ``(n, 12)``:
+    area, sum, sum u, sum v, u min, u max, v min, v max, peak, border flag, u [px], v [px].
+
+    Only blobs of an acceptable size away from the border are returned. ``scratch`` (the visited marks
+    and the fill stack) and ``generation`` let a caller reuse memory across frames.
+    """
+    background, noise = background_level(plane) if level is None else level
+    threshold = max(settings.threshold_sigma * noise, settings.min_contrast_dn)
+    rows, columns = plane.shape
+    visited, stack = scratch or (
+        np.zeros((rows, columns), dtype=np.int32),
+        np.empty((4 * settings.max_area_px, 2), np.int64),
+    )
+    blobs = _spots.detect(plane, background, threshold, visited, generation, 4096, stack)
+    if len(blobs) == 0:
+        return np.empty((0, 12))
+    keep = (blobs[:, 0] >= settings.min_area_px) & (blobs[:, 0] <= settings.max_area_px) & (blobs[:, 9] == 0)
+    edge = settings.border_px
+    keep &= (blobs[:, 4] >= edge) & (blobs[:, 5] <= columns - 1 - edge) & (blobs[:, 6] >= edge)
+    keep &= (blobs[:, 7] <= rows - 1 - edge) & (blobs[:, 1] > 0)
+    chosen = blobs[keep]
+    return np.column_stack([chosen, chosen[:, 2] / chosen[:, 1], chosen[:, 3] / chosen[:, 1]])
+
+
+@dataclass(frozen=True)
+class WindowSeries:
+    """What the tracks that cover one window hand over.
+
+    Attributes
+    ----------
+    start_index, end_index : int
+        First and last frame of the window.
+    times_s : ndarray, shape (W,)
+        Frame times.
+    series : ndarray, shape (k, W, C)
+        Background-subtracted sum of each track's box per frame and colour channel.
+    centroids_px : ndarray, shape (k, 2)
+        Each track's centroid at the window's centre time.
+    centroid_sigma_px : ndarray, shape (k,)
+        Standard error of that centroid (from the fit's residuals).
+    bright : ndarray of int, shape (k,)
+        Frames in which each track was bright.
+    tracks : ndarray of int, shape (k,)
+        Track numbers.
+    """
+
+    start_index: int
+    end_index: int
+    times_s: FloatArray
+    series: FloatArray
+    centroids_px: FloatArray
+    centroid_sigma_px: FloatArray
+    bright: NDArray[np.int64]
+    tracks: NDArray[np.int64]
+
+    @property
+    def centre_time_s(self) -> float:
+        return float(self.times_s.mean())
+
+    @property
+    def evenly_spaced(self) -> bool:
+        """No dropped or repeated frames in the window."""
+        steps = np.diff(self.times_s)
+        return bool(len(steps) == 0 or np.all(np.abs(steps / np.median(steps) - 1.0) < 0.25))
+
+
+class Tracker:
+    """Follows spots through a stream of frames and hands over window after window.
+
+    Parameters
+    ----------
+    width, height : int
+        Frame size [px].
+    fps : float
+        Frame rate [Hz].
+    colours : tuple of str
+        The plan's channels: ``("luma",)`` or some of red, green, blue.
+    window, hop : int
+        Window and hop [frames].
+    """
+
+    def __init__(
+        self, width: int, height: int, fps: float, colours: tuple[str, ...], window: int, hop: int,
+        settings: ExtractSettings = ExtractSettings(),
+    ) -> None:  # fmt: skip
+        if window < 2 or hop < 1:
+            raise InputError(f"window ({window} frames) must be at least 2 and hop ({hop}) at least 1")
+        self.width, self.height, self.fps = width, height, fps
+        self.colours, self.window, self.hop, self.settings = colours, window, hop, settings
+        self.channels = len(colours)
+        self.max_dark = max(1, round(settings.max_dark_s * fps))
+        self.late_start = min(settings.detect_every, window // 10)
+        """A track found this many frames into a window still serves it."""
+        capacity = 64
+        self.alive = np.zeros(capacity, dtype=bool)
+        self.number = np.zeros(capacity, dtype=np.int64)
+        self.birth = np.zeros(capacity, dtype=np.int64)
+        self.last_bright = np.zeros(capacity, dtype=np.int64)
+        self.position = np.zeros((capacity, 2))
+        self.velocity = np.zeros((capacity, 2))
+        self.radius = np.zeros(capacity, dtype=np.int64)
+        self.sums = np.zeros((capacity, window, self.channels))
+        self.centroid = np.zeros((capacity, window, 2))
+        self.weight = np.zeros((capacity, window))
+        self.background = np.zeros((capacity, 4))
+        self.times = np.zeros(window)
+        self.count = 0
+        self.created = 0
+        self.detections = 0
+        self.level: tuple[float, float] = (0.0, 1.0)
+        self._scratch = (np.zeros((height, width), dtype=np.int32), np.empty((4 * settings.max_area_px, 2), np.int64))
+
+    # ------------------------------------------------------------------------------ per frame
+
+    def _net(self, raw: FloatArray, slots: NDArray[np.intp], column: int, frame: int) -> FloatArray:
+        """Background-subtracted sums of raw box measures: the background is each track's running mean of
+        its box border (a fresh track: this frame's), so it is steady from frame to frame."""
+        border = raw[:, 4]
+        previous = self.background[slots, column]
+        level = np.where(self.birth[slots] == frame, border, previous + _BACKGROUND_RATE * (border - previous))
+        self.background[slots, column] = level
+        return np.asarray(raw[:, 0] - level * raw[:, 5])
+
+    def _channel_sums(
+        self, planes: FramePlanes, slots: NDArray[np.intp], luma_sums: FloatArray, frame: int
+    ) -> FloatArray:
+        """Background-subtracted sums ``(k, C)`` of the plan's channels in the tracks' boxes."""
+        if self.colours == ("luma",):
+            return luma_sums[:, None]
+        centres = np.rint(self.position[slots]).astype(np.int64)
+        if planes.rgb:
+            values = [
+                self._net(_spots.measure(planes.rgb[c], centres, self.radius[slots]), slots, 1 + c, frame)
+                for c in range(self.channels)
+            ]
+            return np.stack(values, axis=1)
+        if not planes.chroma:
+            raise InputError(f"the video has no colour, but the codes use {', '.join(self.colours)}")
+        sx, sy = planes.subsampling
+        small = np.column_stack([centres[:, 0] // sx, centres[:, 1] // sy])
+        radii = np.maximum(self.radius[slots] // max(sx, sy), 1)
+        u = self._net(_spots.measure(planes.chroma[0], small, radii), slots, 1, frame) * sx * sy
+        v = self._net(_spots.measure(planes.chroma[1], small, radii), slots, 2, frame) * sx * sy
+        rgb = np.column_stack([luma_sums, u, v]) @ rgb_from_yuv(planes.colorspace).T
+        return np.asarray(rgb[:, : self.channels])
+
+    def _record(self, planes: FramePlanes, slots: NDArray[np.intp], raw: FloatArray, frame: int) -> None:
+        net = self._net(raw, slots, 0, frame)
+        level = self.background[slots, 0]
+        su, sv, peak = raw[:, 1] - level * raw[:, 6], raw[:, 2] - level * raw[:, 7], raw[:, 3] - level
+        threshold = max(self.settings.threshold_sigma * self.level[1], self.settings.min_contrast_dn)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            centre = np.column_stack([su / net, sv / net])
+        predicted = self.position[slots]
+        bright = (peak >= threshold) & (net > 0) & np.all(np.isfinite(centre), axis=1)
+        bright &= np.all(np.abs(centre - predicted) <= self.radius[slots, None], axis=1)
+        row = frame % self.window
+        self.sums[slots, row] = self._channel_sums(planes, slots, net, frame)
+        self.centroid[slots, row] = np.where(bright[:, None], centre, predicted)
+        self.weight[slots, row] = np.where(bright, net, 0.0)
+        lit = slots[bright]
+        if len(lit):  # an alpha-beta filter: the velocity learns slowly from the prediction's misses
+            gap = np.maximum(frame - self.last_bright[lit], 1)[:, None]
+            miss = (centre[bright] - self.position[lit]) / gap
+            seen_before = (frame > self.birth[lit])[:, None]
+            self.velocity[lit] = np.where(seen_before, self.velocity[lit] + _VELOCITY_GAIN * miss, 0.0)
+            self.position[lit] = centre[bright]
+            self.last_bright[lit] = frame
+
+    def update(self, planes: FramePlanes) -> WindowSeries | None:
+        """Take one frame; return the window that ends with it, if one does."""
+        frame = self.count
+        luma = planes.luma
+        if luma.shape != (self.height, self.width):
+            raise InputError(
+                f"frame {planes.index}: {luma.shape[1]}x{luma.shape[0]}, expected {self.width}x{self.height}"
+            )
+        self.times[frame % self.window] = planes.time_s
+        slots = np.flatnonzero(self.alive)
+        if len(slots):
+            self.position[slots] += self.velocity[slots]
+            centres = np.rint(self.position[slots]).astype(np.int64)
+            self._record(planes, slots, _spots.measure(luma, centres, self.radius[slots]), frame)
+            lost = frame - self.last_bright[slots] > self.max_dark
+            lost |= np.any(
+                (self.position[slots] < 0) | (self.position[slots] > [self.width - 1, self.height - 1]), axis=1
+            )
+            self.alive[slots[lost]] = False
+        if frame % self.settings.detect_every == 0:
+            self._detect(planes, frame)
+        self.count += 1
+        done = self.count
+        if done >= self.window and (done - self.window) % self.hop == 0:
+            return self._window(done - self.window, done - 1)
+        return None
+
+    def _detect(self, planes: FramePlanes, frame: int) -> None:
+        self.detections += 1
+        self.level = background_level(planes.luma)
+        spots = find_spots(
+            planes.luma, self.settings, scratch=self._scratch, generation=self.detections, level=self.level
+        )
+        slots = np.flatnonzero(self.alive)
+        fresh: list[int] = []
+        for spot in spots:
+            centre = spot[10:12]
+            extent = max(spot[5] - spot[4], spot[7] - spot[6]) / 2.0
+            radius = int(min(max(math.ceil(extent) + self.settings.margin_px, 4), 60))
+            if len(slots) and np.min(np.max(np.abs(self.position[slots] - centre), axis=1) - self.radius[slots]) <= 0:
+                continue  # already followed
+            if any(np.max(np.abs(self.position[s] - centre)) <= self.radius[s] for s in fresh):
+                continue
+            slot = self._free_slot()
+            self.alive[slot], self.number[slot], self.birth[slot] = True, self.created, frame
+            self.created += 1
+            self.position[slot], self.velocity[slot], self.radius[slot] = centre, 0.0, radius
+            self.last_bright[slot] = frame
+            fresh.append(slot)
+        if fresh:
+            new = np.array(fresh)
+            centres = np.rint(self.position[new]).astype(np.int64)
+            self._record(planes, new, _spots.measure(planes.luma, centres, self.radius[new]), frame)
+        self._merge()
+
+    def _merge(self) -> None:
+        """Two tracks on one spot: the younger goes."""
+        slots = np.flatnonzero(self.alive)
+        if len(slots) < 2:
+            return
+        order = slots[np.argsort(self.birth[slots], kind="stable")]
+        for i, keep in enumerate(order):
+            if not self.alive[keep]:
+                continue
+            for other in order[i + 1 :]:
+                if (
+                    self.alive[other]
+                    and np.max(np.abs(self.position[other] - self.position[keep])) < self.radius[keep] / 2
+                ):
+                    self.alive[other] = False
+
+    def _free_slot(self) -> int:
+        free = np.flatnonzero(~self.alive)
+        if len(free):
+            return int(free[0])
+        grow = len(self.alive)
+        for name in _TRACK_ARRAYS:
+            array = getattr(self, name)
+            setattr(self, name, np.concatenate([array, np.zeros_like(array)]))
+        return grow
+
+    # ------------------------------------------------------------------------------ per window
+
+    def _window(self, start: int, end: int) -> WindowSeries:
+        frames = np.arange(start, end + 1)
+        rows = frames % self.window
+        times = self.times[rows]
+        slots = np.flatnonzero(self.alive & (self.birth <= start + self.late_start))
+        valid = frames[None, :] >= self.birth[slots, None]  # a track found late misses the first frames
+        weight = np.where(valid, self.weight[slots][:, rows], 0.0)
+        bright = np.count_nonzero(weight > 0, axis=1)
+        slots, weight, bright, valid = slots[bright >= 3], weight[bright >= 3], bright[bright >= 3], valid[bright >= 3]
+        series = self.sums[slots][:, rows]
+        if not valid.all():  # the missed frames get the track's mean: where the Hann window is nearly 0
+            mean = (series * valid[..., None]).sum(1, keepdims=True) / valid.sum(1)[:, None, None]
+            series = np.where(valid[..., None], series, mean)
+        centroid = self.centroid[slots][:, rows]
+        fitted, sigma = _centre_fit(centroid, weight)
+        return WindowSeries(start, end, times, series, fitted, sigma, bright, self.number[slots])
+
+
+def _centre_fit(centroid: FloatArray, weight: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Each track's centroid at the window's centre ``(k, 2)`` and its standard error ``(k,)`` [px]: a
+    weighted quadratic in time through its bright frames (a moving receiver's spot follows a curve in
+    the image; a straight line would place it off its path). Tracks with fewer than 4 bright frames:
+    their weighted mean."""
+    frames = centroid.shape[1]
+    t = (np.arange(frames) - (frames - 1) / 2.0) / max((frames - 1) / 2.0, 1.0)
+    design = np.stack([np.ones(frames), t, t * t], axis=1)  # (W, 3)
+    normal = np.einsum("kw,wi,wj->kij", weight, design, design)
+    rhs = np.einsum("kw,wi,kwa->kia", weight, design, centroid)
+    bright = np.count_nonzero(weight > 0, axis=1)
+    usable = (bright >= 4) & (np.linalg.cond(normal) < 1e10)
+    fitted = np.empty((len(centroid), 2))
+    residual = np.zeros(centroid.shape)
+    if usable.any():
+        coefficients = np.linalg.solve(normal[usable], rhs[usable])  # (k, 3, 2)
+        fitted[usable] = coefficients[:, 0, :]
+        residual[usable] = centroid[usable] - np.einsum("wi,kia->kwa", design, coefficients)
+    rest = ~usable
+    if rest.any():
+        total = weight[rest].sum(1)[:, None]
+        fitted[rest] = np.einsum("kw,kwa->ka", weight[rest], centroid[rest]) / total
+        residual[rest] = centroid[rest] - fitted[rest][:, None, :]
+    scatter = np.sum(np.where(weight[..., None] > 0, residual**2, 0.0), axis=(1, 2))
+    sigma = np.sqrt(scatter / np.maximum(2 * (bright - 3), 1) / np.maximum(bright, 1))
+    return fitted, sigma

@@ -1,0 +1,372 @@
+"""The renderer: a scene's frames, one at a time, with their ground truth.
+
+Each frame: the receiver's pose at the frame's time (:class:`optiloc.scene.Trajectory`); each beacon
+through the *true* camera (the scene's camera with its calibration error); its brightness from the
+Lambertian line-of-sight gain (:func:`optiloc.channel.lambertian_gain`, paper 002 eq. (2), normalised
+to the beacon 1 m away on both axes) and its modulation averaged over the exposure, per colour channel
+(with the sensor's crosstalk), and per row for a rolling shutter (each row exposed ``row / row_rate``
+later, so a fast identifier paints stripes); a Gaussian focal spot integrated over each pixel; shot
+noise, read noise, gain, black level, full-well and bit-depth clipping. Background pixels draw from
+the exact discrete distribution of a dark pixel (:mod:`optiloc._noise`). Frames are produced one at a
+time, never the whole clip in memory, and any frame can be rendered on its own (its noise depends only
+on the scene's seed and the frame's index).
+
+Not modelled: motion blur within the exposure, the rolling shutter's geometric skew of a moving
+receiver (the pose is held for the frame), lens vignetting beyond the ``cos`` of eq. (2), reflections.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import special, stats
+from scipy.spatial.transform import Rotation
+
+from optiloc import _noise
+from optiloc._files import read_text
+from optiloc.channel import DOWN, lambertian_gain
+from optiloc.errors import FileFormatError, OutputError
+from optiloc.geometry import global_to_body, unit_vectors
+from optiloc.ids import COLOURS
+from optiloc.scene import Scene
+
+__all__ = ["Frame", "FrameTruth", "Renderer", "Truth", "TruthWriter", "exposure_mean", "load_truth"]
+
+FloatArray = NDArray[np.float64]
+_PSF_REACH = 4.0
+"""A spot is drawn out to this many PSF sigmas."""
+
+
+def _triangle(x: FloatArray) -> FloatArray:
+    """Antiderivative of ``sign(sin(x))``."""
+    return np.asarray(math.pi - np.abs(np.mod(x, 2 * math.pi) - math.pi))
+
+
+def exposure_mean(waveform: str, phase_start: FloatArray, phase_end: FloatArray) -> FloatArray:
+    """Mean of the unit waveform ``sin(x)`` or ``sign(sin(x))`` over ``[phase_start, phase_end]`` [rad].
+
+    Notes
+    -----
+    The square wave's antiderivative is the triangle ``pi - |(x mod 2 pi) - pi|``; the sine's is
+    ``-cos(x)``. A zero-length interval gives the instantaneous value.
+    """
+    x0, x1 = np.asarray(phase_start, dtype=np.float64), np.asarray(phase_end, dtype=np.float64)
+    span = x1 - x0
+    short = np.abs(span) < 1e-12
+    safe = np.where(short, 1.0, span)
+    if waveform == "square":
+        value = (_triangle(x1) - _triangle(x0)) / safe
+        return np.asarray(np.where(short, np.sign(np.sin(x0)), value))
+    value = (np.cos(x0) - np.cos(x1)) / safe
+    return np.asarray(np.where(short, np.sin(x0), value))
+
+
+@dataclass(frozen=True)
+class FrameTruth:
+    """What a frame shows, exactly.
+
+    Attributes
+    ----------
+    pixels_px : ndarray, shape (n, 2)
+        True centroid of each beacon's focal spot (``u, v``) [px]; NaN where not visible.
+    visible : ndarray of bool, shape (n,)
+        In the true camera's field of view, on the sensor, and facing the receiver.
+    signal_e : ndarray, shape (n,)
+        Electrons in the spot at the mean modulation level (before clipping).
+    """
+
+    index: int
+    time_s: float
+    position_m: FloatArray
+    rotation: Rotation
+    segment: int
+    moving: bool
+    pixels_px: FloatArray
+    visible: NDArray[np.bool_]
+    signal_e: FloatArray
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A rendered frame: ``image`` ``(H, W)`` (mono) or ``(H, W, 3)`` (RGB), uint8 for 8 bits, else
+    uint16 holding ``bit_depth`` bits."""
+
+    index: int
+    time_s: float
+    image: NDArray[np.integer]
+    truth: FrameTruth
+
+
+def _background_table(
+    mean_e: float, read_e: float, gain: float, black: float, full_well: float, top: int
+) -> NDArray[np.float64]:
+    """Inverse CDF (2^16 entries) of a dark pixel's value: Poisson electrons plus Gaussian read noise,
+    times the gain, plus the black level, clipped, rounded."""
+    spread = math.sqrt(mean_e) if mean_e > 0 else 0.0
+    electrons = np.arange(max(0, math.floor(mean_e - 12 * spread - 12)), math.ceil(mean_e + 12 * spread + 12) + 1)
+    weight = stats.poisson.pmf(electrons, mean_e) if mean_e > 0 else (electrons == 0).astype(np.float64)
+    centre = black + gain * np.minimum(electrons, full_well)
+    sd = gain * read_e
+    low = max(0, math.floor(centre.min() - 12 * sd - 2))
+    high = min(top, math.ceil(centre.max() + 12 * sd + 2))
+    levels = np.arange(low, high + 1)
+    if sd > 0:
+        edges = np.concatenate([levels - 0.5, [levels[-1] + 0.5]])
+        cdf = stats.norm.cdf((edges[None, :] - centre[:, None]) / sd)
+        cdf[:, 0], cdf[:, -1] = 0.0, 1.0  # clipping folds the tails onto the end levels
+        mass = weight @ np.diff(cdf, axis=1)
+    else:
+        mass = np.bincount(
+            np.clip(np.rint(centre), low, high).astype(np.int64) - low, weights=weight, minlength=len(levels)
+        )
+    cumulative = np.cumsum(mass) / mass.sum()
+    quantiles = (np.arange(2**_noise.TABLE_BITS) + 0.5) / 2**_noise.TABLE_BITS
+    return np.asarray(levels[np.minimum(np.searchsorted(cumulative, quantiles), len(levels) - 1)], dtype=np.float64)
+
+
+class Renderer:
+    """Frames of one scene.
+
+    Parameters
+    ----------
+    scene : Scene
+    noise : bool
+        ``False``: every pixel its expected value, rounded (an ideal sensor, for tests).
+    """
+
+    def __init__(self, scene: Scene, *, noise: bool = True) -> None:
+        self.scene = scene
+        self.noise = noise
+        sensor = scene.sensor
+        self.dtype = np.uint8 if sensor.bit_depth == 8 else np.uint16
+        self.channels = scene.colour_channels
+        self.shape = (scene.true_camera.height_px, scene.true_camera.width_px)
+        self.ambient_e = sensor.ambient_e_per_s * sensor.exposure_s
+        table = _background_table(
+            self.ambient_e, sensor.read_noise_e, sensor.gain_dn_per_e, sensor.black_level_dn, sensor.full_well_e,
+            sensor.max_dn,
+        )  # fmt: skip
+        self.table = table.astype(self.dtype)
+        self.flat_level = self.dtype(
+            min(
+                round(sensor.black_level_dn + sensor.gain_dn_per_e * min(self.ambient_e, sensor.full_well_e)),
+                sensor.max_dn,
+            )
+        )
+        self.radius = math.ceil(_PSF_REACH * sensor.psf_sigma_px) + 1
+        self._tones(scene)
+        emitters = np.array(scene.led.colour, dtype=np.float64)
+        mixing = np.ones((1, 3)) if self.channels == 1 else np.array(sensor.crosstalk or np.eye(3))
+        self.weights = mixing * emitters[None, :] / emitters.sum()  # (channels, emitters)
+
+    def _tones(self, scene: Scene) -> None:
+        """Per beacon and emitter (red, green, blue): its identifier frequencies [Hz] (NaN padded) and phases."""
+        rng = np.random.default_rng([scene.seed, 1])
+        codes = [scene.beacons.codes[beacon_id] for beacon_id in scene.beacons.ids]
+        longest = max(max((len(values) for values in code.values()), default=1) for code in codes)
+        frequencies = np.full((len(codes), 3, max(longest, 1)), np.nan)
+        for b, code in enumerate(codes):
+            for e, colour in enumerate(COLOURS):
+                values = code.get("luma", code.get(colour, []))
+                frequencies[b, e, : len(values)] = values
+        error = scene.identification.frequency_error_hz
+        offsets = rng.uniform(-error, error, size=(len(codes), 1, max(longest, 1))) if error > 0 else 0.0
+        self.frequencies = frequencies + offsets  # each LED's own small error, the same on its emitters
+        phases = rng.uniform(0.0, 2 * math.pi, size=(len(codes), 1, max(longest, 1)))
+        self.phases = np.broadcast_to(phases, frequencies.shape)
+
+    def drive(self, beacon: int, start_s: FloatArray) -> FloatArray:
+        """Exposure-averaged drive ``(..., 3)`` of a beacon's emitters for exposures starting at ``start_s``
+        [s]: ``1 + depth * mean_k w(2 pi f_k t + phi_k)``, DC (1) for an emitter without identifiers."""
+        scene = self.scene
+        t0 = np.asarray(start_s, dtype=np.float64)[..., None, None]
+        f, phi = self.frequencies[beacon], self.phases[beacon]
+        x0 = 2 * math.pi * f * t0 + phi
+        x1 = x0 + 2 * math.pi * f * scene.sensor.exposure_s
+        present = np.isfinite(f)
+        waves = np.where(
+            present, exposure_mean(scene.identification.waveform, np.nan_to_num(x0), np.nan_to_num(x1)), 0.0
+        )
+        count = np.maximum(present.sum(axis=-1), 1)
+        return np.asarray(1.0 + scene.identification.depth * waves.sum(axis=-1) / count)
+
+    def truth(self, index: int) -> FrameTruth:
+        """The ground truth of frame ``index``."""
+        scene = self.scene
+        time = index / scene.fps
+        poses = scene.trajectory.poses(time)
+        position, rotation = poses.positions_m[0], poses.rotations[0]
+        offsets = scene.beacons.positions - position
+        body = unit_vectors(global_to_body(rotation, offsets))
+        projection = scene.true_camera.project(body)
+        gain = lambertian_gain(
+            scene.beacons.positions, position, order=scene.led.lambertian_order, transmitter_normals=DOWN,
+            receiver_normals=rotation.apply([0.0, 0.0, 1.0]),
+        ) * (2.0 * math.pi / (scene.led.lambertian_order + 1.0))  # fmt: skip
+        visible = projection.visible & (gain > 0.0)
+        signal = scene.led.flux_e_per_s * scene.sensor.exposure_s * gain
+        pixels = np.where(visible[:, None], projection.pixels, np.nan)
+        return FrameTruth(
+            index, time, position, rotation, int(poses.segment[0]), bool(poses.moving[0]), pixels, visible,
+            np.where(visible, signal, 0.0),
+        )  # fmt: skip
+
+    def _spot(self, beacon: int, truth: FrameTruth, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> FloatArray:
+        """Mean electrons ``(rows, cols, channels)`` of one beacon's spot on a box of pixels."""
+        sigma = self.scene.sensor.psf_sigma_px * math.sqrt(2.0)
+        u, v = truth.pixels_px[beacon]
+        wx = 0.5 * (special.erf((cols + 0.5 - u) / sigma) - special.erf((cols - 0.5 - u) / sigma))
+        wy = 0.5 * (special.erf((rows + 0.5 - v) / sigma) - special.erf((rows - 0.5 - v) / sigma))
+        camera, sensor = self.scene.true_camera, self.scene.sensor
+        if sensor.shutter == "rolling":
+            lines = rows if camera.readout == "rows" else cols
+            drive = self.drive(beacon, truth.time_s + camera.row_times_s(lines))  # (lines, emitters)
+            factor = drive @ self.weights.T  # (lines, channels)
+            if camera.readout == "rows":
+                return np.asarray(truth.signal_e[beacon] * wy[:, None, None] * wx[None, :, None] * factor[:, None, :])
+            return np.asarray(truth.signal_e[beacon] * wy[:, None, None] * wx[None, :, None] * factor[None, :, :])
+        factor = self.weights @ self.drive(beacon, np.array(truth.time_s))
+        return np.asarray(truth.signal_e[beacon] * (wy[:, None] * wx[None, :])[..., None] * factor)
+
+    def frame(self, index: int) -> Frame:
+        """Render frame ``index`` (time ``index / fps``)."""
+        scene, sensor = self.scene, self.scene.sensor
+        truth = self.truth(index)
+        height, width = self.shape
+        image = np.empty((height, width, self.channels), dtype=self.dtype)
+        for c in range(self.channels):
+            if self.noise:
+                key = np.uint64((scene.seed * 1_000_003 + index) * 4 + c)
+                _noise.fill_background(image[:, :, c], self.table, key)
+            else:
+                image[:, :, c] = self.flat_level
+        rng = np.random.default_rng([scene.seed, 2, index])
+        boxes = []
+        reach = self.radius
+        for b in np.flatnonzero(truth.visible):
+            u, v = truth.pixels_px[b]
+            u0, u1 = max(0, math.floor(u) - reach), min(width - 1, math.ceil(u) + reach)
+            boxes.append((int(b), u0, u1, max(0, math.floor(v) - reach), min(height - 1, math.ceil(v) + reach)))
+        for _, u0, u1, v0, v1 in boxes:  # each box with every spot that reaches into it
+            rows, cols = np.arange(v0, v1 + 1), np.arange(u0, u1 + 1)
+            electrons = np.full((len(rows), len(cols), self.channels), self.ambient_e, dtype=np.float64)
+            for other, a0, a1, b0, b1 in boxes:
+                if a0 <= u1 and a1 >= u0 and b0 <= v1 and b1 >= v0:
+                    electrons += self._spot(other, truth, rows, cols)
+            if self.noise:
+                electrons = rng.poisson(electrons) + rng.normal(0.0, sensor.read_noise_e, electrons.shape)
+            values = sensor.black_level_dn + sensor.gain_dn_per_e * np.clip(electrons, None, sensor.full_well_e)
+            image[v0 : v1 + 1, u0 : u1 + 1, :] = np.clip(np.rint(values), 0, sensor.max_dn).astype(self.dtype)
+        return Frame(index, truth.time_s, image[:, :, 0] if self.channels == 1 else image, truth)
+
+    def frames(self, start: int = 0, stop: int | None = None) -> Iterator[Frame]:
+        """Frames ``start`` to ``stop`` (default: the whole scene), one at a time."""
+        end = self.scene.frame_count if stop is None else min(stop, self.scene.frame_count)
+        for index in range(start, end):
+            yield self.frame(index)
+
+
+_POSE_COLUMNS = ("frame", "t_s", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "segment", "moving")
+_BEACON_COLUMNS = ("u_px", "v_px", "visible", "signal_e")
+
+
+class TruthWriter:
+    """Ground truth CSV, a row per frame, written as frames are rendered::
+
+        frame,t_s,x_m,y_m,z_m,qx,qy,qz,qw,segment,moving,B1_u_px,B1_v_px,B1_visible,B1_signal_e,...
+
+    (pose body-to-global as a scalar-last quaternion; per beacon its true pixel centroid, visibility and
+    mean spot electrons).
+    """
+
+    def __init__(self, path: str | Path, beacon_ids: tuple[str, ...]) -> None:
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise OutputError(self.path, "is a folder; expected a CSV file name")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("w", newline="", encoding="utf-8")
+        except OSError as error:
+            raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
+        self._writer = csv.writer(self._file)
+        self._writer.writerow([*_POSE_COLUMNS, *(f"{b}_{c}" for b in beacon_ids for c in _BEACON_COLUMNS)])
+
+    def write(self, truth: FrameTruth) -> None:
+        quat = truth.rotation.as_quat()
+        row: list[object] = [truth.index, f"{truth.time_s:.9f}", *(f"{v:.9f}" for v in truth.position_m)]
+        row += [f"{v:.12f}" for v in quat] + [truth.segment, int(truth.moving)]
+        for (u, v), seen, signal in zip(truth.pixels_px, truth.visible, truth.signal_e, strict=True):
+            row += [f"{u:.6f}" if seen else "", f"{v:.6f}" if seen else "", int(seen), f"{signal:.3f}"]
+        self._writer.writerow(row)
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> TruthWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass(frozen=True)
+class Truth:
+    """A ground-truth file: per frame ``T`` and beacon ``n``."""
+
+    ids: tuple[str, ...]
+    frames: NDArray[np.int64]
+    times_s: FloatArray
+    positions_m: FloatArray
+    rotations: Rotation
+    segment: NDArray[np.int64]
+    moving: NDArray[np.bool_]
+    pixels_px: FloatArray
+    visible: NDArray[np.bool_]
+    signal_e: FloatArray
+
+    def position_at(self, times_s: FloatArray) -> FloatArray:
+        """Receiver positions [m] at ``times_s``, interpolated between frames."""
+        return np.stack([np.interp(times_s, self.times_s, self.positions_m[:, k]) for k in range(3)], axis=-1)
+
+
+def load_truth(path: str | Path) -> Truth:
+    """Read a ground-truth CSV written by :class:`TruthWriter`.
+
+    Raises
+    ------
+    FileFormatError
+        Missing columns, non-numeric values, no rows; naming the line.
+    """
+    file_path = Path(path)
+    rows = list(csv.reader(read_text(file_path).splitlines()))
+    if len(rows) < 2:
+        raise FileFormatError(file_path, "", "no frames; expected a header and a row per frame")
+    header = rows[0]
+    if tuple(header[: len(_POSE_COLUMNS)]) != _POSE_COLUMNS or (len(header) - len(_POSE_COLUMNS)) % 4:
+        raise FileFormatError(file_path, "line 1", f"expected the columns {','.join(_POSE_COLUMNS)},<id>_u_px,...")
+    ids = tuple(name.removesuffix("_u_px") for name in header[len(_POSE_COLUMNS) :: 4])
+    try:
+        table = np.array([[float(v) if v != "" else math.nan for v in row] for row in rows[1:]], dtype=np.float64)
+    except ValueError as error:
+        raise FileFormatError(file_path, "", f"a value is not a number: {error}") from None
+    if table.ndim != 2 or table.shape[1] != len(header):
+        raise FileFormatError(file_path, "", f"every row needs {len(header)} values")
+    per_beacon = table[:, len(_POSE_COLUMNS) :].reshape(len(table), len(ids), 4)
+    return Truth(
+        ids=ids,
+        frames=table[:, 0].astype(np.int64),
+        times_s=table[:, 1],
+        positions_m=table[:, 2:5],
+        rotations=Rotation.from_quat(table[:, 5:9]),
+        segment=table[:, 9].astype(np.int64),
+        moving=table[:, 10] > 0,
+        pixels_px=per_beacon[..., :2],
+        visible=per_beacon[..., 2] > 0,
+        signal_e=per_beacon[..., 3],
+    )

@@ -1,0 +1,449 @@
+"""Scenes: beacons, a camera and a receiver's path, described in one YAML file.
+
+A scene is what the renderer films and what the pipeline needs to know to position in it: the beacon
+map and its identifier codes (planned, or given per beacon), how the LEDs are modulated and how bright
+they are, the camera the pipeline assumes and how the real one differs from it (``calibration_error``),
+the sensor (exposure, shutter, focal spot, noise, bit depth) and the trajectory. ``optiloc scene
+default`` writes the embedded default scene (paper 000's experiment), which documents every field::
+
+    name: my-room
+    fps: 240
+    seed: 0
+    beacons: beacons.yaml            # a beacon file (paths are relative to the scene), or a list
+    identification: {method: temporal, colours: 1, window_s: 0.5, hop_s: 0.25, waveform: sine, depth: 0.8}
+    led: {flux_e_per_s: 7.0e+6, lambertian_order: 1, colour: [1, 1, 1]}
+    camera: camera.yaml              # a camera file, or its fields
+    sensor: {colour: mono, exposure_s: 0.002, shutter: global, psf_sigma_px: 1.5, ...}
+    calibration_error: {k_scale: 1.0, principal_point_offset_px: [0, 0]}
+    trajectory:
+      - {position_m: [0.5, 0.5, 0.2], rotation_deg: [0, 0, 0], hold_s: 1.0}
+      - {position_m: [1.0, 0.5, 0.2], move_s: 1.0}
+
+Every field is validated (pydantic); an error names the file and the field path
+(``trajectory[2].hold_s``) and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from scipy.spatial.transform import Rotation
+
+from optiloc._files import parse_document, read_text
+from optiloc.beacons import BeaconMap, beacons_from_document, load_beacons
+from optiloc.camera import CameraModel, camera_from_document, load_camera
+from optiloc.errors import FileFormatError, InputError
+from optiloc.geometry import global_to_body, unit_vectors
+from optiloc.ids import Plan, plan_frequencies, plan_from_codes
+
+__all__ = [
+    "DEFAULT_SCENE",
+    "CalibrationError",
+    "Identification",
+    "Led",
+    "Poses",
+    "Scene",
+    "Sensor",
+    "Trajectory",
+    "Waypoint",
+    "default_scene",
+    "embedded_scene_text",
+    "load_scene",
+    "stripe_frequencies",
+]
+
+DEFAULT_SCENE = "default"
+"""The name that stands for the embedded default scene wherever a scene file is expected."""
+EMBEDDED_SCENES = {"default": "default_scene.yaml", "rolling-photo": "rolling_photo_scene.yaml"}
+"""Scenes shipped with optiloc, by the name that stands for them: paper 000's experiment filmed at 240
+fps, and one rolling-shutter photo of the same beacons (stripe identification)."""
+FloatArray = NDArray[np.float64]
+
+
+class _Settings(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class Identification(_Settings):
+    """How beacons say who they are."""
+
+    method: Literal["temporal", "stripes"] = "temporal"
+    """``temporal``: frequencies decoded over a window of video frames (global shutter); ``stripes``: one
+    frequency per beacon, read from the stripes of a rolling-shutter photo."""
+    colours: Literal[1, 2, 3] = 1
+    """Planned codes: 1 (luma of white LEDs), 2 or 3 (colour channels of RGB LEDs)."""
+    window_s: float = Field(0.5, gt=0)
+    """Analysis window of the temporal decoder [s]."""
+    hop_s: float | None = Field(None, gt=0)
+    """Time between fixes [s]; default half the window."""
+    waveform: Literal["sine", "square"] = "sine"
+    depth: float = Field(0.8, gt=0, le=1)
+    """Modulation depth: the LED swings between ``1 - depth`` and ``1 + depth`` times its mean."""
+    guard_bins: int = Field(2, ge=1)
+    min_stripes: float = Field(4.0, gt=0)
+    """Stripes: the lowest identifier draws this many stripes across a spot; the others one more each."""
+    frequency_error_hz: float = Field(0.0, ge=0)
+    """Each LED runs off its planned frequencies by a random amount up to this [Hz] (a real driver)."""
+
+
+class Led(_Settings):
+    """The beacons' light."""
+
+    flux_e_per_s: float = Field(gt=0)
+    """Electrons per second the camera collects from a beacon 1 m away, on its axis and on the camera's,
+    at the mean modulation level."""
+    lambertian_order: float = Field(1.0, ge=0)
+    colour: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    """Relative power of the red, green and blue emitters (each carries its colour's code)."""
+
+
+class Sensor(_Settings):
+    """The image sensor and its readout."""
+
+    colour: Literal["mono", "rgb"] = "mono"
+    exposure_s: float = Field(gt=0)
+    shutter: Literal["global", "rolling"] = "global"
+    psf_sigma_px: float = Field(1.5, gt=0)
+    """Standard deviation of the Gaussian focal spot [px]."""
+    full_well_e: float = Field(6000.0, gt=0)
+    read_noise_e: float = Field(3.0, ge=0)
+    gain_dn_per_e: float = Field(0.04, gt=0)
+    black_level_dn: float = Field(16.0, ge=0)
+    bit_depth: Literal[8, 10, 12, 16] = 8
+    ambient_e_per_s: float = Field(0.0, ge=0)
+    """Background light on every pixel [electrons/s]."""
+    crosstalk: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None = None
+    """RGB sensors: ``observed = crosstalk @ emitted`` (default none)."""
+
+    @property
+    def max_dn(self) -> int:
+        """Largest pixel value."""
+        return int(2**self.bit_depth - 1)
+
+
+class CalibrationError(_Settings):
+    """How the rendering camera differs from the one the pipeline assumes."""
+
+    k_scale: float = Field(1.0, gt=0)
+    """The true radial scale over the assumed one (``k``, ``k_rad_per_m`` or the focal length in pixels)."""
+    principal_point_offset_px: tuple[float, float] = (0.0, 0.0)
+
+
+class Waypoint(_Settings):
+    """A pose on the trajectory: reached in ``move_s`` from the previous one, then held ``hold_s``."""
+
+    position_m: tuple[float, float, float]
+    rotation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Roll, pitch, yaw [deg]: body-to-global ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+    move_s: float = Field(0.0, ge=0)
+    hold_s: float = Field(0.0, ge=0)
+
+    @property
+    def rotation(self) -> Rotation:
+        return Rotation.from_euler("xyz", self.rotation_deg, degrees=True)
+
+
+class _SceneFile(_Settings):
+    name: str = "scene"
+    description: str = ""
+    fps: float = Field(gt=0)
+    seed: int = 0
+    beacons: str | list[Any]
+    identification: Identification = Identification()
+    led: Led
+    camera: str | dict[str, Any]
+    sensor: Sensor
+    calibration_error: CalibrationError = CalibrationError()
+    trajectory: list[Waypoint] = Field(min_length=1)
+
+
+@dataclass(frozen=True)
+class Poses:
+    """Receiver poses at some times."""
+
+    times_s: FloatArray
+    positions_m: FloatArray
+    rotations: Rotation
+    segment: NDArray[np.int64]
+    """Index of the waypoint being held or approached."""
+    moving: NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Waypoints in time: each reached by a straight move (orientation slerped) of ``move_s``, then held."""
+
+    waypoints: tuple[Waypoint, ...]
+
+    def __post_init__(self) -> None:
+        if not self.waypoints:
+            raise InputError("trajectory: at least one waypoint is needed")
+        if self.waypoints[0].move_s > 0:
+            raise InputError("trajectory[0].move_s: the first waypoint has nowhere to move from; use hold_s")
+        if self.duration_s <= 0:
+            raise InputError("trajectory: zero duration; give some waypoint a hold_s or move_s")
+
+    @property
+    def duration_s(self) -> float:
+        return float(sum(w.move_s + w.hold_s for w in self.waypoints))
+
+    def poses(self, times_s: ArrayLike) -> Poses:
+        """Poses at ``times_s`` [s] (clamped to the trajectory)."""
+        times = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
+        starts, ends, begin, finish, segment, moving = [], [], [], [], [], []
+        clock = 0.0
+        for index, waypoint in enumerate(self.waypoints):
+            previous = self.waypoints[index - 1] if index else waypoint
+            for duration, origin, is_move in ((waypoint.move_s, previous, True), (waypoint.hold_s, waypoint, False)):
+                if duration > 0:
+                    starts.append(clock)
+                    ends.append(clock + duration)
+                    begin.append(origin)
+                    finish.append(waypoint)
+                    segment.append(index)
+                    moving.append(is_move)
+                    clock += duration
+        which = np.clip(np.searchsorted(np.array(starts), times, side="right") - 1, 0, len(starts) - 1)
+        start, end = np.array(starts)[which], np.array(ends)[which]
+        fraction = np.clip((times - start) / (end - start), 0.0, 1.0)
+        a = np.array([begin[i].position_m for i in which], dtype=np.float64).reshape(-1, 3)
+        b = np.array([finish[i].position_m for i in which], dtype=np.float64).reshape(-1, 3)
+        positions = a + fraction[:, None] * (b - a)
+        r0 = Rotation.concatenate([begin[i].rotation for i in which])
+        r1 = Rotation.concatenate([finish[i].rotation for i in which])
+        turn = (r0.inv() * r1).as_rotvec()
+        rotations = r0 * Rotation.from_rotvec(fraction[:, None] * turn)
+        return Poses(times, positions, rotations, np.array(segment)[which], np.array(moving, dtype=bool)[which])
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene (:func:`load_scene`, :func:`default_scene`).
+
+    Attributes
+    ----------
+    beacons : BeaconMap
+        With every beacon's code.
+    camera : CameraModel
+        The camera the pipeline assumes.
+    true_camera : CameraModel
+        The camera that films: ``camera`` with the calibration error.
+    plan : Plan or None
+        The temporal decoder's plan (``identification.method == "temporal"``).
+    """
+
+    name: str
+    description: str
+    fps: float
+    seed: int
+    beacons: BeaconMap
+    camera: CameraModel
+    true_camera: CameraModel
+    identification: Identification
+    led: Led
+    sensor: Sensor
+    calibration_error: CalibrationError
+    trajectory: Trajectory
+    plan: Plan | None
+    source: str
+
+    @property
+    def duration_s(self) -> float:
+        return self.trajectory.duration_s
+
+    @property
+    def frame_count(self) -> int:
+        """Frames in the clip: every ``1 / fps`` from 0 while the trajectory lasts."""
+        return max(1, math.ceil(self.duration_s * self.fps - 1e-9))
+
+    @property
+    def hop_s(self) -> float:
+        return self.identification.hop_s or self.identification.window_s / 2.0
+
+    @property
+    def colour_channels(self) -> int:
+        return 3 if self.sensor.colour == "rgb" else 1
+
+    def calibration_error_rad(self, samples: int = 200) -> float:
+        """RMS angle [rad] between the true bearings of the beacons in view and those the assumed camera
+        reads from their true pixels (``samples`` frames spread over the clip): what the calibration
+        error alone costs a bearing."""
+        poses = self.trajectory.poses(np.linspace(0.0, self.duration_s, samples, endpoint=False))
+        offsets = self.beacons.positions[None, :, :] - poses.positions_m[:, None, :]
+        body = unit_vectors(global_to_body(poses.rotations, offsets))
+        projected = self.true_camera.project(body)
+        seen = projected.visible & self.camera.in_image(projected.pixels)
+        if not seen.any():
+            return math.nan
+        read = self.camera.unproject(projected.pixels[seen])
+        cosine = np.clip(np.sum(read * body[seen], axis=-1), -1.0, 1.0)
+        return float(np.sqrt(np.mean(np.arccos(cosine) ** 2)))
+
+    def identifiers(self) -> dict[float, str]:
+        """Stripes: identifier frequency [Hz] -> beacon id."""
+        return {float(code["luma"][0]): beacon_id for beacon_id, code in self.beacons.codes.items()}
+
+
+def stripe_frequencies(count: int, camera: CameraModel, psf_sigma_px: float, min_stripes: float) -> list[float]:
+    """Identifier frequencies [Hz] for a rolling-shutter camera: the ``k``-th draws ``min_stripes + k``
+    stripes across a focal spot's 10 %-of-peak extent (``2 sigma sqrt(2 ln 10)``), one stripe apart (what
+    the rolling-shutter decoder tells apart: :func:`optiloc.ids.roc.rolling_rates`)."""
+    if camera.row_rate_hz is None:
+        raise InputError("camera: row_rate_hz is needed for stripe identification (rows read per second)")
+    extent = 2.0 * psf_sigma_px * math.sqrt(2.0 * math.log(10.0))
+    return [(min_stripes + k) * camera.row_rate_hz / extent for k in range(count)]
+
+
+def _true_camera(camera: CameraModel, error: CalibrationError) -> CameraModel:
+    du, dv = error.principal_point_offset_px
+    if camera.camera_matrix is not None:
+        matrix = camera.matrix
+        matrix[0, 0] *= error.k_scale
+        matrix[1, 1] *= error.k_scale
+        matrix[0, 2] += du
+        matrix[1, 2] += dv
+        return camera.with_changes(camera_matrix=matrix)
+    cu, cv = camera.principal_point
+    changes: dict[str, Any] = {"principal_point_px": (cu + du, cv + dv)}
+    if camera.model == "thin-lens":
+        changes["k"] = (camera.k or 1.0) * error.k_scale
+    else:
+        changes["k_rad_per_m"] = (camera.k_rad_per_m or 0.0) * error.k_scale
+    return camera.with_changes(**changes)
+
+
+def _where(location: tuple[int | str, ...]) -> str:
+    text = ""
+    for part in location:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text
+
+
+def _build(document: Any, path: Path, base: Path) -> Scene:
+    if not isinstance(document, dict):
+        raise FileFormatError(path, "", "expected a mapping of scene fields (fps, beacons, camera, ...)")
+    try:
+        parsed = _SceneFile.model_validate(document)
+    except ValidationError as error:
+        first = error.errors()[0]
+        location = tuple(part for part in first["loc"] if part not in ("str", "list[any]", "dict[str,any]"))
+
+        raise FileFormatError(path, _where(location), first["msg"]) from None
+    if isinstance(parsed.beacons, str):
+        beacons = load_beacons(base / parsed.beacons)
+    else:
+        beacons = beacons_from_document({"beacons": parsed.beacons}, path)
+    camera = (
+        load_camera(base / parsed.camera)
+        if isinstance(parsed.camera, str)
+        else camera_from_document(parsed.camera, path, "camera")
+    )
+    ids = parsed.identification
+    if parsed.sensor.colour == "mono" and ids.colours > 1:
+        raise FileFormatError(path, "identification.colours", "a mono sensor sees one colour; use colours: 1")
+    if parsed.sensor.shutter == "rolling" and camera.row_rate_hz is None:
+        raise FileFormatError(path, "camera.row_rate_hz", "a rolling shutter needs the rows read per second")
+    plan: Plan | None = None
+    try:
+        if ids.method == "stripes":
+            if beacons.codes:
+                raise InputError("stripes: beacon codes are planned from the camera; leave out the beacons' codes")
+            frequencies = stripe_frequencies(len(beacons), camera, parsed.sensor.psf_sigma_px, ids.min_stripes)
+            beacons = BeaconMap(
+                beacons.ids,
+                beacons.positions,
+                {b: {"luma": [f]} for b, f in zip(beacons.ids, frequencies, strict=True)},
+            )
+        elif beacons.codes:
+            plan = plan_from_codes(
+                beacons, parsed.fps, window_s=ids.window_s, waveform=ids.waveform, guard_bins=ids.guard_bins
+            )
+        else:
+            plan = plan_frequencies(
+                parsed.fps, len(beacons), colours=ids.colours, window_s=ids.window_s, waveform=ids.waveform,
+                guard_bins=ids.guard_bins,
+            )  # fmt: skip
+            beacons = plan.assign(beacons)
+    except InputError as error:
+        raise FileFormatError(path, "identification", str(error)) from None
+    try:
+        trajectory = Trajectory(tuple(parsed.trajectory))
+    except InputError as error:
+        where, _, message = str(error).partition(": ")
+        raise FileFormatError(path, where, message) from None
+    if ids.hop_s is not None and ids.method == "temporal" and ids.hop_s > ids.window_s:
+        raise FileFormatError(path, "identification.hop_s", "longer than the window: frames would go unused")
+    try:
+        true_camera = _true_camera(camera, parsed.calibration_error)
+    except InputError as error:
+        raise FileFormatError(path, "calibration_error", str(error)) from None
+    return Scene(
+        name=parsed.name,
+        description=parsed.description,
+        fps=parsed.fps,
+        seed=parsed.seed,
+        beacons=beacons,
+        camera=camera,
+        true_camera=true_camera,
+        identification=ids,
+        led=parsed.led,
+        sensor=parsed.sensor,
+        calibration_error=parsed.calibration_error,
+        trajectory=trajectory,
+        plan=plan,
+        source=str(path),
+    )
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file (``.yaml``, ``.yml`` or ``.json``); ``"default"`` is the embedded
+    default scene.
+
+    Raises
+    ------
+    FileFormatError
+        Naming the file, the field path and what was expected.
+    """
+    if str(path) in EMBEDDED_SCENES:
+        return _embedded(str(path))
+    file_path = Path(path)
+    suffix = file_path.suffix.lower()
+    if suffix not in (".yaml", ".yml", ".json"):
+        raise FileFormatError(file_path, "", "unknown scene file type; expected .yaml, .yml or .json")
+    document = parse_document(file_path, read_text(file_path), "json" if suffix == ".json" else "yaml")
+    return _build(document, file_path, file_path.parent)
+
+
+def embedded_scene_text(name: str = DEFAULT_SCENE) -> str:
+    """An embedded scene's YAML (``optiloc scene default`` writes it), by its name."""
+    if name not in EMBEDDED_SCENES:
+        raise InputError(f"no embedded scene {name!r}; expected one of {', '.join(EMBEDDED_SCENES)}")
+    return resources.files("optiloc").joinpath(f"data/{EMBEDDED_SCENES[name]}").read_text(encoding="utf-8")
+
+
+def _embedded(name: str, **changes: Any) -> Scene:
+    import yaml
+
+    document = yaml.safe_load(embedded_scene_text(name))
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(document.get(key), dict):
+            document[key] = {**document[key], **value}
+        else:
+            document[key] = value
+    return _build(document, Path(f"<{name} scene>"), Path.cwd())
+
+
+def default_scene(**changes: Any) -> Scene:
+    """The embedded default scene: paper 000's experiment, filmed (the file documents every field).
+
+    ``changes`` replace top-level sections or fields of it, e.g. ``calibration_error={"k_scale": 1.02}``
+    or ``sensor={"shutter": "rolling"}`` (merged into the section, validated like a file).
+    """
+    return _embedded(DEFAULT_SCENE, **changes)

@@ -1,0 +1,397 @@
+"""Reading and writing video (PyAV), streaming: one frame in memory at a time.
+
+Reading takes what the pipeline needs straight from the decoder's planes, without converting whole
+frames: the luma plane of YUV video (or a grey plane), the chroma planes for colour codes, the colour
+planes of RGB video. Any container FFmpeg reads works (mp4, mov, mkv, avi, ...), and so does a folder
+of images (``png``, ``jpg``, ``tif``, ...; its frame rate from ``video.json`` beside them, or given).
+
+Writing: ``.mkv`` / ``.avi`` with lossless FFV1 (grey or 16-bit grey for mono, BGR0 or 16-bit planar
+RGB for colour), ``.mkv`` / ``.mp4`` / ``.mov`` / ``.avi`` with H.264 (libx264, 8-bit 4:2:0, mono as
+luma with neutral chroma), or a folder of PNG files (with ``video.json``), or a single ``.png`` still.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Literal
+
+import av
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from optiloc.errors import FileFormatError, InputError, OutputError
+
+__all__ = [
+    "CODECS",
+    "IMAGE_SUFFIXES",
+    "FramePlanes",
+    "VideoError",
+    "VideoInfo",
+    "VideoReader",
+    "VideoWriter",
+    "open_video",
+    "rgb_from_yuv",
+]
+
+CODECS = ("ffv1", "h264", "png")
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
+_VIDEO_JSON = "video.json"
+_LUMA_FORMATS = {"gray", "gray10le", "gray12le", "gray16le", "gray16be"}
+_YUV_FORMATS = {  # planar YUV: chroma subsampling (columns, rows)
+    "yuv420p": (2, 2), "yuvj420p": (2, 2), "yuv420p10le": (2, 2), "yuv420p12le": (2, 2), "yuv420p16le": (2, 2),
+    "yuv422p": (2, 1), "yuvj422p": (2, 1), "yuv422p10le": (2, 1),
+    "yuv444p": (1, 1), "yuvj444p": (1, 1), "yuv444p10le": (1, 1), "yuv444p16le": (1, 1),
+}  # fmt: skip
+_RGB_PLANAR = {"gbrp": (2, 0, 1), "gbrp10le": (2, 0, 1), "gbrp12le": (2, 0, 1), "gbrp16le": (2, 0, 1)}
+"""Planar RGB: which plane holds red, green, blue."""
+_RGB_PACKED = {"bgr0": (2, 1, 0), "bgra": (2, 1, 0), "rgb24": (0, 1, 2), "bgr24": (2, 1, 0)}
+
+
+class VideoError(FileFormatError):
+    """A video cannot be read (missing, not a video, corrupt or truncated); names the file and frame."""
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    """What a video source is."""
+
+    path: str
+    fps: float
+    width: int
+    height: int
+    frames: int | None
+    """Frame count if the container knows it."""
+    pixel_format: str
+    codec: str
+
+
+def rgb_from_yuv(colorspace: int) -> NDArray[np.float64]:
+    """The 3x3 matrix taking (Y, U - mid, V - mid) to (R, G, B) for an FFmpeg colorspace code: BT.709
+    (1) or BT.601 (every other, FFmpeg's default for standard-definition and unspecified video)."""
+    kr, kb = (0.2126, 0.0722) if colorspace == 1 else (0.299, 0.114)
+    kg = 1.0 - kr - kb
+    return np.array(
+        [[1.0, 0.0, 2 * (1 - kr)], [1.0, -2 * (1 - kb) * kb / kg, -2 * (1 - kr) * kr / kg], [1.0, 2 * (1 - kb), 0.0]]
+    )
+
+
+@dataclass(frozen=True)
+class FramePlanes:
+    """One decoded frame's planes, as views into the decoder's buffers (no copies).
+
+    Attributes
+    ----------
+    luma : ndarray, shape (H, W)
+        The plane spots are found and measured on: Y, grey, or (RGB sources) a computed luma.
+    chroma : tuple of ndarray
+        ``(U, V)`` of YUV sources (subsampled by ``subsampling``), empty otherwise.
+    rgb : tuple of ndarray
+        ``(R, G, B)`` planes of RGB sources, empty otherwise.
+    """
+
+    index: int
+    time_s: float
+    luma: NDArray[Any]
+    chroma: tuple[NDArray[Any], ...] = ()
+    rgb: tuple[NDArray[Any], ...] = ()
+    subsampling: tuple[int, int] = (1, 1)
+    colorspace: int = 2
+    keep: Any = field(default=None, repr=False, compare=False)
+    """The decoded frame the views point into."""
+
+
+def _plane(frame: av.VideoFrame, index: int, dtype: type, rows: int, columns: int) -> NDArray[Any]:
+    plane = frame.planes[index]
+    item = np.dtype(dtype).itemsize
+    buffer: NDArray[Any] = np.frombuffer(memoryview(plane), dtype=dtype)
+    return buffer.reshape(-1, plane.line_size // item)[:rows, :columns]
+
+
+def _planes(frame: av.VideoFrame, index: int, time_s: float) -> FramePlanes:
+    """Wrap a decoded frame's planes; unusual formats are converted once (to grey or planar RGB)."""
+    name = frame.format.name
+    height, width = frame.height, frame.width
+    deep = any(tag in name for tag in ("10", "12", "14", "16"))
+    dtype = np.uint16 if deep else np.uint8
+    if name in _LUMA_FORMATS and not name.endswith("be"):
+        return FramePlanes(index, time_s, _plane(frame, 0, dtype, height, width), keep=frame)
+    if name in _YUV_FORMATS:
+        sx, sy = _YUV_FORMATS[name]
+        rows, cols = -(-height // sy), -(-width // sx)
+        chroma = (_plane(frame, 1, dtype, rows, cols), _plane(frame, 2, dtype, rows, cols))
+        return FramePlanes(
+            index, time_s, _plane(frame, 0, dtype, height, width), chroma, (), (sx, sy), int(frame.colorspace),
+            keep=frame,
+        )  # fmt: skip
+    if name in _RGB_PLANAR:
+        order = _RGB_PLANAR[name]
+        planes = tuple(_plane(frame, order[c], dtype, height, width) for c in range(3))
+    elif name in _RGB_PACKED:
+        array = frame.to_ndarray()
+        planes = tuple(array[:, :, _RGB_PACKED[name][c]] for c in range(3))
+    elif name.startswith(("gray", "ya")):
+        grey = frame.reformat(format="gray16le" if deep else "gray")
+        return FramePlanes(index, time_s, _plane(grey, 0, dtype, height, width), keep=grey)
+    else:
+        converted = frame.reformat(format="gbrp16le" if deep else "gbrp")
+        planes = tuple(_plane(converted, _RGB_PLANAR["gbrp"][c], dtype, height, width) for c in range(3))
+        frame = converted
+    luma = (0.299 * planes[0] + 0.587 * planes[1] + 0.114 * planes[2]).astype(np.float32)
+    return FramePlanes(index, time_s, luma, (), planes, keep=frame)
+
+
+class VideoReader:
+    """Frames of a video file or an image folder, decoded one at a time (:func:`open_video`)."""
+
+    def __init__(self, path: str | Path, fps: float | None = None) -> None:
+        self.path = Path(path)
+        self._container: Any = None
+        if self.path.is_dir():
+            self._images = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+            if not self._images:
+                raise VideoError(self.path, "", f"no images ({', '.join(IMAGE_SUFFIXES)}) in the folder")
+            rate = fps if fps is not None else _folder_fps(self.path)
+            first = self._decode_image(self._images[0])
+            self.info = VideoInfo(str(self.path), rate, first.width, first.height, len(self._images),
+                                  first.format.name, "images")  # fmt: skip
+            return
+        if not self.path.exists():
+            raise VideoError(self.path, "", "no such file")
+        if self.path.suffix.lower() in IMAGE_SUFFIXES:
+            self._images = [self.path]
+            first = self._decode_image(self.path)
+            self.info = VideoInfo(str(self.path), fps or 1.0, first.width, first.height, 1, first.format.name, "image")
+            return
+        self._images = []
+        try:
+            self._container = av.open(str(self.path))
+        except (av.FFmpegError, OSError, UnicodeDecodeError) as error:
+            raise VideoError(self.path, "", f"cannot open the video: {error}") from None
+        if not self._container.streams.video:
+            self._container.close()
+            raise VideoError(self.path, "", "the file has no video stream")
+        stream = self._container.streams.video[0]
+        stream.thread_type = "AUTO"
+        rate = fps if fps is not None else float(stream.average_rate or stream.guessed_rate or 0)
+        if not rate:
+            self._container.close()
+            raise VideoError(self.path, "", "the video does not say its frame rate; give one")
+        context = stream.codec_context
+        self._stream = stream
+        self.info = VideoInfo(
+            str(self.path), rate, context.width, context.height, stream.frames or None,
+            context.pix_fmt or "unknown", context.name,
+        )  # fmt: skip
+
+    def _decode_image(self, path: Path) -> av.VideoFrame:
+        try:
+            with av.open(str(path)) as container:
+                return next(iter(container.decode(video=0)))
+        except (av.FFmpegError, OSError, StopIteration) as error:
+            raise VideoError(path, "", f"cannot read the image: {error}") from None
+
+    def frames(self) -> Iterator[FramePlanes]:
+        """The frames in order; a frame's time is its timestamp snapped to the frame grid (``index / fps``
+        when the container has no timestamps), so dropped frames show as gaps.
+
+        Raises
+        ------
+        VideoError
+            A frame cannot be decoded (corrupt or truncated data), naming the frame.
+        """
+        rate = self.info.fps
+        if self._images:
+            for index, path in enumerate(self._images):
+                frame = self._decode_image(path)
+                if (frame.width, frame.height) != (self.info.width, self.info.height):
+                    raise VideoError(path, "", f"{frame.width}x{frame.height}, the first image is "
+                                     f"{self.info.width}x{self.info.height}")  # fmt: skip
+                yield _planes(frame, index, index / rate)
+            return
+        index = 0
+        start: float | None = None
+        try:
+            for frame in self._container.decode(self._stream):
+                stamp = frame.time
+                if stamp is None:
+                    time = index / rate
+                else:
+                    start = stamp if start is None else start
+                    time = round((stamp - start) * rate) / rate
+                yield _planes(frame, index, time)
+                index += 1
+        except av.FFmpegError as error:
+            raise VideoError(self.path, f"frame {index}", f"cannot decode: {error}") from None
+
+    def close(self) -> None:
+        if self._container is not None:
+            self._container.close()
+
+    def __enter__(self) -> VideoReader:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _folder_fps(folder: Path) -> float:
+    meta = folder / _VIDEO_JSON
+    if not meta.exists():
+        raise InputError(f"{folder}: an image folder needs its frame rate: give --fps or add {_VIDEO_JSON}")
+    try:
+        rate = float(json.loads(meta.read_text(encoding="utf-8"))["fps"])
+    except (ValueError, KeyError, TypeError, OSError) as error:
+        raise FileFormatError(meta, "fps", f"expected a frame rate: {error}") from None
+    if not (math.isfinite(rate) and rate > 0):
+        raise FileFormatError(meta, "fps", f"expected a positive frame rate, got {rate}")
+    return rate
+
+
+def open_video(path: str | Path, fps: float | None = None) -> VideoReader:
+    """Open a video file, an image folder or a single image for reading (use as a context manager)."""
+    if fps is not None and not (math.isfinite(fps) and fps > 0):
+        raise InputError(f"fps must be a positive frame rate, got {fps}")
+    return VideoReader(path, fps)
+
+
+class VideoWriter:
+    """Write frames (``(H, W)`` mono or ``(H, W, 3)`` RGB, uint8 or uint16) to a video, a PNG folder or a
+    still (use as a context manager).
+
+    Parameters
+    ----------
+    path : path
+        ``.mkv``, ``.avi`` (FFV1 or H.264), ``.mp4``, ``.mov`` (H.264); a folder (PNG frames); ``.png``
+        (one still: only the first frame is kept).
+    codec : {"ffv1", "h264", "png"}
+        Default: ``png`` for a folder or ``.png``, otherwise ``ffv1`` (lossless).
+    crf : int
+        H.264 quality (0 lossless luma ... 51); ``preset`` its speed.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        fps: float,
+        width: int,
+        height: int,
+        *,
+        colour: Literal["mono", "rgb"] = "mono",
+        bit_depth: int = 8,
+        codec: str | None = None,
+        crf: int = 18,
+        preset: str = "ultrafast",
+    ) -> None:
+        self.path = Path(path)
+        suffix = self.path.suffix.lower()
+        self.codec = codec or ("png" if suffix in ("", ".png") else "ffv1")
+        self.colour, self.bit_depth, self.count = colour, bit_depth, 0
+        self.fps = fps
+        if self.codec not in CODECS:
+            raise InputError(f"unknown codec {self.codec!r}; expected one of {', '.join(CODECS)}")
+        if self.codec == "png":
+            if suffix not in ("", ".png"):
+                raise OutputError(self.path, "PNG frames go to a folder (no suffix) or one still (.png)")
+            if suffix == "":
+                try:
+                    self.path.mkdir(parents=True, exist_ok=True)
+                except OSError as error:
+                    raise OutputError(self.path, f"cannot make the folder: {error.strerror or error}") from None
+            return
+        if self.codec == "h264" and bit_depth != 8:
+            raise InputError("h264 writes 8-bit video; use ffv1 or png for deeper pixels")
+        allowed = (".mkv", ".avi") if self.codec == "ffv1" else (".mkv", ".mp4", ".mov", ".avi")
+        if suffix not in allowed:
+            raise OutputError(self.path, f"{self.codec} video goes to {', '.join(allowed)}")
+        if self.codec == "ffv1":
+            self.pix_fmt = {("mono", 8): "gray", ("rgb", 8): "bgr0"}.get(
+                (colour, bit_depth), "gray16le" if colour == "mono" else "gbrp16le"
+            )
+        else:
+            self.pix_fmt = "yuv420p"
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._container = av.open(str(self.path), "w")
+            rate = Fraction(fps).limit_denominator(1001000)
+            self._stream = self._container.add_stream("libx264" if self.codec == "h264" else "ffv1", rate=rate)
+        except (av.FFmpegError, OSError) as error:
+            raise OutputError(self.path, f"cannot write the video: {error}") from None
+        self._stream.width, self._stream.height = width, height
+        self._stream.pix_fmt = self.pix_fmt
+        self._stream.time_base = Fraction(1, 1) / rate
+        if self.codec == "h264":
+            self._stream.options = {"crf": str(crf), "preset": preset}
+        else:
+            self._stream.options = {"slices": "4", "slicecrc": "1", "level": "3"}
+        self._stream.thread_type = "AUTO"
+        self._chroma: NDArray[np.uint8] | None = None
+
+    def write(self, image: NDArray[Any]) -> None:
+        """Append one frame."""
+        if self.codec == "png":
+            self._write_png(image)
+            self.count += 1
+            return
+        frame = self._video_frame(image)
+        frame.pts = self.count
+        try:
+            for packet in self._stream.encode(frame):
+                self._container.mux(packet)
+        except av.FFmpegError as error:
+            raise OutputError(self.path, f"cannot encode frame {self.count}: {error}") from None
+        self.count += 1
+
+    def _video_frame(self, image: NDArray[Any]) -> av.VideoFrame:
+        if self.codec == "h264":
+            if image.ndim == 2:  # luma, neutral chroma
+                if self._chroma is None:
+                    self._chroma = np.full((image.shape[0] // 2, image.shape[1]), 128, dtype=np.uint8)
+                frame = av.VideoFrame.from_ndarray(np.concatenate([image, self._chroma]), format="yuv420p")
+                frame.color_range = 2  # full range: the pixel values are the sensor's
+                return frame
+            return av.VideoFrame.from_ndarray(image, format="rgb24").reformat(format="yuv420p")
+        if image.ndim == 2:
+            return av.VideoFrame.from_ndarray(image, format=self.pix_fmt)
+        if self.pix_fmt == "bgr0":
+            return av.VideoFrame.from_ndarray(image, format="rgb24").reformat(format="bgr0")
+        return av.VideoFrame.from_ndarray(image, format="rgb48le").reformat(format="gbrp16le")
+
+    def _write_png(self, image: NDArray[Any]) -> None:
+        if self.path.suffix.lower() == ".png":
+            if self.count:
+                return
+            target = self.path
+        else:
+            target = self.path / f"frame_{self.count:06d}.png"
+        pixels = cv2.cvtColor(image, cv2.COLOR_RGB2BGR) if image.ndim == 3 else image
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            ok = cv2.imwrite(str(target), pixels)
+        except (OSError, cv2.error) as error:
+            raise OutputError(target, f"cannot write the image: {error}") from None
+        if not ok:
+            raise OutputError(target, "cannot write the image")
+
+    def close(self) -> None:
+        """Flush the encoder and close the file (a PNG folder gets its ``video.json``)."""
+        if self.codec == "png":
+            if self.path.suffix.lower() != ".png":
+                (self.path / _VIDEO_JSON).write_text(json.dumps({"fps": self.fps, "frames": self.count}) + "\n")
+            return
+        try:
+            for packet in self._stream.encode():
+                self._container.mux(packet)
+        finally:
+            self._container.close()
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
