@@ -40,28 +40,35 @@ class ErrorStats:
     mean_axis_m: tuple[float, float, float]
     """Mean signed error per axis (bias)."""
     rms_axis_m: tuple[float, float, float]
+    predicted_m: float = math.nan
+    """RMS of the fixes' own stated 3D standard deviation (the DOP prediction, ``sqrt(tr C)``) [m]."""
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "count": self.count, "mean_m": self.mean_m, "median_m": self.median_m, "p95_m": self.p95_m,
             "max_m": self.max_m, "rms_m": self.rms_m, "mean_axis_m": list(self.mean_axis_m),
-            "rms_axis_m": list(self.rms_axis_m),
+            "rms_axis_m": list(self.rms_axis_m), "predicted_rms_m": self.predicted_m,
         }  # fmt: skip
 
 
-def error_stats(errors_m: FloatArray) -> ErrorStats:
-    """Statistics of error vectors ``(n, 3)`` [m] (NaN when there are none)."""
+def error_stats(errors_m: FloatArray, sigma_m: FloatArray | None = None) -> ErrorStats:
+    """Statistics of error vectors ``(n, 3)`` [m] (NaN when there are none), with the RMS of the stated
+    per-axis standard deviations ``sigma_m`` ``(n, 3)`` if given."""
     e = np.asarray(errors_m, dtype=np.float64).reshape(-1, 3)
     if len(e) == 0:
         nan3 = (math.nan, math.nan, math.nan)
         return ErrorStats(0, math.nan, math.nan, math.nan, math.nan, math.nan, nan3, nan3)
+    predicted = math.nan
+    if sigma_m is not None:
+        s = np.asarray(sigma_m, dtype=np.float64).reshape(-1, 3)
+        predicted = float(np.sqrt(np.nanmean(np.sum(s**2, axis=1))))
     norm = np.linalg.norm(e, axis=1)
     mean_axis = e.mean(axis=0)
     rms_axis = np.sqrt((e**2).mean(axis=0))
     return ErrorStats(
         len(e), float(norm.mean()), float(np.median(norm)), float(np.percentile(norm, 95)), float(norm.max()),
         float(np.sqrt((norm**2).mean())), (float(mean_axis[0]), float(mean_axis[1]), float(mean_axis[2])),
-        (float(rms_axis[0]), float(rms_axis[1]), float(rms_axis[2])),
+        (float(rms_axis[0]), float(rms_axis[1]), float(rms_axis[2])), predicted,
     )  # fmt: skip
 
 
@@ -195,8 +202,8 @@ def evaluate_fixes(fixes: Fixes, truth: Truth) -> Evaluation:
         identified += len(named)
         complete += named == seen
     return Evaluation(
-        static=error_stats(errors[static]),
-        moving=error_stats(errors[moving]),
+        static=error_stats(errors[static], fixes.sigma_m[static]),
+        moving=error_stats(errors[moving], fixes.sigma_m[moving]),
         windows=dict(Counter(kinds)),
         statuses=dict(Counter(fixes.status)),
         positions=positions,

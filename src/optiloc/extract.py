@@ -40,6 +40,8 @@ _SAMPLE_STEP = 16
 _VELOCITY_GAIN = 0.1
 """How much of a prediction's miss [px/frame] goes into a track's velocity: a dim spot's centroid jitters
 by a pixel from frame to frame, its motion (0.5 m/s at 1 m: about 1 px/frame) is steady."""
+_SUM_SIGMA = 4.0
+"""A bright frame's box sum stands this many of its noise standard deviations above its background."""
 _BACKGROUND_RATE = 1.0 / 16.0
 """Weight of a frame in a track's running background (about 16 frames' memory)."""
 _TRACK_ARRAYS = (
@@ -272,19 +274,23 @@ class Tracker:
         with np.errstate(divide="ignore", invalid="ignore"):
             centre = np.column_stack([su / net, sv / net])
         predicted = self.position[slots]
-        bright = (peak >= threshold) & (net > 0) & np.all(np.isfinite(centre), axis=1)
-        bright &= np.all(np.abs(centre - predicted) <= self.radius[slots, None], axis=1)
+        # bright: the peak over the threshold, the box's sum clear of its own noise, the centroid near the
+        # prediction (a dim frame's centroid can be thrown far by the noise in the box)
+        floor = _SUM_SIGMA * self.level[1] * np.sqrt(raw[:, 5])
+        bright = (peak >= threshold) & (net > floor) & np.all(np.isfinite(centre), axis=1)
+        bright &= np.all(np.abs(centre - predicted) <= self.radius[slots, None] / 2.0, axis=1)
         row = frame % self.window
         self.sums[slots, row] = self._channel_sums(planes, slots, net, frame)
         self.centroid[slots, row] = np.where(bright[:, None], centre, predicted)
         self.weight[slots, row] = np.where(bright, net, 0.0)
         lit = slots[bright]
-        if len(lit):  # an alpha-beta filter: the velocity learns slowly from the prediction's misses
+        if len(lit):  # an alpha-beta filter: a dim frame moves the box little, the velocity learns slowly
             gap = np.maximum(frame - self.last_bright[lit], 1)[:, None]
-            miss = (centre[bright] - self.position[lit]) / gap
+            miss = centre[bright] - self.position[lit]
+            trust = (net[bright] / (net[bright] + 4.0 * floor[bright]))[:, None]
             seen_before = (frame > self.birth[lit])[:, None]
-            self.velocity[lit] = np.where(seen_before, self.velocity[lit] + _VELOCITY_GAIN * miss, 0.0)
-            self.position[lit] = centre[bright]
+            self.velocity[lit] = np.where(seen_before, self.velocity[lit] + _VELOCITY_GAIN * trust * miss / gap, 0.0)
+            self.position[lit] += trust * miss
             self.last_bright[lit] = frame
 
     def update(self, planes: FramePlanes) -> WindowSeries | None:
@@ -326,8 +332,11 @@ class Tracker:
             centre = spot[10:12]
             extent = max(spot[5] - spot[4], spot[7] - spot[6]) / 2.0
             radius = int(min(max(math.ceil(extent) + self.settings.margin_px, 4), 60))
-            if len(slots) and np.min(np.max(np.abs(self.position[slots] - centre), axis=1) - self.radius[slots]) <= 0:
-                continue  # already followed
+            if len(slots):
+                reach = np.max(np.abs(self.position[slots] - centre), axis=1) - self.radius[slots]
+                if np.min(reach) <= 0:  # already followed: the search's centroid re-centres the box
+                    self.position[slots[np.argmin(reach)]] = centre
+                    continue
             if any(np.max(np.abs(self.position[s] - centre)) <= self.radius[s] for s in fresh):
                 continue
             slot = self._free_slot()

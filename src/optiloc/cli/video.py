@@ -351,13 +351,25 @@ def evaluate(
 
     def render_text() -> None:
         table = Table(title=f"{fixes.name} against {truth.name}: 3D error [mm] of ok fixes")
-        for column in ("windows", "fixes", "mean", "median", "p95", "max", "RMS", "bias x, y, z", "RMS x, y, z"):
+        columns = (
+            "windows",
+            "fixes",
+            "mean",
+            "median",
+            "p95",
+            "max",
+            "RMS",
+            "predicted RMS",
+            "bias x, y, z",
+            "RMS x, y, z",
+        )
+        for column in columns:
             table.add_column(column, justify="right")
         for label, stats in (("static", result.static), ("moving", result.moving)):
             bias, spread = " ".join(map(_mm, stats.mean_axis_m)), " ".join(map(_mm, stats.rms_axis_m))
             table.add_row(
                 label, str(stats.count), _mm(stats.mean_m), _mm(stats.median_m), _mm(stats.p95_m), _mm(stats.max_m),
-                _mm(stats.rms_m), bias, spread,
+                _mm(stats.rms_m), _mm(stats.predicted_m), bias, spread,
             )  # fmt: skip
         stdout.print(table)
         if result.positions:

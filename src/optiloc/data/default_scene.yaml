@@ -3,7 +3,7 @@
 # Nine beacons in a 3 x 3 square configuration, 0.5 m apart and 1.25 m above the floor, over a 1 m^3
 # working area (the paper gives neither spacing nor height; this is our reading, the one
 # `optiloc solve experiment` simulates). A GoPro-like camera lies level on a stand at twelve random
-# positions in the working area (the same seed as the simulated experiment), one second each, then
+# positions in the working area (the same seed as the simulated experiment), 0.75 s each, then
 # slides 1 m along x at 0.5 m/s. Identifier frequencies come from the planner (luma: white LEDs).
 name: paper-000
 description: >-
@@ -62,17 +62,17 @@ calibration_error:       # the rendering camera against the assumed one: none (a
   principal_point_offset_px: [0.0, 0.0]
 
 trajectory:              # hold_s: stay; move_s: travel there from the previous pose
-  - {position_m: [0.942, 0.535, 0.815], hold_s: 1.0}
-  - {position_m: [0.454, 0.044, 0.757], hold_s: 1.0}
-  - {position_m: [0.463, 0.328, 0.220], hold_s: 1.0}
-  - {position_m: [0.577, 0.680, 0.939], hold_s: 1.0}
-  - {position_m: [0.709, 0.934, 0.602], hold_s: 1.0}
-  - {position_m: [0.856, 0.466, 0.375], hold_s: 1.0}
-  - {position_m: [0.445, 0.797, 0.522], hold_s: 1.0}
-  - {position_m: [0.542, 0.550, 0.208], hold_s: 1.0}
-  - {position_m: [0.555, 0.803, 0.967], hold_s: 1.0}
-  - {position_m: [0.779, 0.051, 0.808], hold_s: 1.0}
-  - {position_m: [0.303, 0.571, 0.938], hold_s: 1.0}
-  - {position_m: [0.424, 0.625, 0.596], hold_s: 1.0}
+  - {position_m: [0.942, 0.535, 0.815], hold_s: 0.75}
+  - {position_m: [0.454, 0.044, 0.757], hold_s: 0.75}
+  - {position_m: [0.463, 0.328, 0.220], hold_s: 0.75}
+  - {position_m: [0.577, 0.680, 0.939], hold_s: 0.75}
+  - {position_m: [0.709, 0.934, 0.602], hold_s: 0.75}
+  - {position_m: [0.856, 0.466, 0.375], hold_s: 0.75}
+  - {position_m: [0.445, 0.797, 0.522], hold_s: 0.75}
+  - {position_m: [0.542, 0.550, 0.208], hold_s: 0.75}
+  - {position_m: [0.555, 0.803, 0.967], hold_s: 0.75}
+  - {position_m: [0.779, 0.051, 0.808], hold_s: 0.75}
+  - {position_m: [0.303, 0.571, 0.938], hold_s: 0.75}
+  - {position_m: [0.424, 0.625, 0.596], hold_s: 0.75}
   - {position_m: [0.0, 0.5, 0.3], hold_s: 0.5}
   - {position_m: [1.0, 0.5, 0.3], move_s: 2.0}
