@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from optiloc.errors import FileFormatError, OutputError
 
-__all__ = ["parse_document", "read_text", "write_text"]
+__all__ = ["jsonable", "parse_document", "read_text", "write_text"]
 
 
 def read_text(path: Path) -> str:
@@ -67,3 +69,20 @@ def parse_document(path: Path, text: str, kind: str) -> Any:
         where = f"line {mark.line + 1}" if mark is not None else ""
         problem = getattr(error, "problem", None) or " ".join(str(error).split())
         raise FileFormatError(path, where, f"invalid YAML: {problem}") from None
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy types made plain and NaN / infinity made ``null``."""
+    if isinstance(value, dict):
+        return {str(key): jsonable(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [jsonable(item) for item in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return jsonable(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, Path):
+        return str(value)
+    return value

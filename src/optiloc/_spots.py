@@ -35,6 +35,11 @@ def detect(
     count = 0
     level = background + threshold
     for r in range(rows):
+        brightest = plane[r, 0]
+        for c in range(columns):  # a branch-free reduction the compiler vectorises: most rows hold no spot
+            brightest = max(brightest, plane[r, c])
+        if brightest <= level:
+            continue
         for c in range(columns):
             if plane[r, c] <= level or visited[r, c] == generation:
                 continue
@@ -119,3 +124,78 @@ def measure(plane: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.nda
         out[k, 6] = height * (u0 + u1) * width / 2.0
         out[k, 7] = width * (v0 + v1) * height / 2.0
     return out
+
+
+@njit(cache=True)
+def track(
+    plane: np.ndarray,
+    slots: np.ndarray,
+    predict: bool,
+    frame: int,
+    window: int,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    radius: np.ndarray,
+    birth: np.ndarray,
+    last_bright: np.ndarray,
+    background: np.ndarray,
+    sums: np.ndarray,
+    centroid: np.ndarray,
+    weight: np.ndarray,
+    threshold: float,
+    sum_floor: float,
+    gain: float,
+    rate: float,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """One frame of every track in ``slots`` (the extractor's per-frame step, in one call).
+
+    Per track: predict its box (``position += velocity`` when ``predict``), measure it, subtract its
+    running border background, decide whether it is bright (peak over ``threshold``, sum over
+    ``sum_floor * sqrt(pixels)``, centroid within half the box of the prediction), record the sum, the
+    centroid and the weight in row ``frame % window``, and, when bright, move the box towards the
+    centroid by ``trust = sum / (sum + 4 floor)`` and the velocity by ``gain * trust`` of the miss.
+    Returns the box centres used ``(k, 2)`` (for the colour planes).
+    """
+    row = frame % window
+    centres = np.empty((len(slots), 2), dtype=np.int64)
+    one = np.empty((1, 2), dtype=np.int64)
+    size = np.empty(1, dtype=np.int64)
+    for k in range(len(slots)):
+        s = slots[k]
+        if predict:
+            position[s, 0] += velocity[s, 0]
+            position[s, 1] += velocity[s, 1]
+        one[0, 0], one[0, 1] = round(position[s, 0]), round(position[s, 1])
+        centres[k, 0], centres[k, 1] = one[0, 0], one[0, 1]
+        size[0] = radius[s]
+        raw = measure(plane, one, size)[0]
+        border = raw[4]
+        level = border if birth[s] == frame else background[s, 0] + rate * (border - background[s, 0])
+        background[s, 0] = level
+        net = raw[0] - level * raw[5]
+        su, sv, peak = raw[1] - level * raw[6], raw[2] - level * raw[7], raw[3] - level
+        floor = sum_floor * np.sqrt(raw[5])
+        pu, pv = position[s, 0], position[s, 1]
+        bright = peak >= threshold and net > floor and net > 0.0
+        cu = su / net if net != 0.0 else pu
+        cv = sv / net if net != 0.0 else pv
+        bright = bright and abs(cu - pu) <= radius[s] / 2.0 and abs(cv - pv) <= radius[s] / 2.0
+        sums[s, row, 0] = net
+        if bright:
+            centroid[s, row, 0], centroid[s, row, 1] = cu, cv
+            weight[s, row] = net
+            gap = max(frame - last_bright[s], 1)
+            trust = net / (net + 4.0 * floor)
+            if frame > birth[s]:
+                velocity[s, 0] += gain * trust * (cu - pu) / gap
+                velocity[s, 1] += gain * trust * (cv - pv) / gap
+            else:
+                velocity[s, 0] = 0.0
+                velocity[s, 1] = 0.0
+            position[s, 0] += trust * (cu - pu)
+            position[s, 1] += trust * (cv - pv)
+            last_bright[s] = frame
+        else:
+            centroid[s, row, 0], centroid[s, row, 1] = pu, pv
+            weight[s, row] = 0.0
+    return centres

@@ -243,19 +243,17 @@ class Tracker:
         self.background[slots, column] = level
         return np.asarray(raw[:, 0] - level * raw[:, 5])
 
-    def _channel_sums(
-        self, planes: FramePlanes, slots: NDArray[np.intp], luma_sums: FloatArray, frame: int
-    ) -> FloatArray:
-        """Background-subtracted sums ``(k, C)`` of the plan's channels in the tracks' boxes."""
-        if self.colours == ("luma",):
-            return luma_sums[:, None]
-        centres = np.rint(self.position[slots]).astype(np.int64)
+    def _colour_sums(
+        self, planes: FramePlanes, slots: NDArray[np.intp], centres: NDArray[np.int64], frame: int
+    ) -> None:
+        """Colour codes: background-subtracted sums of the plan's channels in the tracks' boxes."""
         if planes.rgb:
             values = [
                 self._net(_spots.measure(planes.rgb[c], centres, self.radius[slots]), slots, 1 + c, frame)
                 for c in range(self.channels)
             ]
-            return np.stack(values, axis=1)
+            self.sums[slots, frame % self.window] = np.stack(values, axis=1)
+            return
         if not planes.chroma:
             raise InputError(f"the video has no colour, but the codes use {', '.join(self.colours)}")
         sx, sy = planes.subsampling
@@ -263,35 +261,20 @@ class Tracker:
         radii = np.maximum(self.radius[slots] // max(sx, sy), 1)
         u = self._net(_spots.measure(planes.chroma[0], small, radii), slots, 1, frame) * sx * sy
         v = self._net(_spots.measure(planes.chroma[1], small, radii), slots, 2, frame) * sx * sy
-        rgb = np.column_stack([luma_sums, u, v]) @ rgb_from_yuv(planes.colorspace).T
-        return np.asarray(rgb[:, : self.channels])
+        luma = self.sums[slots, frame % self.window, 0]
+        rgb = np.column_stack([luma, u, v]) @ rgb_from_yuv(planes.colorspace).T
+        self.sums[slots, frame % self.window] = rgb[:, : self.channels]
 
-    def _record(self, planes: FramePlanes, slots: NDArray[np.intp], raw: FloatArray, frame: int) -> None:
-        net = self._net(raw, slots, 0, frame)
-        level = self.background[slots, 0]
-        su, sv, peak = raw[:, 1] - level * raw[:, 6], raw[:, 2] - level * raw[:, 7], raw[:, 3] - level
+    def _record(self, planes: FramePlanes, slots: NDArray[np.intp], frame: int, predict: bool) -> None:
+        """Measure the tracks in ``slots`` on this frame (:func:`optiloc._spots.track`)."""
         threshold = max(self.settings.threshold_sigma * self.level[1], self.settings.min_contrast_dn)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            centre = np.column_stack([su / net, sv / net])
-        predicted = self.position[slots]
-        # bright: the peak over the threshold, the box's sum clear of its own noise, the centroid near the
-        # prediction (a dim frame's centroid can be thrown far by the noise in the box)
-        floor = _SUM_SIGMA * self.level[1] * np.sqrt(raw[:, 5])
-        bright = (peak >= threshold) & (net > floor) & np.all(np.isfinite(centre), axis=1)
-        bright &= np.all(np.abs(centre - predicted) <= self.radius[slots, None] / 2.0, axis=1)
-        row = frame % self.window
-        self.sums[slots, row] = self._channel_sums(planes, slots, net, frame)
-        self.centroid[slots, row] = np.where(bright[:, None], centre, predicted)
-        self.weight[slots, row] = np.where(bright, net, 0.0)
-        lit = slots[bright]
-        if len(lit):  # an alpha-beta filter: a dim frame moves the box little, the velocity learns slowly
-            gap = np.maximum(frame - self.last_bright[lit], 1)[:, None]
-            miss = centre[bright] - self.position[lit]
-            trust = (net[bright] / (net[bright] + 4.0 * floor[bright]))[:, None]
-            seen_before = (frame > self.birth[lit])[:, None]
-            self.velocity[lit] = np.where(seen_before, self.velocity[lit] + _VELOCITY_GAIN * trust * miss / gap, 0.0)
-            self.position[lit] += trust * miss
-            self.last_bright[lit] = frame
+        centres = _spots.track(
+            planes.luma, slots, predict, frame, self.window, self.position, self.velocity, self.radius, self.birth,
+            self.last_bright, self.background, self.sums, self.centroid, self.weight, threshold,
+            _SUM_SIGMA * self.level[1], _VELOCITY_GAIN, _BACKGROUND_RATE,
+        )  # fmt: skip
+        if self.colours != ("luma",):
+            self._colour_sums(planes, slots, centres, frame)
 
     def update(self, planes: FramePlanes) -> WindowSeries | None:
         """Take one frame; return the window that ends with it, if one does."""
@@ -304,13 +287,11 @@ class Tracker:
         self.times[frame % self.window] = planes.time_s
         slots = np.flatnonzero(self.alive)
         if len(slots):
-            self.position[slots] += self.velocity[slots]
-            centres = np.rint(self.position[slots]).astype(np.int64)
-            self._record(planes, slots, _spots.measure(luma, centres, self.radius[slots]), frame)
+            self._record(planes, slots, frame, predict=True)
+            position = self.position[slots]
             lost = frame - self.last_bright[slots] > self.max_dark
-            lost |= np.any(
-                (self.position[slots] < 0) | (self.position[slots] > [self.width - 1, self.height - 1]), axis=1
-            )
+            lost |= (position[:, 0] < 0) | (position[:, 1] < 0)
+            lost |= (position[:, 0] > self.width - 1) | (position[:, 1] > self.height - 1)
             self.alive[slots[lost]] = False
         if frame % self.settings.detect_every == 0:
             self._detect(planes, frame)
@@ -346,9 +327,7 @@ class Tracker:
             self.last_bright[slot] = frame
             fresh.append(slot)
         if fresh:
-            new = np.array(fresh)
-            centres = np.rint(self.position[new]).astype(np.int64)
-            self._record(planes, new, _spots.measure(planes.luma, centres, self.radius[new]), frame)
+            self._record(planes, np.array(fresh), frame, predict=False)
         self._merge()
 
     def _merge(self) -> None:

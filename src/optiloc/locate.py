@@ -213,7 +213,7 @@ def locate_video(
         )
         prior: FloatArray | None = None
         seen_any = False
-        for planes in reader.frames():
+        for planes in reader.frames(colour=plan.colours != ("luma",)):
             window = tracker.update(planes)
             if on_frame is not None:
                 on_frame(tracker.count, info.frames)

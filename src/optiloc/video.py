@@ -113,13 +113,14 @@ def _plane(frame: av.VideoFrame, index: int, dtype: type, rows: int, columns: in
     return buffer.reshape(-1, plane.line_size // item)[:rows, :columns]
 
 
-def _planes(frame: av.VideoFrame, index: int, time_s: float) -> FramePlanes:
-    """Wrap a decoded frame's planes; unusual formats are converted once (to grey or planar RGB)."""
+def _planes(frame: av.VideoFrame, index: int, time_s: float, colour: bool = True) -> FramePlanes:
+    """Wrap a decoded frame's planes (only the luma of YUV video unless ``colour``); unusual formats are
+    converted once (to grey or planar RGB)."""
     name = frame.format.name
     height, width = frame.height, frame.width
     deep = any(tag in name for tag in ("10", "12", "14", "16"))
     dtype = np.uint16 if deep else np.uint8
-    if name in _LUMA_FORMATS and not name.endswith("be"):
+    if (name in _LUMA_FORMATS and not name.endswith("be")) or (name in _YUV_FORMATS and not colour):
         return FramePlanes(index, time_s, _plane(frame, 0, dtype, height, width), keep=frame)
     if name in _YUV_FORMATS:
         sx, sy = _YUV_FORMATS[name]
@@ -196,9 +197,10 @@ class VideoReader:
         except (av.FFmpegError, OSError, StopIteration) as error:
             raise VideoError(path, "", f"cannot read the image: {error}") from None
 
-    def frames(self) -> Iterator[FramePlanes]:
+    def frames(self, colour: bool = True) -> Iterator[FramePlanes]:
         """The frames in order; a frame's time is its timestamp snapped to the frame grid (``index / fps``
-        when the container has no timestamps), so dropped frames show as gaps.
+        when the container has no timestamps), so dropped frames show as gaps. Without ``colour`` only the
+        luma of YUV video is wrapped.
 
         Raises
         ------
@@ -212,7 +214,7 @@ class VideoReader:
                 if (frame.width, frame.height) != (self.info.width, self.info.height):
                     raise VideoError(path, "", f"{frame.width}x{frame.height}, the first image is "
                                      f"{self.info.width}x{self.info.height}")  # fmt: skip
-                yield _planes(frame, index, index / rate)
+                yield _planes(frame, index, index / rate, colour)
             return
         index = 0
         start: float | None = None
@@ -224,7 +226,7 @@ class VideoReader:
                 else:
                     start = stamp if start is None else start
                     time = round((stamp - start) * rate) / rate
-                yield _planes(frame, index, time)
+                yield _planes(frame, index, time, colour)
                 index += 1
         except av.FFmpegError as error:
             raise VideoError(self.path, f"frame {index}", f"cannot decode: {error}") from None

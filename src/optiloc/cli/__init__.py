@@ -6,6 +6,7 @@ nothing else. Bad input prints one line on stderr and exits with code 2.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated
@@ -14,7 +15,7 @@ import typer
 from rich.table import Table
 
 from optiloc import __version__
-from optiloc.cli._common import JsonOption, cm, emit, progress, stderr, stdout
+from optiloc.cli._common import JsonOption, cm, emit, progress, progress_bar, stderr, stdout
 from optiloc.cli.beacons import beacons_app
 from optiloc.cli.camera import camera_app
 from optiloc.cli.dop import dop_app, table_i_table
@@ -65,9 +66,58 @@ def _root(
 
 @app.command("demo")
 def demo(
-    out: Annotated[Path, typer.Option("--out", help="Folder for the table and figures.")] = Path("demo-output"),
+    out: Annotated[Path, typer.Option("--out", help="Folder for the clip, fixes, tables and figures.")] = Path(
+        "demo-output"
+    ),
+    dop: Annotated[
+        bool, typer.Option("--dop", help="Instead: paper 001's DOP analysis (Table I, Figs. 5, 6).")
+    ] = False,
     as_json: JsonOption = False,
 ) -> None:
+    """The main job on the embedded default scene: render paper 000's experiment (12 static positions and
+    a 1 m slide at 0.5 m/s) to H.264, locate it with AOA and with the orientation-free pose, and score
+    the fixes against the truth."""
+    if dop:
+        _dop_demo(out, as_json)
+        return
+    from optiloc.demo import run_video_demo
+
+    with progress_bar("end-to-end demo", not as_json) as advance:
+        report = run_video_demo(out, on_frame=advance)
+    document = {
+        "out_dir": str(report.out_dir),
+        "frames": report.frames,
+        "render_seconds": report.render_seconds,
+        "methods": {r.method: {**r.evaluation.as_dict(), "locate_seconds": r.seconds} for r in report.results},
+        "files": [str(path) for path in report.files],
+    }
+
+    def render() -> None:
+        table = Table(title=f"default scene, {report.frames} frames at 240 fps (H.264): 3D error of the fixes [mm]")
+        for column in ("method", "windows", "fixes", "mean", "median", "p95", "max", "ids in view", "fps"):
+            table.add_column(column, justify="right")
+        for result in report.results:
+            evaluation = result.evaluation
+            for label, stats in (("static", evaluation.static), ("moving", evaluation.moving)):
+                rate = 100.0 * evaluation.identified / evaluation.in_view if evaluation.in_view else math.nan
+                table.add_row(
+                    result.method, label, str(stats.count), *(f"{1000 * v:.3f}" for v in
+                    (stats.mean_m, stats.median_m, stats.p95_m, stats.max_m)), f"{rate:.1f}%",
+                    f"{report.frames / result.seconds:.0f}",
+                )  # fmt: skip
+        stdout.print(table)
+        stdout.print(
+            "paper 000 measured 1.4 cm (AOA) and 3.9 cm (ADOA) with a real GoPro; this camera is ideal (no "
+            "calibration error): see README for the imperfect one"
+        )
+        stdout.print(
+            f"wrote {len(report.files)} files to {report.out_dir}/: " + ", ".join(p.name for p in report.files)
+        )
+
+    emit(as_json, document, render)
+
+
+def _dop_demo(out: Path, as_json: bool) -> None:
     """Reproduce paper 001's DOP analysis (Table I, Figs. 5 and 6) and map a tessellated room."""
     from optiloc.demo import run_dop_demo
 

@@ -12,7 +12,6 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.progress import (
@@ -25,6 +24,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
+from optiloc._files import jsonable
 from optiloc.dop import Convention
 from optiloc.errors import InputError
 from optiloc.geometry import FieldOfView
@@ -63,23 +63,6 @@ FovOption = Annotated[
 MinPolarOption = Annotated[
     float, typer.Option("--min-polar-deg", help="Smallest usable polar angle [deg] (paper 001: 3).")
 ]
-
-
-def jsonable(value: Any) -> Any:
-    """``value`` with numpy types made plain and NaN / infinity made ``null``."""
-    if isinstance(value, dict):
-        return {str(key): jsonable(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(item) for item in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return jsonable(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, Path):
-        return str(value)
-    return value
 
 
 def emit(as_json: bool, document: Any, render: Callable[[], None]) -> None:
