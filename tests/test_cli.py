@@ -27,6 +27,13 @@ COMMANDS = [
     ["solve"],
     ["solve", "experiment"],
     ["montecarlo"],
+    ["scene"],
+    ["scene", "default"],
+    ["scene", "show"],
+    ["render"],
+    ["locate"],
+    ["locate-image"],
+    ["evaluate"],
     ["camera"],
     ["camera", "check"],
     ["camera", "calibrate"],
@@ -199,8 +206,8 @@ def test_usage_errors_exit_2(capsys):
     assert "pentagon" in err
 
 
-def test_demo_writes_its_files(capsys, tmp_path):
-    document = run_json(capsys, "demo", "--out", str(tmp_path / "demo"))
+def test_dop_demo_writes_its_files(capsys, tmp_path):
+    document = run_json(capsys, "demo", "--dop", "--out", str(tmp_path / "demo"))
     names = sorted(path.rsplit("/", 1)[-1] for path in document["files"])
     assert names == ["cells.png", "height_ratio.png", "room_hexagon.png", "room_hexagon.yaml", "table_i.json"]
     for name in names:

@@ -253,8 +253,7 @@ def _bench_video(repeats: int) -> list[BenchRow]:
     from optiloc.scene import default_scene
 
     scene = default_scene()
-    plan = scene.plan
-    assert plan is not None
+    plan = scene.temporal_plan
     frames = round(6.0 * scene.fps)
     with tempfile.TemporaryDirectory() as folder:
         clip = _render_clip(scene, Path(folder) / "bench.mp4", frames)
@@ -281,7 +280,7 @@ import sys
 from optiloc.locate import locate_video
 from optiloc.scene import load_scene
 scene = load_scene("default")
-count = sum(1 for _ in locate_video(sys.argv[1], scene.beacons, scene.camera, scene.plan, hop_s=scene.hop_s))
+count = sum(1 for _ in locate_video(sys.argv[1], scene.beacons, scene.camera, scene.temporal_plan, hop_s=scene.hop_s))
 try:  # Linux: this process image's peak [kB]
     peak = float(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])
 except OSError:  # elsewhere: ru_maxrss (bytes on macOS)
@@ -304,7 +303,7 @@ def _bench_memory(repeats: int) -> list[BenchRow]:
     from optiloc.scene import default_scene
 
     scene = default_scene(trajectory=[{"position_m": [0.5, 0.5, 0.3], "hold_s": 60.0}])
-    period = scene.plan.frames if scene.plan is not None else 1
+    period = scene.temporal_plan.frames
     peaks = {}
     with tempfile.TemporaryDirectory() as folder:
         for seconds in (10, 60):

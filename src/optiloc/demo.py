@@ -164,8 +164,7 @@ def run_video_demo(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scene = default_scene()
-    plan = scene.plan
-    assert plan is not None  # the default scene is identified by the temporal decoder
+    plan = scene.temporal_plan
     renderer = Renderer(scene)
     camera = scene.true_camera
     clip, truth_path = out / "clip.mp4", out / "truth.csv"

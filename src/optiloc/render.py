@@ -74,11 +74,14 @@ class FrameTruth:
     Attributes
     ----------
     pixels_px : ndarray, shape (n, 2)
-        True centroid of each beacon's focal spot (``u, v``) [px]; NaN where not visible.
+        True centroid of each beacon's focal spot (``u, v``) [px]; NaN where not drawn.
     visible : ndarray of bool, shape (n,)
-        In the true camera's field of view, on the sensor, and facing the receiver.
+        The whole spot is on the sensor (its centre at least 3 PSF sigmas and a pixel inside the edges),
+        in the true camera's field of view, facing the receiver.
     signal_e : ndarray, shape (n,)
         Electrons in the spot at the mean modulation level (before clipping).
+    drawn : ndarray of bool, shape (n,)
+        Drawn at all (a spot cut by the image edge included).
     """
 
     index: int
@@ -90,6 +93,7 @@ class FrameTruth:
     pixels_px: FloatArray
     visible: NDArray[np.bool_]
     signal_e: FloatArray
+    drawn: NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
@@ -209,12 +213,17 @@ class Renderer:
             scene.beacons.positions, position, order=scene.led.lambertian_order, transmitter_normals=DOWN,
             receiver_normals=rotation.apply([0.0, 0.0, 1.0]),
         ) * (2.0 * math.pi / (scene.led.lambertian_order + 1.0))  # fmt: skip
-        visible = projection.visible & (gain > 0.0)
+        drawn = projection.visible & (gain > 0.0)
         signal = scene.led.flux_e_per_s * scene.sensor.exposure_s * gain
-        pixels = np.where(visible[:, None], projection.pixels, np.nan)
+        pixels = np.where(drawn[:, None], projection.pixels, np.nan)
+        margin = 3.0 * scene.sensor.psf_sigma_px + 1.0  # the whole spot on the sensor
+        camera = scene.true_camera
+        with np.errstate(invalid="ignore"):
+            whole = (pixels[:, 0] >= margin) & (pixels[:, 0] <= camera.width_px - 1 - margin)
+            whole &= (pixels[:, 1] >= margin) & (pixels[:, 1] <= camera.height_px - 1 - margin)
         return FrameTruth(
-            index, time, position, rotation, int(poses.segment[0]), bool(poses.moving[0]), pixels, visible,
-            np.where(visible, signal, 0.0),
+            index, time, position, rotation, int(poses.segment[0]), bool(poses.moving[0]), pixels, drawn & whole,
+            np.where(drawn, signal, 0.0), drawn,
         )  # fmt: skip
 
     def _spot(self, beacon: int, truth: FrameTruth, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> FloatArray:
@@ -249,7 +258,7 @@ class Renderer:
         rng = np.random.default_rng([scene.seed, 2, index])
         boxes = []
         reach = self.radius
-        for b in np.flatnonzero(truth.visible):
+        for b in np.flatnonzero(truth.drawn):
             u, v = truth.pixels_px[b]
             u0, u1 = max(0, math.floor(u) - reach), min(width - 1, math.ceil(u) + reach)
             boxes.append((int(b), u0, u1, max(0, math.floor(v) - reach), min(height - 1, math.ceil(v) + reach)))
@@ -281,8 +290,8 @@ class TruthWriter:
 
         frame,t_s,x_m,y_m,z_m,qx,qy,qz,qw,segment,moving,B1_u_px,B1_v_px,B1_visible,B1_signal_e,...
 
-    (pose body-to-global as a scalar-last quaternion; per beacon its true pixel centroid, visibility and
-    mean spot electrons).
+    (pose body-to-global as a scalar-last quaternion; per beacon its true pixel centroid where drawn,
+    whether its whole spot is in view (:attr:`FrameTruth.visible`) and its mean spot electrons).
     """
 
     def __init__(self, path: str | Path, beacon_ids: tuple[str, ...]) -> None:
@@ -301,8 +310,10 @@ class TruthWriter:
         quat = truth.rotation.as_quat()
         row: list[object] = [truth.index, f"{truth.time_s:.9f}", *(f"{v:.9f}" for v in truth.position_m)]
         row += [f"{v:.12f}" for v in quat] + [truth.segment, int(truth.moving)]
-        for (u, v), seen, signal in zip(truth.pixels_px, truth.visible, truth.signal_e, strict=True):
-            row += [f"{u:.6f}" if seen else "", f"{v:.6f}" if seen else "", int(seen), f"{signal:.3f}"]
+        for (u, v), seen, drawn, signal in zip(
+            truth.pixels_px, truth.visible, truth.drawn, truth.signal_e, strict=True
+        ):
+            row += [f"{u:.6f}" if drawn else "", f"{v:.6f}" if drawn else "", int(seen), f"{signal:.3f}"]
         self._writer.writerow(row)
 
     def close(self) -> None:

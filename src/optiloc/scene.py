@@ -268,6 +268,13 @@ class Scene:
         return self.identification.hop_s or self.identification.window_s / 2.0
 
     @property
+    def temporal_plan(self) -> Plan:
+        """The temporal decoder's plan (:class:`InputError` for a scene identified by stripes)."""
+        if self.plan is None:
+            raise InputError(f"scene {self.name}: identified by stripes (one photo), not by a temporal plan")
+        return self.plan
+
+    @property
     def colour_channels(self) -> int:
         return 3 if self.sensor.colour == "rgb" else 1
 
@@ -283,8 +290,9 @@ class Scene:
         if not seen.any():
             return math.nan
         read = self.camera.unproject(projected.pixels[seen])
-        cosine = np.clip(np.sum(read * body[seen], axis=-1), -1.0, 1.0)
-        return float(np.sqrt(np.mean(np.arccos(cosine) ** 2)))
+        true = body[seen]
+        angle = np.arctan2(np.linalg.norm(np.cross(read, true), axis=-1), np.sum(read * true, axis=-1))
+        return float(np.sqrt(np.mean(angle**2)))
 
     def identifiers(self) -> dict[float, str]:
         """Stripes: identifier frequency [Hz] -> beacon id."""

@@ -66,7 +66,7 @@ class VideoInfo:
     width: int
     height: int
     frames: int | None
-    """Frame count if the container knows it."""
+    """Frame count if the container says it (or its duration does)."""
     pixel_format: str
     codec: str
 
@@ -134,7 +134,8 @@ def _planes(frame: av.VideoFrame, index: int, time_s: float, colour: bool = True
         order = _RGB_PLANAR[name]
         planes = tuple(_plane(frame, order[c], dtype, height, width) for c in range(3))
     elif name in _RGB_PACKED:
-        array = frame.to_ndarray()
+        depth = 3 if name.endswith("24") else 4
+        array = _plane(frame, 0, np.uint8, height, width * depth).reshape(height, width, depth)
         planes = tuple(array[:, :, _RGB_PACKED[name][c]] for c in range(3))
     elif name.startswith(("gray", "ya")):
         grey = frame.reformat(format="gray16le" if deep else "gray")
@@ -173,7 +174,7 @@ class VideoReader:
         try:
             self._container = av.open(str(self.path))
         except (av.FFmpegError, OSError, UnicodeDecodeError) as error:
-            raise VideoError(self.path, "", f"cannot open the video: {error}") from None
+            raise VideoError(self.path, "", f"cannot open the video: {_message(error)}") from None
         if not self._container.streams.video:
             self._container.close()
             raise VideoError(self.path, "", "the file has no video stream")
@@ -185,9 +186,12 @@ class VideoReader:
             raise VideoError(self.path, "", "the video does not say its frame rate; give one")
         context = stream.codec_context
         self._stream = stream
+        announced = stream.frames or None
+        if announced is None and self._container.duration:
+            announced = round(self._container.duration / 1e6 * rate)
         self.info = VideoInfo(
-            str(self.path), rate, context.width, context.height, stream.frames or None,
-            context.pix_fmt or "unknown", context.name,
+            str(self.path), rate, context.width, context.height, announced, context.pix_fmt or "unknown",
+            context.name,
         )  # fmt: skip
 
     def _decode_image(self, path: Path) -> av.VideoFrame:
@@ -195,7 +199,7 @@ class VideoReader:
             with av.open(str(path)) as container:
                 return next(iter(container.decode(video=0)))
         except (av.FFmpegError, OSError, StopIteration) as error:
-            raise VideoError(path, "", f"cannot read the image: {error}") from None
+            raise VideoError(path, "", f"cannot read the image: {_message(error)}") from None
 
     def frames(self, colour: bool = True) -> Iterator[FramePlanes]:
         """The frames in order; a frame's time is its timestamp snapped to the frame grid (``index / fps``
@@ -229,7 +233,13 @@ class VideoReader:
                 yield _planes(frame, index, time, colour)
                 index += 1
         except av.FFmpegError as error:
-            raise VideoError(self.path, f"frame {index}", f"cannot decode: {error}") from None
+            raise VideoError(self.path, f"frame {index}", f"cannot decode: {_message(error)}") from None
+        expected = self.info.frames
+        if expected is not None and index < expected - max(2, round(0.05 * rate)):
+            raise VideoError(
+                self.path, f"frame {index}",
+                f"the stream ends here but the container announces {expected} frames: the file is truncated",
+            )  # fmt: skip
 
     def close(self) -> None:
         if self._container is not None:
@@ -240,6 +250,12 @@ class VideoReader:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _message(error: BaseException) -> str:
+    """An FFmpeg error as one line: its reason, without the errno and the file name."""
+    reason = getattr(error, "strerror", None) or str(error) or type(error).__name__
+    return " ".join(str(reason).split())
 
 
 def _folder_fps(folder: Path) -> float:

@@ -82,7 +82,7 @@ def progress(enabled: bool = True) -> Iterator[Callable[[str], None]]:
         TimeElapsedColumn(),
         console=stderr,
         transient=True,
-        disable=not enabled,
+        disable=not enabled or not stderr.is_terminal,
     ) as progress:
         task = progress.add_task("starting", total=None)
         yield lambda description: progress.update(task, description=description)
@@ -99,7 +99,7 @@ def progress_bar(description: str, enabled: bool = True) -> Iterator[Callable[[i
         TimeRemainingColumn(),
         console=stderr,
         transient=True,
-        disable=not enabled,
+        disable=not enabled or not stderr.is_terminal,
     ) as bar:
         task = bar.add_task(description, total=None)
         yield lambda done, total: bar.update(task, completed=done, total=total)

@@ -1,0 +1,134 @@
+import math
+
+import numpy as np
+import pytest
+
+from optiloc.beacons import BeaconMap
+from optiloc.errors import InputError
+from optiloc.evaluate import error_stats, evaluate_fixes
+from optiloc.locate import FixesWriter, load_fixes, locate_image, locate_video
+from optiloc.render import Renderer, TruthWriter, load_truth
+from optiloc.scene import load_scene
+from optiloc.video import VideoError, VideoWriter
+from tests.scenes import MOVING, STATIC, small_scene
+
+
+def _film(scene, folder, name="clip.mkv", codec="ffv1"):
+    renderer = Renderer(scene)
+    camera = scene.true_camera
+    clip, truth = folder / name, folder / f"{name}.truth.csv"
+    with (
+        VideoWriter(clip, scene.fps, camera.width_px, camera.height_px, codec=codec) as writer,
+        TruthWriter(truth, scene.beacons.ids) as truth_writer,
+    ):
+        for frame in renderer.frames():
+            writer.write(frame.image)
+            truth_writer.write(frame.truth)
+    return clip, truth
+
+
+def _locate(scene, clip, folder, method_name="aoa", **options):
+    fixes = folder / f"fixes_{method_name}.csv"
+    orientation = lambda t: scene.trajectory.poses(t).rotations[0]  # noqa: E731
+    with FixesWriter(fixes) as writer:
+        for located in locate_video(
+            clip, scene.beacons, scene.camera, scene.temporal_plan, method_name=method_name, hop_s=scene.hop_s,
+            orientation=orientation, **options,
+        ):  # fmt: skip
+            writer.write(located)
+    return load_fixes(fixes)
+
+
+@pytest.fixture(scope="module")
+def filmed(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("filmed")
+    scene = small_scene(trajectory=[*STATIC, *MOVING])
+    clip, truth = _film(scene, folder)
+    return scene, clip, load_truth(truth), folder
+
+
+@pytest.mark.parametrize("method_name", ["aoa", "pose"])
+def test_an_ideal_camera_positions_to_millimetres(filmed, method_name):
+    """Issue 5: every beacon in view identified in every window; mean 3D error <= 3 mm, with the
+    orientation known and without."""
+    scene, clip, truth, folder = filmed
+    result = evaluate_fixes(_locate(scene, clip, folder, method_name), truth)
+    assert result.windows["static"] == 4 and result.windows["moving"] >= 5
+    assert result.identified == result.in_view > 30
+    assert result.windows_all_identified == result.scored_windows
+    assert result.static.count == 4 and result.static.mean_m < 3e-3
+    assert result.moving.count == result.windows["moving"] and result.moving.mean_m < 3e-3  # a fix every window
+
+
+def test_an_imperfect_camera_errs_like_its_bearings(tmp_path):
+    """A calibration error of about 1 deg: centimetre errors, of the size the stated 1 deg predicts."""
+    scene = small_scene(
+        trajectory=STATIC, calibration_error={"k_scale": 1.015, "principal_point_offset_px": [2.33, -1.67]}
+    )
+    assert math.degrees(scene.calibration_error_rad()) == pytest.approx(0.94, abs=0.1)
+    clip, truth = _film(scene, tmp_path)
+    result = evaluate_fixes(_locate(scene, clip, tmp_path, sigma_floor_deg=1.0), load_truth(truth))
+    assert result.static.count == 4
+    assert 3e-3 < result.static.mean_m < 5e-2
+    assert 0.3 < result.static.mean_m / result.static.predicted_m < 3.0
+
+
+def test_a_beacon_missing_from_the_map_is_counted_not_used(filmed):
+    scene, clip, _, _ = filmed
+    named = [b for b in scene.beacons.ids if b != "B5"]
+    partial = scene.beacons.subset(named)
+    windows = list(locate_video(clip, partial, scene.camera, scene.temporal_plan, hop_s=scene.hop_s))
+    static = [w for w in windows if w.fix.ok][:2]
+    assert all("B5" not in w.fix.used_ids and w.unidentified >= 1 for w in static)
+
+
+def test_bad_inputs_are_refused_clearly(filmed, tmp_path):
+    scene, clip, _, _ = filmed
+    wrong = scene.camera.with_changes(width_px=320, height_px=180)
+    with pytest.raises(InputError, match="the video is 640x360 pixels but the camera is 320x180"):
+        next(locate_video(clip, scene.beacons, wrong, scene.temporal_plan))
+    other_rate = small_scene(fps=120).temporal_plan
+    with pytest.raises(InputError, match="runs at 240 fps but the plan was made for 120 fps"):
+        next(locate_video(clip, scene.beacons, scene.camera, other_rate))
+    data = clip.read_bytes()
+    cut = tmp_path / "cut.mkv"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    done: list[object] = []
+    stream = locate_video(cut, scene.beacons, scene.camera, scene.temporal_plan, hop_s=scene.hop_s)
+    with pytest.raises(VideoError, match="truncated"):
+        done.extend(stream)
+    assert len(done) >= 4  # the windows before the cut were delivered
+    dark = small_scene(trajectory=STATIC[:1], led={"flux_e_per_s": 1.0})
+    dark_clip, _ = _film(dark, tmp_path, "dark.mkv")
+    windows = list(locate_video(dark_clip, dark.beacons, dark.camera, dark.temporal_plan, hop_s=dark.hop_s))
+    assert windows and all(w.spots == 0 and not w.fix.status.has_position for w in windows)
+
+
+def test_a_rolling_shutter_photo_gives_ids_and_pose(tmp_path):
+    scene = load_scene("rolling-photo")
+    frame = Renderer(scene).frame(0)
+    photo = tmp_path / "photo.png"
+    with VideoWriter(photo, scene.fps, 1920, 1080) as writer:
+        writer.write(frame.image)
+    located = locate_image(photo, scene.beacons, scene.camera)
+    visible = {b for b, seen in zip(scene.beacons.ids, frame.truth.visible, strict=True) if seen}
+    assert set(located.identified) == visible and len(visible) >= 6
+    assert located.fix.ok
+    assert np.linalg.norm(located.fix.position_m - frame.truth.position_m) < 3e-3
+    assert located.fix.orientation is not None
+    turn = located.fix.orientation * frame.truth.rotation.inv()
+    assert turn.magnitude() < math.radians(0.1)
+    several = BeaconMap(
+        scene.beacons.ids, scene.beacons.positions, {b: {"luma": [100.0, 200.0]} for b in scene.beacons.ids}
+    )
+    with pytest.raises(InputError, match="one frequency per beacon"):
+        locate_image(photo, several, scene.camera)
+
+
+def test_error_statistics_by_hand():
+    stats = error_stats(np.array([[3e-3, 4e-3, 0.0], [0.0, 0.0, -1e-3], [0.0, 2e-3, 0.0]]))
+    assert stats.count == 3
+    assert stats.mean_m == pytest.approx((5e-3 + 1e-3 + 2e-3) / 3)
+    assert stats.median_m == pytest.approx(2e-3) and stats.max_m == pytest.approx(5e-3)
+    assert stats.mean_axis_m == pytest.approx((1e-3, 2e-3, -1e-3 / 3))
+    assert math.isnan(error_stats(np.empty((0, 3))).mean_m)
