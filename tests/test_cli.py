@@ -477,3 +477,90 @@ def test_ids_commands(capsys, tmp_path):
     assert all(row["wrong_confident"] == 0 for row in roc["temporal"])
     code, _, err = run(capsys, "ids", "plan", "--fps", "-1")
     assert code == 2 and "frame rate" in err
+
+
+def test_scene_commands(capsys, tmp_path):
+    code, _, _ = run(capsys, "scene", "default", "-o", str(tmp_path / "scene.yaml"))
+    assert code == 0 and (tmp_path / "scene.yaml").read_text().startswith("# optiloc's default scene")
+    shown = run_json(capsys, "scene", "show", str(tmp_path / "scene.yaml"))
+    assert shown["frames"] == 2760 and len(shown["beacons"]) == 9 and shown["bearing_error_rms_deg"] < 1e-6
+    assert shown["plan"]["frequencies"] == [66.0, 74.0, 82.0, 90.0, 98.0]
+    code, _, err = run(capsys, "scene", "show", str(tmp_path / "missing.yaml"))
+    assert code == 2 and "no such file" in err
+
+
+def test_render_locate_evaluate(capsys, tmp_path):
+    """The end-to-end commands on the first static position of the default scene (1.5 s of it)."""
+    clip, truth, fixes = tmp_path / "clip.mp4", tmp_path / "truth.csv", tmp_path / "fixes.csv"
+    rendered = run_json(
+        capsys, "render", "default", "-o", str(clip), "--codec", "h264", "--duration-s", "0.75", "--truth", str(truth)
+    )
+    assert rendered["frames"] == 180 and clip.stat().st_size > 0
+    located = run_json(capsys, "locate", str(clip), "--scene", "default", "-o", str(fixes))
+    assert located["statuses"] == {"ok": 2} and len(fixes.read_text().splitlines()) == 3
+    scored = run_json(capsys, "evaluate", str(fixes), str(truth), "--plot", str(tmp_path / "evaluation.png"))
+    assert scored["static"]["count"] == 2 and scored["static"]["mean_m"] < 3e-3
+    assert scored["identification"]["rate"] == 1.0 and (tmp_path / "evaluation.png").stat().st_size > 0
+    code, out, _ = run(capsys, "evaluate", str(fixes), str(truth))
+    assert code == 0 and "static positions" in out
+    free = run_json(capsys, "locate", str(clip), "--scene", "default", "--method", "pose")
+    assert [row["status"] for row in free["fixes"]] == ["ok", "ok"]
+    assert all(not math.isnan(row["qw"]) for row in free["fixes"])
+    code, _, err = run(capsys, "locate", str(clip), "--scene", "default", "--method", "pose", "--orientation", "level")
+    assert code == 2 and "estimates the orientation" in err
+    code, _, err = run(capsys, "locate", str(clip))
+    assert code == 2 and "--scene" in err
+
+
+def test_locate_with_a_beacon_map_and_a_camera(capsys, tmp_path):
+    from optiloc.camera import save_camera
+    from optiloc.scene import default_scene
+
+    scene = default_scene()
+    save_beacons(scene.beacons, tmp_path / "coded.yaml")
+    save_camera(scene.camera, tmp_path / "camera.yaml")
+    save_camera(scene.camera.with_changes(width_px=1280), tmp_path / "other.yaml")
+    clip = tmp_path / "clip.mkv"
+    run_json(capsys, "render", "default", "-o", str(clip), "--duration-s", "0.5")
+    located = run_json(
+        capsys,
+        "locate",
+        str(clip),
+        "--beacons",
+        str(tmp_path / "coded.yaml"),
+        "--camera",
+        str(tmp_path / "camera.yaml"),
+    )
+    assert [row["status"] for row in located["fixes"]] == ["ok"]
+    code, _, err = run(capsys, "locate", str(clip), "--beacons", coded, "--camera", str(tmp_path / "other.yaml"))
+    assert code == 2 and "1920x1080 pixels but the camera is 1280x1080" in err
+    junk = tmp_path / "junk.mp4"
+    junk.write_bytes(b"not a video at all" * 100)
+    code, out, err = run(capsys, "locate", str(junk), "--scene", "default")
+    assert code == 2 and err.count("\n") == 1 and "cannot open the video" in err and out == ""
+
+
+def test_locate_image_on_a_rendered_photo(capsys, tmp_path):
+    photo = tmp_path / "photo.png"
+    run_json(capsys, "render", "rolling-photo", "-o", str(photo))
+    result = run_json(capsys, "locate-image", str(photo), "--scene", "rolling-photo")
+    assert result["status"] == "ok" and result["identified"] >= 6
+    assert result["rotation_deg"] == pytest.approx([4.0, -3.0, 25.0], abs=0.1)
+    assert [result["x_m"], result["y_m"], result["z_m"]] == pytest.approx([0.45, 0.55, 0.15], abs=3e-3)
+    code, _, err = run(capsys, "locate-image", str(photo), "--scene", "rolling-photo", "--method", "aoa")
+    assert code == 2 and "orientation-free" in err
+
+
+def test_demo_runs_the_main_job(capsys, tmp_path):
+    """``make demo``: the default scene rendered, located (AOA and pose) and scored, under the targets."""
+    document = run_json(capsys, "demo", "--out", str(tmp_path / "demo"))
+    names = sorted(path.rsplit("/", 1)[-1] for path in document["files"])
+    assert names == sorted(
+        ["clip.mp4", "truth.csv", "frame.png", "fixes_aoa.csv", "evaluation_aoa.png", "fixes_pose.csv",
+         "evaluation_pose.png", "summary.json"]
+    )  # fmt: skip
+    for method in ("aoa", "pose"):
+        result = document["methods"][method]
+        assert result["identification"]["rate"] == 1.0
+        assert result["static"]["count"] >= 24 and result["static"]["mean_m"] < 3e-3
+        assert result["moving"]["count"] >= 6 and result["moving"]["mean_m"] < 3e-3
