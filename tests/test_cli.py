@@ -522,15 +522,8 @@ def test_locate_with_a_beacon_map_and_a_camera(capsys, tmp_path):
     save_camera(scene.camera.with_changes(width_px=1280), tmp_path / "other.yaml")
     clip = tmp_path / "clip.mkv"
     run_json(capsys, "render", "default", "-o", str(clip), "--duration-s", "0.5")
-    located = run_json(
-        capsys,
-        "locate",
-        str(clip),
-        "--beacons",
-        str(tmp_path / "coded.yaml"),
-        "--camera",
-        str(tmp_path / "camera.yaml"),
-    )
+    coded, camera = str(tmp_path / "coded.yaml"), str(tmp_path / "camera.yaml")
+    located = run_json(capsys, "locate", str(clip), "--beacons", coded, "--camera", camera)
     assert [row["status"] for row in located["fixes"]] == ["ok"]
     code, _, err = run(capsys, "locate", str(clip), "--beacons", coded, "--camera", str(tmp_path / "other.yaml"))
     assert code == 2 and "1920x1080 pixels but the camera is 1280x1080" in err
