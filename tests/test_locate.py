@@ -13,12 +13,20 @@ from optiloc.video import VideoError, VideoWriter
 from tests.scenes import MOVING, STATIC, small_scene
 
 
-def _film(scene, folder, name="clip.mkv", codec="ffv1"):
+def _film(scene, folder, name="clip.mkv", codec="ffv1", crf=12):
     renderer = Renderer(scene)
     camera = scene.true_camera
     clip, truth = folder / name, folder / f"{name}.truth.csv"
     with (
-        VideoWriter(clip, scene.fps, camera.width_px, camera.height_px, codec=codec) as writer,
+        VideoWriter(
+            clip,
+            scene.fps,
+            camera.width_px,
+            camera.height_px,
+            colour=scene.sensor.colour,
+            bit_depth=scene.sensor.bit_depth,
+            codec=codec,
+        ) as writer,
         TruthWriter(truth, scene.beacons.ids) as truth_writer,
     ):
         for frame in renderer.frames():
@@ -132,3 +140,27 @@ def test_error_statistics_by_hand():
     assert stats.median_m == pytest.approx(2e-3) and stats.max_m == pytest.approx(5e-3)
     assert stats.mean_axis_m == pytest.approx((1e-3, 2e-3, -1e-3 / 3))
     assert math.isnan(error_stats(np.empty((0, 3))).mean_m)
+
+
+@pytest.mark.parametrize(
+    ("changes", "codec", "share"),
+    [
+        ({"sensor": {"colour": "rgb"}, "identification": {"colours": 3}}, "ffv1", 0.95),
+        (  # a Bayer sensor's crosstalk between the colours
+            {"sensor": {"colour": "rgb", "crosstalk": [[1, 0.1, 0.02], [0.1, 1, 0.1], [0.02, 0.1, 1]]},
+             "identification": {"colours": 3}},
+            "ffv1", 0.95,
+        ),
+        (  # through 4:2:0 H.264 the colours survive on bright spots only
+            {"sensor": {"colour": "rgb"}, "identification": {"colours": 3}, "led": {"flux_e_per_s": 4.2e7}},
+            "h264", 0.9,
+        ),
+        ({"sensor": {"bit_depth": 12, "gain_dn_per_e": 0.6}}, "ffv1", 1.0),
+    ],
+)  # fmt: skip
+def test_colour_codes_and_deep_pixels(tmp_path, changes, codec, share):
+    scene = small_scene(trajectory=STATIC, **changes)
+    clip, truth = _film(scene, tmp_path, "clip.mkv" if codec == "ffv1" else "clip.mp4", codec, crf=4)
+    result = evaluate_fixes(_locate(scene, clip, tmp_path), load_truth(truth))
+    assert result.identified >= share * result.in_view
+    assert result.static.count == 4 and result.static.mean_m < 3e-3

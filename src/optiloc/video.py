@@ -351,7 +351,20 @@ class VideoWriter:
         self._chroma: NDArray[np.uint8] | None = None
 
     def write(self, image: NDArray[Any]) -> None:
-        """Append one frame."""
+        """Append one frame.
+
+        Raises
+        ------
+        InputError
+            A frame of another kind (mono / RGB, 8 / 16 bits) than the writer was opened for.
+        """
+        colour = "rgb" if image.ndim == 3 else "mono"
+        deep = image.dtype != np.uint8
+        if colour != self.colour or deep != (self.bit_depth > 8):
+            raise InputError(
+                f"{self.path}: a {colour} {'16' if deep else '8'}-bit frame, but the writer was opened for "
+                f"{self.colour} {self.bit_depth}-bit video"
+            )
         if self.codec == "png":
             self._write_png(image)
             self.count += 1
