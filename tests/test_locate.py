@@ -26,6 +26,7 @@ def _film(scene, folder, name="clip.mkv", codec="ffv1", crf=12):
             colour=scene.sensor.colour,
             bit_depth=scene.sensor.bit_depth,
             codec=codec,
+            crf=crf,
         ) as writer,
         TruthWriter(truth, scene.beacons.ids) as truth_writer,
     ):
