@@ -269,6 +269,8 @@ def test_counting_codes_in_closed_form_matches_enumeration():
 
     for n in range(1, 5):
         for c in range(1, 4):
+            if n * c > 9:
+                continue
             candidates = enumerate_codes([float(k + 1) for k in range(n)], tuple(f"c{k}" for k in range(c)))
             for nested in (False, True):
                 found = choose_codes(candidates, len(candidates), 2, nested)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +14,7 @@ import yaml
 
 from optiloc.errors import FileFormatError, OutputError
 
-__all__ = ["jsonable", "parse_document", "read_text", "write_text"]
+__all__ = ["CsvStream", "jsonable", "parse_document", "read_text", "write_text"]
 
 
 def read_text(path: Path) -> str:
@@ -86,3 +88,41 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, Path):
         return str(value)
     return value
+
+
+class CsvStream:
+    """A CSV file written a row at a time and flushed, so that the rows written survive whatever
+    happens later (use as a context manager).
+
+    Raises
+    ------
+    OutputError
+        The path is a folder or cannot be written.
+    """
+
+    def __init__(self, path: str | Path, header: Iterable[str]) -> None:
+        self.path = Path(path)
+        if self.path.is_dir():
+            raise OutputError(self.path, "is a folder; expected a CSV file name")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("w", newline="", encoding="utf-8")
+        except OSError as error:
+            raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(list(header))
+        self.count = 0
+
+    def write_row(self, values: Iterable[object]) -> None:
+        self._writer.writerow(list(values))
+        self._file.flush()
+        self.count += 1
+
+    def close(self) -> None:
+        self._file.close()
+
+    def __enter__(self) -> CsvStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

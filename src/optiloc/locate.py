@@ -26,11 +26,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from optiloc._files import read_text
+from optiloc._files import CsvStream, read_text
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
 from optiloc.camera import CameraModel
-from optiloc.errors import FileFormatError, InputError, OutputError
+from optiloc.errors import FileFormatError, InputError
 from optiloc.extract import ExtractSettings, Tracker, WindowSeries, background_level, find_spots
 from optiloc.ids import DecodeStatus, Plan, decode_series, decode_stripes
 from optiloc.solve import METHODS, Fix, FixStatus, method
@@ -329,37 +329,18 @@ def locate_image(
     return Located(fix, 0.0, 0.0, len(spots), tuple(sorted(ids)), len(spots) - len(ids), note, tuple(statuses))
 
 
-class FixesWriter:
+class FixesWriter(CsvStream):
     """The fixes CSV (:data:`FIX_COLUMNS`), a row per :class:`Located`, flushed as it goes: whatever
     happens later, the fixes written so far are on disk."""
 
     def __init__(self, path: str | Path) -> None:
-        self.path = Path(path)
-        if self.path.is_dir():
-            raise OutputError(self.path, "is a folder; expected a CSV file name")
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = self.path.open("w", newline="", encoding="utf-8")
-        except OSError as error:
-            raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
-        self._writer = csv.DictWriter(self._file, fieldnames=FIX_COLUMNS)
-        self._writer.writeheader()
-        self.count = 0
+        super().__init__(path, FIX_COLUMNS)
 
     def write(self, located: Located) -> None:
-        row = {key: _cell(value) for key, value in located.as_row().items()}
-        self._writer.writerow(row)
-        self._file.flush()
-        self.count += 1
-
-    def close(self) -> None:
-        self._file.close()
+        self.write_row(_cell(value) for value in located.as_row().values())
 
     def __enter__(self) -> FixesWriter:
         return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 def _cell(value: Any) -> str:

@@ -29,9 +29,9 @@ from scipy import special, stats
 from scipy.spatial.transform import Rotation
 
 from optiloc import _noise
-from optiloc._files import read_text
+from optiloc._files import CsvStream, read_text
 from optiloc.channel import DOWN, lambertian_gain
-from optiloc.errors import FileFormatError, OutputError
+from optiloc.errors import FileFormatError
 from optiloc.geometry import global_to_body, unit_vectors
 from optiloc.ids import COLOURS
 from optiloc.scene import Scene
@@ -285,7 +285,7 @@ _POSE_COLUMNS = ("frame", "t_s", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "s
 _BEACON_COLUMNS = ("u_px", "v_px", "visible", "signal_e")
 
 
-class TruthWriter:
+class TruthWriter(CsvStream):
     """Ground truth CSV, a row per frame, written as frames are rendered::
 
         frame,t_s,x_m,y_m,z_m,qx,qy,qz,qw,segment,moving,B1_u_px,B1_v_px,B1_visible,B1_signal_e,...
@@ -295,16 +295,7 @@ class TruthWriter:
     """
 
     def __init__(self, path: str | Path, beacon_ids: tuple[str, ...]) -> None:
-        self.path = Path(path)
-        if self.path.is_dir():
-            raise OutputError(self.path, "is a folder; expected a CSV file name")
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = self.path.open("w", newline="", encoding="utf-8")
-        except OSError as error:
-            raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
-        self._writer = csv.writer(self._file)
-        self._writer.writerow([*_POSE_COLUMNS, *(f"{b}_{c}" for b in beacon_ids for c in _BEACON_COLUMNS)])
+        super().__init__(path, [*_POSE_COLUMNS, *(f"{b}_{c}" for b in beacon_ids for c in _BEACON_COLUMNS)])
 
     def write(self, truth: FrameTruth) -> None:
         quat = truth.rotation.as_quat()
@@ -314,16 +305,10 @@ class TruthWriter:
             truth.pixels_px, truth.visible, truth.drawn, truth.signal_e, strict=True
         ):
             row += [f"{u:.6f}" if drawn else "", f"{v:.6f}" if drawn else "", int(seen), f"{signal:.3f}"]
-        self._writer.writerow(row)
-
-    def close(self) -> None:
-        self._file.close()
+        self.write_row(row)
 
     def __enter__(self) -> TruthWriter:
         return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 @dataclass(frozen=True)
