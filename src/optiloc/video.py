@@ -303,7 +303,7 @@ class VideoWriter:
         colour: Literal["mono", "rgb"] = "mono",
         bit_depth: int = 8,
         codec: str | None = None,
-        crf: int = 18,
+        crf: int = 12,
         preset: str = "ultrafast",
     ) -> None:
         self.path = Path(path)
