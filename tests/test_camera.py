@@ -278,3 +278,35 @@ def test_calibration_refuses_bad_observations():
         calibrate(truth, beacons, off)
     narrow = truth.with_changes(fov_deg=40.0)  # the guess's view does not limit which spots count
     assert calibrate(narrow, beacons, observations).used == len(observations.ids)
+
+
+def test_centroid_noise_from_the_sensor_matches_rendered_spots():
+    """The predicted centroid scatter (shot, read and background noise, value rounding) against the
+    scatter of spots the renderer draws, measured with the extractor's box."""
+    from optiloc._spots import measure
+    from optiloc.camera import centroid_sigma_px
+    from optiloc.render import Renderer
+    from tests.scenes import STATIC, small_scene
+
+    scene = small_scene(trajectory=STATIC[:1], identification={"depth": 0.01})  # a steady spot
+    renderer = Renderer(scene)
+    truth = renderer.truth(0)
+    b = int(np.argmax(np.where(truth.visible & (truth.signal_e < 15_000), truth.signal_e, 0.0)))
+    u, v = truth.pixels_px[b]
+    radius = 10
+    centre = np.array([[round(u), round(v)]])
+    offsets = []
+    for index in range(300):
+        image = renderer.frame(index).image
+        raw = measure(image, centre, np.array([radius]))[0]
+        level = float(np.median(image[:40, :40]))
+        offsets.append((raw[1] - level * raw[6]) / (raw[0] - level * raw[5]) - u)
+    sensor = scene.sensor
+    predicted = centroid_sigma_px(
+        truth.signal_e[b], sensor.psf_sigma_px, read_noise_e=sensor.read_noise_e,
+        background_e=sensor.ambient_e_per_s * sensor.exposure_s, gain_dn_per_e=sensor.gain_dn_per_e,
+        box_radius_px=radius,
+    )  # fmt: skip
+    assert np.std(offsets) == pytest.approx(predicted, rel=0.25)
+    brighter = centroid_sigma_px(4 * truth.signal_e[b], sensor.psf_sigma_px)
+    assert brighter == pytest.approx(centroid_sigma_px(truth.signal_e[b], sensor.psf_sigma_px) / 2, rel=1e-9)

@@ -9,7 +9,7 @@ from optiloc.camera.calibrate import (
     save_observations,
 )
 from optiloc.camera.model import MODELS, CameraModel, Projection, camera_from_document, load_camera, save_camera
-from optiloc.camera.precision import AngularSigma, angular_sigma, bearing_information
+from optiloc.camera.precision import AngularSigma, angular_sigma, bearing_information, centroid_sigma_px
 
 __all__ = [
     "MODELS",
@@ -23,6 +23,7 @@ __all__ = [
     "bearing_information",
     "calibrate",
     "camera_from_document",
+    "centroid_sigma_px",
     "load_camera",
     "load_observations",
     "save_camera",

@@ -1,7 +1,13 @@
 """How centroid noise on the sensor becomes angular error of a bearing.
 
-A spot's centroid has pixel noise ``sigma_px`` per axis (photon noise, read noise and pixel
-quantization together; paper 001: a ~30 um spot on 6 um pixels keeps quantization small). Through
+A spot's centroid has pixel noise ``sigma_px`` per axis: :func:`centroid_sigma_px` derives it from the
+spot (its electrons and size) and the sensor (read noise, background light, and the quantization of
+pixel values into digital numbers). The position itself is not quantized by the pixel grid: the
+intensity-weighted centroid of a whole spot's pixel sums is exactly its centre for any spot shape
+(by Poisson summation the pixel-integrated profile's first moment is the PSF's), so pixel
+quantization enters as the rounding of each pixel's value, ``1/12`` of a digital number squared,
+which matters for dim spots and coarse gains (paper 001: a ~30 um spot on 6 um pixels keeps it
+small). Through
 the projection's Jacobian ``J = d pixel / d angle`` (2 x 2, in the tangent plane of the bearing) the
 angular covariance is ``sigma_px^2 (J^T J)^-1``. Along the radial (polar) direction this is
 ``sigma_px / |d rho / d theta|``, constant for paper 001's linear microlens; across it the tangential
@@ -20,10 +26,55 @@ from optiloc._validate import positive
 from optiloc.camera.model import CameraModel
 from optiloc.geometry import direction_from_azimuth_polar, tangent_basis, unit_vectors
 
-__all__ = ["AngularSigma", "angular_sigma", "bearing_information"]
+__all__ = ["AngularSigma", "angular_sigma", "bearing_information", "centroid_sigma_px"]
 
 FloatArray = NDArray[np.float64]
 _STEP_RAD = 1e-6
+
+
+def centroid_sigma_px(
+    signal_e: float,
+    psf_sigma_px: float,
+    *,
+    read_noise_e: float = 0.0,
+    background_e: float = 0.0,
+    gain_dn_per_e: float | None = None,
+    box_radius_px: int | None = None,
+) -> float:
+    """Standard deviation [px] per axis of the intensity-weighted centroid of a Gaussian spot.
+
+    Parameters
+    ----------
+    signal_e : float
+        Electrons in the spot.
+    psf_sigma_px : float
+        The spot's Gaussian standard deviation [px].
+    read_noise_e, background_e : float
+        Read noise [e] and background electrons per pixel (their shot noise counts too).
+    gain_dn_per_e : float, optional
+        Digital numbers per electron: each pixel's rounding adds ``1 / (12 g^2)`` e^2. None: no rounding.
+    box_radius_px : int, optional
+        Half-width of the square box summed around the spot; default ``ceil(4 sigma) + 4``.
+
+    Notes
+    -----
+    ``var(c_u) = sum_k (u_k - c)^2 var_k / S^2`` over the box's pixels, ``var_k = s_k + b + r^2 +
+    1 / (12 g^2)`` (shot noise of the spot's share ``s_k`` and of the background, read noise,
+    rounding), ``S`` the signal: the first-order propagation of independent pixel noise through
+    ``c = sum u_k p_k / sum p_k``.
+    """
+    signal = positive(signal_e, "signal_e [electrons]")
+    sigma = positive(psf_sigma_px, "psf_sigma_px [px]")
+    radius = box_radius_px if box_radius_px is not None else int(np.ceil(4 * sigma)) + 4
+    offsets = np.arange(-radius, radius + 1, dtype=np.float64)
+    from scipy import special
+
+    edges = (offsets[:, None] + np.array([-0.5, 0.5])[None, :]) / (sigma * np.sqrt(2.0))
+    share = 0.5 * np.diff(special.erf(edges), axis=1)[:, 0]  # a centred spot's fraction per pixel column
+    spot = signal * share[:, None] * share[None, :]
+    rounding = 0.0 if gain_dn_per_e is None else 1.0 / (12.0 * positive(gain_dn_per_e, "gain_dn_per_e") ** 2)
+    variance = spot + background_e + read_noise_e**2 + rounding
+    return float(np.sqrt(np.sum(offsets[None, :] ** 2 * variance) / signal**2))
 
 
 def _jacobian(camera: CameraModel, directions: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

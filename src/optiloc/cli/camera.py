@@ -95,13 +95,33 @@ def camera_calibrate(
 @camera_app.command("sigma")
 def camera_sigma(
     camera_file: CameraArgument,
-    sigma_px: Annotated[float, typer.Option("--sigma-px", help="Centroid noise per axis [px].")] = 0.3,
+    sigma_px: Annotated[
+        float | None, typer.Option("--sigma-px", help="Centroid noise per axis [px]; default 0.3.")
+    ] = None,
+    spot_electrons: Annotated[
+        float | None,
+        typer.Option("--spot-electrons", help="Instead of --sigma-px: electrons in a spot (with the options below)."),
+    ] = None,
+    psf_sigma_px: Annotated[float, typer.Option("--psf-sigma-px", help="Spot's Gaussian sigma [px].")] = 1.5,
+    read_noise_e: Annotated[float, typer.Option("--read-noise-e", help="Read noise [electrons].")] = 3.0,
+    background_e: Annotated[float, typer.Option("--background-e", help="Background per pixel [electrons].")] = 0.0,
+    gain: Annotated[float | None, typer.Option("--gain-dn-per-e", help="Digital numbers per electron.")] = None,
     step_deg: Annotated[float, typer.Option("--step-deg", help="Polar-angle step of the table [deg].")] = 5.0,
     plot: PlotOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Angular error of a bearing against its polar angle, from centroid noise on the sensor."""
+    """Angular error of a bearing against its polar angle, from centroid noise on the sensor (given, or
+    from a spot's electrons, its size, the read noise, the background and the pixel values' rounding)."""
+    from optiloc.camera import centroid_sigma_px
+
     camera = load_camera(camera_file)
+    if spot_electrons is not None:
+        if sigma_px is not None:
+            raise InputError("give --sigma-px or --spot-electrons, not both")
+        sigma_px = centroid_sigma_px(
+            spot_electrons, psf_sigma_px, read_noise_e=read_noise_e, background_e=background_e, gain_dn_per_e=gain
+        )
+    sigma_px = 0.3 if sigma_px is None else sigma_px
     if not (math.isfinite(step_deg) and step_deg > 0):
         raise InputError("--step-deg must be a positive number of degrees")
     polar = np.radians(np.arange(camera.min_polar_deg, math.degrees(camera.max_polar_rad) + 1e-9, step_deg))
