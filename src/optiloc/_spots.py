@@ -127,6 +127,22 @@ def measure(plane: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.nda
 
 
 @njit(cache=True)
+def _box(
+    plane: np.ndarray, cu: int, cv: int, radius: int, level: float, sum_floor: float
+) -> tuple[float, float, float, float, float, float]:  # pragma: no cover - compiled
+    """A box's background-subtracted sum, centroid, peak, noise floor of the sum and border mean."""
+    one = np.empty((1, 2), dtype=np.int64)
+    one[0, 0], one[0, 1] = cu, cv
+    size = np.empty(1, dtype=np.int64)
+    size[0] = radius
+    raw = measure(plane, one, size)[0]
+    net = raw[0] - level * raw[5]
+    u = (raw[1] - level * raw[6]) / net if net != 0.0 else float(cu)
+    v = (raw[2] - level * raw[7]) / net if net != 0.0 else float(cv)
+    return net, u, v, raw[3] - level, sum_floor * np.sqrt(raw[5]), raw[4]
+
+
+@njit(cache=True)
 def track(
     plane: np.ndarray,
     slots: np.ndarray,
@@ -138,6 +154,7 @@ def track(
     radius: np.ndarray,
     birth: np.ndarray,
     last_bright: np.ndarray,
+    seen: np.ndarray,
     background: np.ndarray,
     sums: np.ndarray,
     centroid: np.ndarray,
@@ -151,50 +168,56 @@ def track(
 
     Per track: predict its box (``position += velocity`` when ``predict``), measure it, subtract its
     running border background, decide whether it is bright (peak over ``threshold``, sum over
-    ``sum_floor * sqrt(pixels)``, centroid within half the box of the prediction), record the sum, the
-    centroid and the weight in row ``frame % window``, and, when bright, move the box towards the
-    centroid by ``trust = sum / (sum + 4 floor)`` and the velocity by ``gain * trust`` of the miss.
-    Returns the box centres used ``(k, 2)`` (for the colour planes).
+    ``sum_floor * sqrt(pixels)``, centroid within half the box of the prediction); if not, look again in
+    a box twice as large (a spot the prediction lost, as a young track's spot moving fast), accepting a
+    centroid within one box radius. Record the sum, the centroid and the weight in row ``frame %
+    window``; when bright, move the box towards the centroid by ``trust = sum / (sum + 4 floor)`` and
+    the velocity by ``max(gain, 1 / (bright frames + 1)) * trust`` of the miss (a running mean at first,
+    then slow). Returns the box centres used ``(k, 2)`` (for the colour planes).
     """
     row = frame % window
     centres = np.empty((len(slots), 2), dtype=np.int64)
-    one = np.empty((1, 2), dtype=np.int64)
-    size = np.empty(1, dtype=np.int64)
     for k in range(len(slots)):
         s = slots[k]
         if predict:
             position[s, 0] += velocity[s, 0]
             position[s, 1] += velocity[s, 1]
-        one[0, 0], one[0, 1] = round(position[s, 0]), round(position[s, 1])
-        centres[k, 0], centres[k, 1] = one[0, 0], one[0, 1]
-        size[0] = radius[s]
-        raw = measure(plane, one, size)[0]
-        border = raw[4]
-        level = border if birth[s] == frame else background[s, 0] + rate * (border - background[s, 0])
-        background[s, 0] = level
-        net = raw[0] - level * raw[5]
-        su, sv, peak = raw[1] - level * raw[6], raw[2] - level * raw[7], raw[3] - level
-        floor = sum_floor * np.sqrt(raw[5])
         pu, pv = position[s, 0], position[s, 1]
-        bright = peak >= threshold and net > floor and net > 0.0
-        cu = su / net if net != 0.0 else pu
-        cv = sv / net if net != 0.0 else pv
-        bright = bright and abs(cu - pu) <= radius[s] / 2.0 and abs(cv - pv) <= radius[s] / 2.0
+        cu, cv = round(pu), round(pv)
+        centres[k, 0], centres[k, 1] = cu, cv
+        level = background[s, 0]
+        net, u, v, peak, floor, border = _box(plane, cu, cv, radius[s], level, sum_floor)
+        if birth[s] == frame:  # a fresh track: this frame's border is its background
+            net, u, v, peak, floor, _ = _box(plane, cu, cv, radius[s], border, sum_floor)
+            level = border
+        else:
+            level = level + rate * (border - level)
+        background[s, 0] = level
+        reach = radius[s] / 2.0
+        bright = peak >= threshold and net > floor and net > 0.0 and abs(u - pu) <= reach and abs(v - pv) <= reach
+        if not bright and birth[s] != frame:
+            wide = _box(plane, cu, cv, 2 * radius[s], level, sum_floor)
+            near = abs(wide[1] - pu) <= radius[s] and abs(wide[2] - pv) <= radius[s]
+            if near and wide[3] >= threshold and wide[0] > wide[4] and wide[0] > 0.0:
+                net, u, v, peak, floor = wide[0], wide[1], wide[2], wide[3], wide[4]
+                bright = True
         sums[s, row, 0] = net
         if bright:
-            centroid[s, row, 0], centroid[s, row, 1] = cu, cv
+            centroid[s, row, 0], centroid[s, row, 1] = u, v
             weight[s, row] = net
             gap = max(frame - last_bright[s], 1)
             trust = net / (net + 4.0 * floor)
+            learn = max(gain, 1.0 / (seen[s] + 1.0))
             if frame > birth[s]:
-                velocity[s, 0] += gain * trust * (cu - pu) / gap
-                velocity[s, 1] += gain * trust * (cv - pv) / gap
+                velocity[s, 0] += learn * trust * (u - pu) / gap
+                velocity[s, 1] += learn * trust * (v - pv) / gap
             else:
                 velocity[s, 0] = 0.0
                 velocity[s, 1] = 0.0
-            position[s, 0] += trust * (cu - pu)
-            position[s, 1] += trust * (cv - pv)
+            position[s, 0] += trust * (u - pu)
+            position[s, 1] += trust * (v - pv)
             last_bright[s] = frame
+            seen[s] += 1
         else:
             centroid[s, row, 0], centroid[s, row, 1] = pu, pv
             weight[s, row] = 0.0

@@ -40,6 +40,8 @@ _SAMPLE_STEP = 16
 _VELOCITY_GAIN = 0.1
 """How much of a prediction's miss [px/frame] goes into a track's velocity: a dim spot's centroid jitters
 by a pixel from frame to frame, its motion (0.5 m/s at 1 m: about 1 px/frame) is steady."""
+_MIN_RADIUS_PX = 3
+"""Smallest box half-width, however close two spots are."""
 _SUM_SIGMA = 4.0
 """A bright frame's box sum stands this many of its noise standard deviations above its background."""
 _BACKGROUND_RATE = 1.0 / 16.0
@@ -56,6 +58,8 @@ _TRACK_ARRAYS = (
     "centroid",
     "weight",
     "background",
+    "seen",
+    "nominal",
 )
 
 
@@ -174,6 +178,8 @@ class WindowSeries:
     centroid_sigma_px: FloatArray
     bright: NDArray[np.int64]
     tracks: NDArray[np.int64]
+    damaged: int = 0
+    """Frames of the window the decoder reported errors in."""
 
     @property
     def centre_time_s(self) -> float:
@@ -225,7 +231,10 @@ class Tracker:
         self.centroid = np.zeros((capacity, window, 2))
         self.weight = np.zeros((capacity, window))
         self.background = np.zeros((capacity, 4))
+        self.seen = np.zeros(capacity, dtype=np.int64)
+        self.nominal = np.zeros(capacity, dtype=np.int64)
         self.times = np.zeros(window)
+        self.damaged = np.zeros(window, dtype=bool)
         self.count = 0
         self.created = 0
         self.detections = 0
@@ -270,7 +279,7 @@ class Tracker:
         threshold = max(self.settings.threshold_sigma * self.level[1], self.settings.min_contrast_dn)
         centres = _spots.track(
             planes.luma, slots, predict, frame, self.window, self.position, self.velocity, self.radius, self.birth,
-            self.last_bright, self.background, self.sums, self.centroid, self.weight, threshold,
+            self.last_bright, self.seen, self.background, self.sums, self.centroid, self.weight, threshold,
             _SUM_SIGMA * self.level[1], _VELOCITY_GAIN, _BACKGROUND_RATE,
         )  # fmt: skip
         if self.colours != ("luma",):
@@ -285,6 +294,7 @@ class Tracker:
                 f"frame {planes.index}: {luma.shape[1]}x{luma.shape[0]}, expected {self.width}x{self.height}"
             )
         self.times[frame % self.window] = planes.time_s
+        self.damaged[frame % self.window] = planes.damaged
         slots = np.flatnonzero(self.alive)
         if len(slots):
             self._record(planes, slots, frame, predict=True)
@@ -312,7 +322,7 @@ class Tracker:
         for spot in spots:
             centre = spot[10:12]
             extent = max(spot[5] - spot[4], spot[7] - spot[6]) / 2.0
-            radius = int(min(max(math.ceil(extent) + self.settings.margin_px, 4), 60))
+            radius = int(min(max(math.ceil(extent) + self.settings.margin_px, _MIN_RADIUS_PX + 1), 60))
             if len(slots):
                 reach = np.max(np.abs(self.position[slots] - centre), axis=1) - self.radius[slots]
                 if np.min(reach) <= 0:  # already followed: the search's centroid re-centres the box
@@ -324,27 +334,33 @@ class Tracker:
             self.alive[slot], self.number[slot], self.birth[slot] = True, self.created, frame
             self.created += 1
             self.position[slot], self.velocity[slot], self.radius[slot] = centre, 0.0, radius
-            self.last_bright[slot] = frame
+            self.nominal[slot] = radius
+            self.last_bright[slot], self.seen[slot] = frame, 0
             fresh.append(slot)
         if fresh:
             self._record(planes, np.array(fresh), frame, predict=False)
-        self._merge()
+        self._space()
 
-    def _merge(self) -> None:
-        """Two tracks on one spot: the younger goes."""
+    def _space(self) -> None:
+        """Two tracks on one spot: the younger goes. Tracks near each other: each box stops short of
+        the other's spot (half their distance), so neither sum nor border takes in the other's light."""
         slots = np.flatnonzero(self.alive)
         if len(slots) < 2:
+            self.radius[slots] = self.nominal[slots]
             return
         order = slots[np.argsort(self.birth[slots], kind="stable")]
         for i, keep in enumerate(order):
             if not self.alive[keep]:
                 continue
             for other in order[i + 1 :]:
-                if (
-                    self.alive[other]
-                    and np.max(np.abs(self.position[other] - self.position[keep])) < self.radius[keep] / 2
-                ):
+                apart = np.max(np.abs(self.position[other] - self.position[keep]))
+                if self.alive[other] and apart < self.nominal[keep] / 2:
                     self.alive[other] = False
+        slots = np.flatnonzero(self.alive)
+        gaps = np.max(np.abs(self.position[slots, None, :] - self.position[None, slots, :]), axis=-1)
+        np.fill_diagonal(gaps, np.inf)
+        room = np.floor((gaps.min(axis=1) - 1.0) / 2.0).astype(np.int64)
+        self.radius[slots] = np.clip(room, _MIN_RADIUS_PX, self.nominal[slots])
 
     def _free_slot(self) -> int:
         free = np.flatnonzero(~self.alive)
@@ -373,7 +389,8 @@ class Tracker:
             series = np.where(valid[..., None], series, mean)
         centroid = self.centroid[slots][:, rows]
         fitted, sigma = _centre_fit(centroid, weight)
-        return WindowSeries(start, end, times, series, fitted, sigma, bright, self.number[slots])
+        damaged = int(np.count_nonzero(self.damaged[rows]))
+        return WindowSeries(start, end, times, series, fitted, sigma, bright, self.number[slots], damaged)
 
 
 def _centre_fit(centroid: FloatArray, weight: FloatArray) -> tuple[FloatArray, FloatArray]:

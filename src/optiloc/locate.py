@@ -194,6 +194,8 @@ def locate_video(
     entry = method(method_name)
     if not (math.isfinite(sigma_floor_deg) and sigma_floor_deg > 0):
         raise InputError(f"sigma_floor_deg must be a positive angle, got {sigma_floor_deg!r}")
+    if hop_s is not None and not (math.isfinite(hop_s) and 0 < hop_s <= plan.window_s):
+        raise InputError(f"hop_s must be in (0, {plan.window_s:g}] s (the window), got {hop_s!r}")
     table = plan.table(beacons)
     with open_video(path, fps) as reader:
         info = reader.info
@@ -254,8 +256,9 @@ def _locate_window(
         ids, window.centroids_px[on_sensor], window.centroid_sigma_px[on_sensor], time, beacons, camera, method_name,
         sigma_floor_rad, orientation, prior, options,
     )  # fmt: skip
+    note = f"{window.damaged} damaged frame(s): the decoder reported errors" if window.damaged else ""
     return Located(
-        fix, start, end, len(window.tracks), tuple(sorted(best)), len(decodes) - len(on_sensor), "",
+        fix, start, end, len(window.tracks), tuple(sorted(best)), len(decodes) - len(on_sensor), note,
         tuple(d.status.value for d in decodes),
     )  # fmt: skip
 

@@ -358,6 +358,17 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
         raise FileFormatError(path, "identification.colours", "a mono sensor sees one colour; use colours: 1")
     if parsed.sensor.shutter == "rolling" and camera.row_rate_hz is None:
         raise FileFormatError(path, "camera.row_rate_hz", "a rolling shutter needs the rows read per second")
+    if parsed.sensor.exposure_s > 1.0 / parsed.fps:
+        raise FileFormatError(
+            path, "sensor.exposure_s", f"{parsed.sensor.exposure_s:g} s is longer than a frame at {parsed.fps:g} fps"
+        )
+    if parsed.sensor.shutter == "rolling" and camera.row_rate_hz is not None:
+        lines = camera.height_px if camera.readout == "rows" else camera.width_px
+        if lines / camera.row_rate_hz > 1.0 / parsed.fps * (1 + 1e-6):
+            raise FileFormatError(
+                path, "camera.row_rate_hz",
+                f"reading {lines} lines at {camera.row_rate_hz:g}/s takes longer than a frame at {parsed.fps:g} fps",
+            )  # fmt: skip
     plan: Plan | None = None
     try:
         if ids.method == "stripes":

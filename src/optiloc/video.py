@@ -15,12 +15,13 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, Literal
 
 import av
+import av.logging
 import cv2
 import numpy as np
 from numpy.typing import NDArray
@@ -102,6 +103,8 @@ class FramePlanes:
     rgb: tuple[NDArray[Any], ...] = ()
     subsampling: tuple[int, int] = (1, 1)
     colorspace: int = 2
+    damaged: bool = False
+    """The decoder reported errors while decoding this frame (and concealed them)."""
     keep: Any = field(default=None, repr=False, compare=False)
     """The decoded frame the views point into."""
 
@@ -154,11 +157,17 @@ class VideoReader:
     def __init__(self, path: str | Path, fps: float | None = None) -> None:
         self.path = Path(path)
         self._container: Any = None
+        self._first = 0
+        self.damaged = 0
+        """Frames the decoder reported errors in (it conceals them: a CRC mismatch, a broken slice)."""
         if self.path.is_dir():
             self._images = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
             if not self._images:
                 raise VideoError(self.path, "", f"no images ({', '.join(IMAGE_SUFFIXES)}) in the folder")
-            rate = fps if fps is not None else _folder_fps(self.path)
+            folder_rate, self._first = _folder_meta(self.path)
+            rate = fps if fps is not None else folder_rate
+            if rate is None:
+                raise InputError(f"{self.path}: an image folder needs its frame rate: give --fps or add {_VIDEO_JSON}")
             first = self._decode_image(self._images[0])
             self.info = VideoInfo(str(self.path), rate, first.width, first.height, len(self._images),
                                   first.format.name, "images")  # fmt: skip
@@ -187,8 +196,9 @@ class VideoReader:
         context = stream.codec_context
         self._stream = stream
         announced = stream.frames or None
-        if announced is None and self._container.duration:
-            announced = round(self._container.duration / 1e6 * rate)
+        duration, start = self._container.duration, self._container.start_time or 0
+        if announced is None and duration:  # Matroska reports where the clip ends, others how long it is
+            announced = round((duration - start if duration > start else duration) / 1e6 * rate)
         self.info = VideoInfo(
             str(self.path), rate, context.width, context.height, announced, context.pix_fmt or "unknown",
             context.name,
@@ -203,8 +213,9 @@ class VideoReader:
 
     def frames(self, colour: bool = True) -> Iterator[FramePlanes]:
         """The frames in order; a frame's time is its timestamp snapped to the frame grid (``index / fps``
-        when the container has no timestamps), so dropped frames show as gaps. Without ``colour`` only the
-        luma of YUV video is wrapped.
+        when the container has no timestamps; an image folder's ``first_frame`` counts), so dropped frames
+        show as gaps and a clip cut from the middle of a scene keeps the scene's times. Without
+        ``colour`` only the luma of YUV video is wrapped.
 
         Raises
         ------
@@ -218,22 +229,28 @@ class VideoReader:
                 if (frame.width, frame.height) != (self.info.width, self.info.height):
                     raise VideoError(path, "", f"{frame.width}x{frame.height}, the first image is "
                                      f"{self.info.width}x{self.info.height}")  # fmt: skip
-                yield _planes(frame, index, index / rate, colour)
+                yield _planes(frame, index, (self._first + index) / rate, colour)
             return
         index = 0
-        start: float | None = None
+        level = av.logging.get_level()
+        av.logging.set_level(av.logging.ERROR)  # the decoder's complaints are how damage shows
         try:
-            for frame in self._container.decode(self._stream):
-                stamp = frame.time
-                if stamp is None:
-                    time = index / rate
-                else:
-                    start = stamp if start is None else start
-                    time = round((stamp - start) * rate) / rate
-                yield _planes(frame, index, time, colour)
-                index += 1
+            with av.logging.Capture(local=False) as complaints:
+                reported = 0
+                for frame in self._container.decode(self._stream):
+                    stamp = frame.time
+                    time = index / rate if stamp is None else round(stamp * rate) / rate
+                    planes = _planes(frame, index, time, colour)
+                    if len(complaints) > reported or frame.is_corrupt:
+                        reported = len(complaints)
+                        self.damaged += 1
+                        planes = replace(planes, damaged=True)
+                    yield planes
+                    index += 1
         except av.FFmpegError as error:
             raise VideoError(self.path, f"frame {index}", f"cannot decode: {_message(error)}") from None
+        finally:
+            av.logging.set_level(level)
         expected = self.info.frames
         if expected is not None and index < expected - max(2, round(0.05 * rate)):
             raise VideoError(
@@ -258,17 +275,19 @@ def _message(error: BaseException) -> str:
     return " ".join(str(reason).split())
 
 
-def _folder_fps(folder: Path) -> float:
+def _folder_meta(folder: Path) -> tuple[float | None, int]:
+    """An image folder's frame rate and first frame number from its ``video.json`` (None, 0 without)."""
     meta = folder / _VIDEO_JSON
     if not meta.exists():
-        raise InputError(f"{folder}: an image folder needs its frame rate: give --fps or add {_VIDEO_JSON}")
+        return None, 0
     try:
-        rate = float(json.loads(meta.read_text(encoding="utf-8"))["fps"])
+        document = json.loads(meta.read_text(encoding="utf-8"))
+        rate, first = float(document["fps"]), int(document.get("first_frame", 0))
     except (ValueError, KeyError, TypeError, OSError) as error:
         raise FileFormatError(meta, "fps", f"expected a frame rate: {error}") from None
     if not (math.isfinite(rate) and rate > 0):
         raise FileFormatError(meta, "fps", f"expected a positive frame rate, got {rate}")
-    return rate
+    return rate, first
 
 
 def open_video(path: str | Path, fps: float | None = None) -> VideoReader:
@@ -291,6 +310,8 @@ class VideoWriter:
         Default: ``png`` for a folder or ``.png``, otherwise ``ffv1`` (lossless).
     crf : int
         H.264 quality (0 lossless luma ... 51); ``preset`` its speed.
+    first_frame : int
+        Number of the first frame: its timestamp is ``first_frame / fps`` (a clip cut from a scene).
     """
 
     def __init__(
@@ -305,8 +326,10 @@ class VideoWriter:
         codec: str | None = None,
         crf: int = 12,
         preset: str = "ultrafast",
+        first_frame: int = 0,
     ) -> None:
         self.path = Path(path)
+        self.first_frame = int(first_frame)
         suffix = self.path.suffix.lower()
         self.codec = codec or ("png" if suffix in ("", ".png") else "ffv1")
         self.colour, self.bit_depth, self.count = colour, bit_depth, 0
@@ -370,7 +393,7 @@ class VideoWriter:
             self.count += 1
             return
         frame = self._video_frame(image)
-        frame.pts = self.count
+        frame.pts = self.first_frame + self.count
         try:
             for packet in self._stream.encode(frame):
                 self._container.mux(packet)
@@ -399,7 +422,7 @@ class VideoWriter:
                 return
             target = self.path
         else:
-            target = self.path / f"frame_{self.count:06d}.png"
+            target = self.path / f"frame_{self.first_frame + self.count:06d}.png"
         pixels = cv2.cvtColor(image, cv2.COLOR_RGB2BGR) if image.ndim == 3 else image
         try:
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -413,7 +436,8 @@ class VideoWriter:
         """Flush the encoder and close the file (a PNG folder gets its ``video.json``)."""
         if self.codec == "png":
             if self.path.suffix.lower() != ".png":
-                (self.path / _VIDEO_JSON).write_text(json.dumps({"fps": self.fps, "frames": self.count}) + "\n")
+                document = {"fps": self.fps, "frames": self.count, "first_frame": self.first_frame}
+                (self.path / _VIDEO_JSON).write_text(json.dumps(document) + "\n")
             return
         try:
             for packet in self._stream.encode():

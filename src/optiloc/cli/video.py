@@ -18,6 +18,7 @@ from optiloc.cli._common import (
     print_written,
     progress_bar,
     save_plot,
+    stderr,
     stdout,
 )
 from optiloc.errors import InputError, OptilocError
@@ -135,7 +136,7 @@ def render(
     camera = loaded.true_camera
     writer = VideoWriter(
         output, loaded.fps, camera.width_px, camera.height_px, colour=loaded.sensor.colour,
-        bit_depth=loaded.sensor.bit_depth, codec=codec, crf=crf,
+        bit_depth=loaded.sensor.bit_depth, codec=codec, crf=crf, first_frame=first,
     )  # fmt: skip
     truth_writer = TruthWriter(truth, loaded.beacons.ids) if truth is not None else None
     try:
@@ -173,6 +174,17 @@ def _inputs(scene: str | None, beacons: Path | None, camera: Path | None) -> tup
     return None, load_beacons(beacons), load_camera(camera)
 
 
+def _mixing(text: str | None, scene: Any, colours: int) -> Any:
+    """The colour mixing of --crosstalk, else the scene sensor's (its first ``colours`` rows and columns)."""
+    import numpy as np
+
+    if text is not None:
+        return np.array(parse_floats(text, colours * colours, ",", "--crosstalk")).reshape(colours, colours)
+    if scene is not None and scene.sensor.crosstalk is not None:
+        return np.array(scene.sensor.crosstalk)[:colours, :colours]
+    return None
+
+
 def _orientation_option(text: str, scene: Any) -> Any:
     if text == "level":
         return None
@@ -208,6 +220,10 @@ def locate(
         ),
     ] = None,
     sigma_deg: Annotated[float, typer.Option("--sigma-deg", help="Smallest angular error of a bearing [deg].")] = 0.05,
+    crosstalk: Annotated[
+        str | None,
+        typer.Option("--crosstalk", help="Colour codes: the sensor's mixing, row by row (n x n numbers, commas)."),
+    ] = None,
     fps: Annotated[
         float | None, typer.Option("--fps", help="Frame rate of an image folder without video.json.")
     ] = None,
@@ -225,6 +241,8 @@ def locate(
 
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
     entry = method(method_name)
+    if loaded is not None and loaded.identification.method == "stripes":
+        raise InputError(f"scene {loaded.name} identifies beacons by stripes in one photo: use optiloc locate-image")
     if loaded is not None and window_s is None and loaded.plan is not None:
         plan = loaded.plan
     else:
@@ -234,6 +252,7 @@ def locate(
         waveform: Literal["sine", "square"] = loaded.identification.waveform if loaded else "sine"
         plan = plan_from_codes(beacon_map, rate, window_s=window, waveform=waveform)
     hop = hop_s if hop_s is not None else (loaded.hop_s if loaded is not None and window_s is None else None)
+    mixing = _mixing(crosstalk, loaded, len(plan.colours)) if plan.colours != ("luma",) else None
     text = orientation or ("scene" if loaded is not None else "level")
     if not entry.needs_orientation and orientation is not None:
         raise InputError(f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods")
@@ -244,7 +263,7 @@ def locate(
         with progress_bar(f"locating ({entry.name})", not as_json) as advance:
             for located in locate_video(
                 video, beacon_map, camera_model, plan, method_name=entry.name, hop_s=hop, orientation=rotation,
-                sigma_floor_deg=sigma_deg, fps=fps, on_frame=advance,
+                sigma_floor_deg=sigma_deg, fps=fps, mixing=mixing, on_frame=advance,
             ):  # fmt: skip
                 rows.append(located.as_row())
                 if writer is not None:
@@ -258,6 +277,9 @@ def locate(
             writer.close()
     if not rows:
         raise InputError(f"{video}: shorter than one {plan.window_s:g} s window ({plan.frames} frames): no fix")
+    damaged = sum(1 for row in rows if "damaged" in row["note"])
+    if damaged and not as_json:
+        stderr.print(f"optiloc: warning: {video}: {damaged} window(s) hold frames the decoder reported damaged")
     if all(row["spots"] == 0 for row in rows):
         _report_fixes(rows, video, entry.name, as_json)
         raise InputError(f"{video}: no beacon spots in any window (every fix too_few_beacons)")

@@ -4,12 +4,12 @@ Constraints (paper 000 section II.B.2, taken further): every frequency above the
 (65 Hz: people see modulation up to it) and at most a maximum; each identifier's alias lands on an
 FFT bin of the analysis window (bin width ``fps / N``) at least ``guard_bins`` from DC, from ``fps/2``
 and from every other identifier's alias; for square-wave modulation, the aliases of every odd harmonic
-up to ``harmonic_order`` also stay ``guard_bins`` from DC, from ``fps/2`` and from every other
-identifier's fundamental alias (a harmonic on another identifier's bin would make a beacon look like
-one it is not). Within those constraints the aliases are kept ``spacing_hz`` apart where the band
-allows (8 Hz by default, four bins of a 0.5 s window), so a beacon whose LED runs slightly off its
-frequency, or a camera whose frame rate is slightly off its nominal one, still lands near its own bin
-and far from the others'.
+up to ``harmonic_order`` also stay ``guard_bins`` from DC and ``fps/2`` and one bin more from every
+other identifier's fundamental alias (a harmonic on another identifier's bin, or in the decoder's
+one-bin search around it, would make a beacon look like one it is not). Within those constraints
+the aliases are kept ``spacing_hz`` apart where the band allows (8 Hz by default, four bins of a
+0.5 s window), so a beacon whose LED runs slightly off its frequency, or a camera whose frame rate is
+slightly off its nominal one, still lands near its own bin and far from the others'.
 """
 
 from __future__ import annotations
@@ -208,7 +208,7 @@ def _pick(
             if np.min(np.abs(others - own)) < spacing:
                 continue
             if any(
-                np.min(np.abs(others - series[index])) < guard or np.min(np.abs(series[chosen] - own)) < guard
+                np.min(np.abs(others - series[index])) < guard + 1 or np.min(np.abs(series[chosen] - own)) < guard + 1
                 for series in harmonics
             ):
                 continue
@@ -428,7 +428,7 @@ def plan_from_codes(
             if i == j:
                 continue
             close = abs(int(fundamental[i]) - int(fundamental[j])) < guard_bins and i < j
-            close |= any(abs(int(series[i]) - int(fundamental[j])) < guard_bins for series in harmonics)
+            close |= any(abs(int(series[i]) - int(fundamental[j])) < guard_bins + 1 for series in harmonics)
             if close:
                 raise PlanError(
                     f"at {rate:g} fps with a {window_s:g} s window, {frequencies[i]:g} Hz and {frequencies[j]:g} Hz "
