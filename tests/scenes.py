@@ -1,7 +1,10 @@
 """Small scenes for fast end-to-end tests: the default scene seen by a 640 x 360 camera (a third of the
 default's resolution and focal length: the same field of view)."""
 
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 from optiloc.scene import Scene, default_scene
 
@@ -28,3 +31,11 @@ MOVING = [
     {"position_m": [0.9, 0.5, 0.3], "move_s": 1.6},
 ]
 """0.8 m along x at 0.5 m/s."""
+
+
+def small_scene_file(folder: Path, trajectory: list[dict[str, Any]], **sections: Any) -> Path:
+    """A scene file of :func:`small_scene` (``extends: default``) with this trajectory, for the CLI."""
+    path = folder / "small_scene.yaml"
+    document = {"extends": "default", "camera": SMALL_CAMERA, "trajectory": trajectory, **sections}
+    path.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    return path

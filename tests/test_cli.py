@@ -557,3 +557,75 @@ def test_demo_runs_the_main_job(capsys, tmp_path):
         assert result["identification"]["rate"] == 1.0
         assert result["static"]["count"] >= 24 and result["static"]["mean_m"] < 3e-3
         assert result["moving"]["count"] >= 6 and result["moving"]["mean_m"] < 3e-3
+
+
+@pytest.mark.parametrize("output", ["clip.mkv", "clip.mp4", "frames"])
+def test_a_clip_rendered_from_a_later_start_keeps_its_times(capsys, tmp_path, output):
+    """``render --start-s``: the frames carry the scene's times, so fixes meet their truth."""
+    from tests.scenes import STATIC, small_scene_file
+
+    scene = str(small_scene_file(tmp_path, STATIC))
+    clip, truth, fixes = tmp_path / output, tmp_path / "truth.csv", tmp_path / "fixes.csv"
+    codec = ["--codec", "h264"] if output.endswith(".mp4") else []
+    rendered = run_json(
+        capsys, "render", scene, "-o", str(clip), *codec, "--start-s", "0.75", "--duration-s", "0.75",
+        "--truth", str(truth),
+    )  # fmt: skip
+    assert rendered["frames"] == 180
+    located = run_json(capsys, "locate", str(clip), "--scene", scene, "-o", str(fixes))
+    assert located["statuses"] == {"ok": 2}
+    assert [row["t_s"] for row in located["fixes"]] == pytest.approx([1.0, 1.25], abs=0.01)
+    scored = run_json(capsys, "evaluate", str(fixes), str(truth))
+    assert scored["static"]["count"] == 2 and scored["static"]["mean_m"] < 3e-3
+
+
+def test_locate_refuses_what_it_cannot_use(capsys, tmp_path):
+    from tests.scenes import STATIC, small_scene_file
+
+    scene = str(small_scene_file(tmp_path, STATIC[:1]))
+    clip = tmp_path / "clip.mkv"
+    run_json(capsys, "render", scene, "-o", str(clip), "--duration-s", "0.5")
+    for args, message in [
+        (["--scene", "rolling-photo"], "use optiloc locate-image"),
+        (["--scene", scene, "--hop-s", "0"], "hop"),
+        (["--scene", scene, "--crosstalk", "1,0,0,1"], "luma"),
+    ]:
+        code, _, err = run(capsys, "locate", str(clip), *args)
+        assert code == 2 and message in err and err.count("\n") == 1, (args, err)
+
+
+def test_colour_codes_with_the_sensors_crosstalk(capsys, tmp_path):
+    from tests.scenes import STATIC, small_scene_file
+
+    mixing = [[1.0, 0.15, 0.03], [0.15, 1.0, 0.15], [0.03, 0.15, 1.0]]
+    scene = str(small_scene_file(
+        tmp_path, STATIC[:1], sensor={"colour": "rgb", "crosstalk": mixing}, identification={"colours": 3}
+    ))  # fmt: skip
+    clip = tmp_path / "clip.mkv"
+    run_json(capsys, "render", scene, "-o", str(clip), "--duration-s", "0.75")
+    from_scene = run_json(capsys, "locate", str(clip), "--scene", scene)
+    given = ",".join(str(value) for row in mixing for value in row)
+    from_option = run_json(capsys, "locate", str(clip), "--scene", scene, "--crosstalk", given)
+    assert from_scene["fixes"] == from_option["fixes"]  # the scene's mixing is the default
+    assert all(row["status"] == "ok" for row in from_scene["fixes"])
+    code, _, err = run(capsys, "locate", str(clip), "--scene", scene, "--crosstalk", "1,0,0,1")
+    assert code == 2 and "--crosstalk" in err and "9" in err
+
+
+def test_damaged_frames_are_flagged_not_hidden(capsys, tmp_path):
+    from tests.scenes import STATIC, small_scene_file
+
+    scene = str(small_scene_file(tmp_path, STATIC[:1]))
+    clip, damaged = tmp_path / "clip.mkv", tmp_path / "damaged.mkv"
+    run_json(capsys, "render", scene, "-o", str(clip))
+    data = bytearray(clip.read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 2000] = np.random.default_rng(0).integers(0, 256, 2000, dtype=np.uint8).tobytes()
+    damaged.write_bytes(bytes(data))
+    code, _, err = run(capsys, "locate", str(damaged), "--scene", scene)
+    assert code == 0 and "decoder reported damaged" in err
+    located = run_json(capsys, "locate", str(damaged), "--scene", scene)
+    notes = [row["note"] for row in located["fixes"]]
+    assert any("damaged frame" in note for note in notes)
+    clean = run_json(capsys, "locate", str(clip), "--scene", scene)
+    assert not any("damaged" in row["note"] for row in clean["fixes"])

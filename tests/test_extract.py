@@ -58,3 +58,54 @@ def test_tracks_follow_a_moving_blinking_spot():
         assert errors < 0.05
         assert np.min(np.linalg.norm(window.centroids_px - [500.0, 100.0], axis=1)) < 0.05
     assert tracker.created == 2
+
+
+def _follow(frames, spots_at, window=48, hop=24):
+    """Run a tracker over synthetic frames; ``spots_at(frame)`` lists the lit spots' centres."""
+    rng = np.random.default_rng(3)
+    tracker = Tracker(640, 360, 240.0, ("luma",), window=window, hop=hop)
+    windows = []
+    for frame in range(frames):
+        image = _spot_image((360, 640), spots_at(frame), rng=rng)
+        window = tracker.update(FramePlanes(frame, frame / 240.0, image.astype(np.float32)))
+        if window is not None:
+            windows.append(window)
+    return tracker, windows
+
+
+@pytest.mark.parametrize("speed_px", [3.0, 6.0])
+def test_tracks_hold_a_fast_spot_that_speeds_up_and_blinks(speed_px):
+    """A receiver starting to move fast: the spot stands still, then within 0.1 s runs at ``speed_px``
+    per frame (1.1 and 2.3 m/s at 1 m from the ceiling in the default scene), dark two frames in five."""
+    start, ramp = 30, 24
+
+    def where(frame):
+        run = float(np.clip(frame - start, 0, ramp))
+        travelled = 0.5 * speed_px * run**2 / ramp + speed_px * max(frame - start - ramp, 0)
+        return (60.0 + travelled, 150.0 + 0.25 * travelled)
+
+    frames = int(start + ramp + 420 / speed_px)
+    tracker, windows = _follow(frames, lambda f: [where(f)] if f % 5 not in (1, 2) else [])
+    assert tracker.created == 1  # one track all the way: never lost and found again
+    assert len(windows) >= 3 and all(len(window.tracks) == 1 for window in windows)
+    steady = [w for w in windows if w.start_index >= start + ramp]
+    assert steady
+    for window in steady:  # at constant speed the window's centre fit is on the path
+        middle = (window.start_index + window.end_index) / 2.0
+        assert np.linalg.norm(window.centroids_px[0] - where(middle)) < 0.1
+
+
+def test_close_spots_keep_their_own_tracks():
+    """Two spots 8 px (5.3 PSF sigmas) apart, as far beacons on a wide lens, one lit one frame in three,
+    the other steady: two tracks whose sums do not mix (a blob of both at a search is neither's)."""
+    steady, blinking = (300.0, 180.0), (308.0, 181.0)
+    tracker, windows = _follow(96, lambda f: [steady] + ([blinking] if f % 3 == 0 else []))
+    assert tracker.created == 2
+    for window in windows:
+        assert len(window.tracks) == 2
+        order = np.argsort(window.centroids_px[:, 0])
+        assert window.centroids_px[order[0]] == pytest.approx(steady, abs=0.1)
+        assert window.centroids_px[order[1]] == pytest.approx(blinking, abs=0.1)
+        sums = window.series[order, :, 0]
+        assert np.ptp(sums[0]) < 0.1 * sums[0].mean()  # the steady one's sum does not blink
+        assert sums[1][::3].mean() > 5 * np.abs(np.delete(sums[1], np.s_[::3])).mean()

@@ -60,7 +60,7 @@ def _plan_holds_its_constraints(plan):
     assert distances.min() >= plan.guard_bins
     for f in plan.frequencies:
         for other in bins[bins != plan.alias_bins[plan.frequencies.index(f)]]:
-            assert all(abs(h - other) >= plan.guard_bins for h in plan.harmonic_bins(f))
+            assert all(abs(h - other) >= plan.guard_bins + 1 for h in plan.harmonic_bins(f))  # off its search
     codes = plan.codes
     assert len(codes) == plan.beacons_requested
     assert min(hamming(a, b) for i, a in enumerate(codes) for b in codes[i + 1 :]) >= plan.min_distance

@@ -157,6 +157,9 @@ def test_error_statistics_by_hand():
             "h264", 0.9,
         ),
         ({"sensor": {"bit_depth": 12, "gain_dn_per_e": 0.6}}, "ffv1", 1.0),
+        # square waves: odd harmonics kept off the others' bins (a faint spot in its low phase at both
+        # searches of a window's first frames misses that window)
+        ({"identification": {"waveform": "square"}}, "ffv1", 0.95),
     ],
 )  # fmt: skip
 def test_colour_codes_and_deep_pixels(tmp_path, changes, codec, share):

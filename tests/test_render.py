@@ -29,10 +29,9 @@ def test_an_ideal_sensor_puts_each_spot_on_its_true_pixel():
     assert frame.image.shape == (360, 640) and frame.image.dtype == np.uint8
     seen = np.flatnonzero(frame.truth.visible)
     assert len(seen) >= 6
+    assert frame.image.max() < 255  # unsaturated: the centroid is the spot's
     for b in seen:
         u, v = frame.truth.pixels_px[b]
-        if frame.truth.signal_e[b] < 20_000:  # unsaturated, bright enough for 8-bit rounding not to matter
-            continue
         rows, cols = np.mgrid[round(v) - 6 : round(v) + 7, round(u) - 6 : round(u) + 7]
         patch = image[rows, cols]
         assert (patch * cols).sum() / patch.sum() == pytest.approx(u, abs=0.05)

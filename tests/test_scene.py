@@ -106,3 +106,40 @@ def test_scene_files_refer_to_beacon_and_camera_files(tmp_path):
     assert loaded.plan is not None and loaded.plan.frequencies == scene.temporal_plan.frequencies
     with pytest.raises(InputError, match="no embedded scene"):
         embedded_scene_text("nonexistent")
+
+
+def test_a_scene_file_extends_another(tmp_path):
+    imperfect = load_scene("imperfect")
+    assert imperfect.calibration_error.k_scale == 1.015 and len(imperfect.beacons) == 9
+    assert math.degrees(imperfect.calibration_error_rad(400)) == pytest.approx(0.94, abs=0.05)
+    assert imperfect.frame_count == default_scene().frame_count
+    (tmp_path / "deep.yaml").write_text("extends: default\nname: deep\nsensor: {bit_depth: 12}\n")
+    (tmp_path / "deeper.yaml").write_text("extends: deep.yaml\nfps: 120\nidentification: {window_s: 1.0}\n")
+    deep = load_scene(tmp_path / "deeper.yaml")
+    assert deep.name == "deep" and deep.fps == 120.0 and deep.sensor.bit_depth == 12
+    assert deep.sensor.exposure_s == default_scene().sensor.exposure_s  # merged field by field
+    assert deep.identification.hop_s == 0.25 and deep.temporal_plan.frames == 120
+    (tmp_path / "loop.yaml").write_text("extends: loop2.yaml\n")
+    (tmp_path / "loop2.yaml").write_text("extends: loop.yaml\n")
+    with pytest.raises(FileFormatError, match="this file itself") as caught:
+        load_scene(tmp_path / "loop.yaml")
+    (tmp_path / "lost.yaml").write_text("extends: nowhere.yaml\n")
+    with pytest.raises(FileFormatError, match=r"no scene file nowhere\.yaml") as caught:
+        load_scene(tmp_path / "lost.yaml")
+    assert caught.value.where == "extends"
+
+
+@pytest.mark.parametrize(
+    ("changes", "where", "message"),
+    [
+        ("sensor: {exposure_s: 0.005}\n", "sensor.exposure_s", "longer than a frame at 240 fps"),
+        ("sensor: {shutter: rolling}\ncamera: {row_rate_hz: 100000}\n", "camera.row_rate_hz", "1080 lines"),
+        ("sensor: {shutter: rolling}\ncamera: {row_rate_hz: null}\n", "camera.row_rate_hz", "rows read per second"),
+    ],
+)
+def test_a_sensor_that_cannot_keep_up_with_the_frame_rate_is_refused(tmp_path, changes, where, message):
+    path = tmp_path / "scene.yaml"
+    path.write_text("extends: default\n" + changes)
+    with pytest.raises(FileFormatError, match=message) as caught:
+        load_scene(path)
+    assert caught.value.where == where

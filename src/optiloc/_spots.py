@@ -152,6 +152,7 @@ def track(
     position: np.ndarray,
     velocity: np.ndarray,
     radius: np.ndarray,
+    nominal: np.ndarray,
     birth: np.ndarray,
     last_bright: np.ndarray,
     seen: np.ndarray,
@@ -160,6 +161,7 @@ def track(
     centroid: np.ndarray,
     weight: np.ndarray,
     threshold: float,
+    ambient: float,
     sum_floor: float,
     gain: float,
     rate: float,
@@ -167,13 +169,17 @@ def track(
     """One frame of every track in ``slots`` (the extractor's per-frame step, in one call).
 
     Per track: predict its box (``position += velocity`` when ``predict``), measure it, subtract its
-    running border background, decide whether it is bright (peak over ``threshold``, sum over
+    running border background (updated only from a border clear of the spot: when the spot is centred
+    in the box or the box is dark; a box cut short of its ``nominal`` radius by a close neighbour has
+    its own spot in its border: its background stays as it was, or is the frame's ``ambient`` level for
+    a track born so), decide whether it is bright (peak over ``threshold``, sum over
     ``sum_floor * sqrt(pixels)``, centroid within half the box of the prediction); if not, look again in
     a box twice as large (a spot the prediction lost, as a young track's spot moving fast), accepting a
     centroid within one box radius. Record the sum, the centroid and the weight in row ``frame %
     window``; when bright, move the box towards the centroid by ``trust = sum / (sum + 4 floor)`` and
     the velocity by ``max(gain, 1 / (bright frames + 1)) * trust`` of the miss (a running mean at first,
-    then slow). Returns the box centres used ``(k, 2)`` (for the colour planes).
+    then slow; all of it when the spot had to be found in the larger box). Returns the box centres used
+    ``(k, 2)`` (for the colour planes).
     """
     row = frame % window
     centres = np.empty((len(slots), 2), dtype=np.int64)
@@ -187,27 +193,29 @@ def track(
         centres[k, 0], centres[k, 1] = cu, cv
         level = background[s, 0]
         net, u, v, peak, floor, border = _box(plane, cu, cv, radius[s], level, sum_floor)
+        capped = radius[s] < nominal[s]
         if birth[s] == frame:  # a fresh track: this frame's border is its background
-            net, u, v, peak, floor, _ = _box(plane, cu, cv, radius[s], border, sum_floor)
-            level = border
-        else:
-            level = level + rate * (border - level)
-        background[s, 0] = level
+            level = ambient if capped else border
+            net, u, v, peak, floor, _ = _box(plane, cu, cv, radius[s], level, sum_floor)
+            background[s, 0] = level
         reach = radius[s] / 2.0
         bright = peak >= threshold and net > floor and net > 0.0 and abs(u - pu) <= reach and abs(v - pv) <= reach
+        if not capped and birth[s] != frame and (bright or peak < threshold):  # a border clear of the spot
+            background[s, 0] = level + rate * (border - level)
+        learn = max(gain, 1.0 / (seen[s] + 1.0))
         if not bright and birth[s] != frame:
             wide = _box(plane, cu, cv, 2 * radius[s], level, sum_floor)
             near = abs(wide[1] - pu) <= radius[s] and abs(wide[2] - pv) <= radius[s]
             if near and wide[3] >= threshold and wide[0] > wide[4] and wide[0] > 0.0:
                 net, u, v, peak, floor = wide[0], wide[1], wide[2], wide[3], wide[4]
                 bright = True
+                learn = 1.0  # the prediction missed by far more than the centroid's noise: the spot turned
         sums[s, row, 0] = net
         if bright:
             centroid[s, row, 0], centroid[s, row, 1] = u, v
             weight[s, row] = net
             gap = max(frame - last_bright[s], 1)
             trust = net / (net + 4.0 * floor)
-            learn = max(gain, 1.0 / (seen[s] + 1.0))
             if frame > birth[s]:
                 velocity[s, 0] += learn * trust * (u - pu) / gap
                 velocity[s, 1] += learn * trust * (v - pv) / gap

@@ -278,9 +278,9 @@ class Tracker:
         """Measure the tracks in ``slots`` on this frame (:func:`optiloc._spots.track`)."""
         threshold = max(self.settings.threshold_sigma * self.level[1], self.settings.min_contrast_dn)
         centres = _spots.track(
-            planes.luma, slots, predict, frame, self.window, self.position, self.velocity, self.radius, self.birth,
-            self.last_bright, self.seen, self.background, self.sums, self.centroid, self.weight, threshold,
-            _SUM_SIGMA * self.level[1], _VELOCITY_GAIN, _BACKGROUND_RATE,
+            planes.luma, slots, predict, frame, self.window, self.position, self.velocity, self.radius, self.nominal,
+            self.birth, self.last_bright, self.seen, self.background, self.sums, self.centroid, self.weight,
+            threshold, self.level[0], _SUM_SIGMA * self.level[1], _VELOCITY_GAIN, _BACKGROUND_RATE,
         )  # fmt: skip
         if self.colours != ("luma",):
             self._colour_sums(planes, slots, centres, frame)
@@ -324,8 +324,14 @@ class Tracker:
             extent = max(spot[5] - spot[4], spot[7] - spot[6]) / 2.0
             radius = int(min(max(math.ceil(extent) + self.settings.margin_px, _MIN_RADIUS_PX + 1), 60))
             if len(slots):
+                inside = (
+                    np.abs(self.position[slots] - (spot[[4, 6]] + spot[[5, 7]]) / 2.0)
+                    <= ((spot[[5, 7]] - spot[[4, 6]]) / 2.0 + 0.5)
+                ).all(axis=1)
+                if np.count_nonzero(inside) > 1:  # two followed spots merged into one blob: neither moves
+                    continue
                 reach = np.max(np.abs(self.position[slots] - centre), axis=1) - self.radius[slots]
-                if np.min(reach) <= 0:  # already followed: the search's centroid re-centres the box
+                if np.min(reach) <= 0 or inside.any():  # already followed: the search's centroid re-centres it
                     self.position[slots[np.argmin(reach)]] = centre
                     continue
             if any(np.max(np.abs(self.position[s] - centre)) <= self.radius[s] for s in fresh):
@@ -337,9 +343,10 @@ class Tracker:
             self.nominal[slot] = radius
             self.last_bright[slot], self.seen[slot] = frame, 0
             fresh.append(slot)
-        if fresh:
-            self._record(planes, np.array(fresh), frame, predict=False)
-        self._space()
+        self._space()  # before the fresh tracks' first measure: their backgrounds from their own borders
+        born = np.array([slot for slot in fresh if self.alive[slot]], dtype=np.intp)
+        if len(born):
+            self._record(planes, born, frame, predict=False)
 
     def _space(self) -> None:
         """Two tracks on one spot: the younger goes. Tracks near each other: each box stops short of
@@ -357,6 +364,9 @@ class Tracker:
                 if self.alive[other] and apart < self.nominal[keep] / 2:
                     self.alive[other] = False
         slots = np.flatnonzero(self.alive)
+        if len(slots) < 2:
+            self.radius[slots] = self.nominal[slots]
+            return
         gaps = np.max(np.abs(self.position[slots, None, :] - self.position[None, slots, :]), axis=-1)
         np.fill_diagonal(gaps, np.inf)
         room = np.floor((gaps.min(axis=1) - 1.0) / 2.0).astype(np.int64)

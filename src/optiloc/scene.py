@@ -61,9 +61,14 @@ __all__ = [
 
 DEFAULT_SCENE = "default"
 """The name that stands for the embedded default scene wherever a scene file is expected."""
-EMBEDDED_SCENES = {"default": "default_scene.yaml", "rolling-photo": "rolling_photo_scene.yaml"}
+EMBEDDED_SCENES = {
+    "default": "default_scene.yaml",
+    "imperfect": "imperfect_scene.yaml",
+    "rolling-photo": "rolling_photo_scene.yaml",
+}
 """Scenes shipped with optiloc, by the name that stands for them: paper 000's experiment filmed at 240
-fps, and one rolling-shutter photo of the same beacons (stripe identification)."""
+fps, the same filmed by a camera whose calibration is off by about the paper's 1 deg, and one
+rolling-shutter photo of the same beacons (stripe identification)."""
 FloatArray = NDArray[np.float64]
 
 
@@ -422,8 +427,12 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
 
 
 def load_scene(path: str | Path) -> Scene:
-    """Read and validate a scene file (``.yaml``, ``.yml`` or ``.json``); ``"default"`` is the embedded
-    default scene.
+    """Read and validate a scene file (``.yaml``, ``.yml`` or ``.json``); the name of an embedded scene
+    (``"default"``, ``"imperfect"``, ``"rolling-photo"``) stands for it.
+
+    A file may start from another scene: ``extends: default`` (or a path to a scene file) takes every
+    section from that scene, and the file's own sections replace the base's, section by section, or
+    field by field within a mapping section (``sensor: {bit_depth: 12}`` changes that field only).
 
     Raises
     ------
@@ -433,11 +442,50 @@ def load_scene(path: str | Path) -> Scene:
     if str(path) in EMBEDDED_SCENES:
         return _embedded(str(path))
     file_path = Path(path)
-    suffix = file_path.suffix.lower()
+    return _build(_scene_document(file_path, ()), file_path, file_path.parent)
+
+
+def _scene_document(path: Path, seen: tuple[Path, ...]) -> Any:
+    """A scene file's document, with what it ``extends`` merged in (paths of a base file made absolute)."""
+    suffix = path.suffix.lower()
     if suffix not in (".yaml", ".yml", ".json"):
-        raise FileFormatError(file_path, "", "unknown scene file type; expected .yaml, .yml or .json")
-    document = parse_document(file_path, read_text(file_path), "json" if suffix == ".json" else "yaml")
-    return _build(document, file_path, file_path.parent)
+        raise FileFormatError(path, "", "unknown scene file type; expected .yaml, .yml or .json")
+    document = parse_document(path, read_text(path), "json" if suffix == ".json" else "yaml")
+    if not isinstance(document, dict) or "extends" not in document:
+        return document
+    base_name = document.pop("extends")
+    if not isinstance(base_name, str):
+        raise FileFormatError(path, "extends", "expected the name of an embedded scene or a scene file's path")
+    if base_name in EMBEDDED_SCENES:
+        import yaml
+
+        return _merged(yaml.safe_load(embedded_scene_text(base_name)), document)
+    base_path = (path.parent / base_name).resolve()
+    if base_path in seen or base_path == path.resolve():
+        raise FileFormatError(path, "extends", f"{base_name} extends, in the end, this file itself")
+    if not base_path.is_file():
+        raise FileFormatError(
+            path, "extends", f"no scene file {base_name}; expected one of {', '.join(EMBEDDED_SCENES)} or a path"
+        )
+    base = _scene_document(base_path, (*seen, path.resolve()))
+    if isinstance(base, dict):
+        for key in ("beacons", "camera"):  # a base's own files stay relative to the base
+            if isinstance(base.get(key), str):
+                base[key] = str(base_path.parent / base[key])
+    return _merged(base, document)
+
+
+def _merged(base: Any, changes: dict[str, Any]) -> Any:
+    """``base`` with ``changes``: mapping sections merged field by field, the others replaced."""
+    if not isinstance(base, dict):
+        return base
+    document = dict(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(document.get(key), dict):
+            document[key] = {**document[key], **value}
+        else:
+            document[key] = value
+    return document
 
 
 def embedded_scene_text(name: str = DEFAULT_SCENE) -> str:
@@ -451,12 +499,10 @@ def _embedded(name: str, **changes: Any) -> Scene:
     import yaml
 
     document = yaml.safe_load(embedded_scene_text(name))
-    for key, value in changes.items():
-        if isinstance(value, dict) and isinstance(document.get(key), dict):
-            document[key] = {**document[key], **value}
-        else:
-            document[key] = value
-    return _build(document, Path(f"<{name} scene>"), Path.cwd())
+    base = document.pop("extends", None)
+    if base is not None:
+        document = _merged(yaml.safe_load(embedded_scene_text(base)), document)
+    return _build(_merged(document, changes), Path(f"<{name} scene>"), Path.cwd())
 
 
 def default_scene(**changes: Any) -> Scene:

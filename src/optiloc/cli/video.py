@@ -28,7 +28,7 @@ __all__ = ["evaluate", "locate", "locate_image", "render", "scene_app"]
 scene_app = typer.Typer(rich_markup_mode=None, help="Scene files: the embedded default, and what a scene holds.")
 
 SceneArgument = Annotated[
-    str, typer.Argument(help="A scene file (.yaml, .json), or 'default' / 'rolling-photo' (embedded scenes).")
+    str, typer.Argument(help="A scene file (.yaml, .json), or an embedded scene: default, imperfect, rolling-photo.")
 ]
 
 
@@ -39,7 +39,9 @@ def _mm(metres: float) -> str:
 @scene_app.command("default")
 def scene_default(
     output: Annotated[Path, typer.Option("-o", "--output", help="Where to write the scene (.yaml).")],
-    name: Annotated[str, typer.Option("--name", help="Which embedded scene: default or rolling-photo.")] = "default",
+    name: Annotated[
+        str, typer.Option("--name", help="Which embedded scene: default, imperfect, rolling-photo.")
+    ] = "default",
 ) -> None:
     """Write an embedded scene to a file, to read or edit (every field is commented)."""
     from optiloc._files import write_text
@@ -252,6 +254,8 @@ def locate(
         waveform: Literal["sine", "square"] = loaded.identification.waveform if loaded else "sine"
         plan = plan_from_codes(beacon_map, rate, window_s=window, waveform=waveform)
     hop = hop_s if hop_s is not None else (loaded.hop_s if loaded is not None and window_s is None else None)
+    if crosstalk is not None and plan.colours == ("luma",):
+        raise InputError("--crosstalk is for colour codes; these beacons' codes are on the luma")
     mixing = _mixing(crosstalk, loaded, len(plan.colours)) if plan.colours != ("luma",) else None
     text = orientation or ("scene" if loaded is not None else "level")
     if not entry.needs_orientation and orientation is not None:
