@@ -43,6 +43,11 @@ COMMANDS = [
     ["ids", "alias"],
     ["ids", "plan"],
     ["ids", "roc"],
+    ["tdoa"],
+    ["tdoa", "simulate"],
+    ["photodiode"],
+    ["photodiode", "spectrum"],
+    ["photodiode", "compare"],
 ]
 
 
@@ -629,3 +634,37 @@ def test_damaged_frames_are_flagged_not_hidden(capsys, tmp_path):
     assert any("damaged frame" in note for note in notes)
     clean = run_json(capsys, "locate", str(clip), "--scene", scene)
     assert not any("damaged" in row["note"] for row in clean["fixes"])
+
+
+def test_tdoa_simulate(capsys, tmp_path):
+    """``optiloc tdoa simulate``: paper 002's point, grid and room sweep, noise-free unless asked."""
+    point = run_json(capsys, "tdoa", "simulate", "--point", "2.5,2", "--plot", str(tmp_path / "fig3.png"))
+    assert point["estimate_m"] == pytest.approx([2.5, 2.0, 0.85], abs=1e-9) and point["status"] == "ok"
+    assert (tmp_path / "fig3.png").stat().st_size > 0
+    noisy = run_json(capsys, "tdoa", "simulate", "--noise", "distance:1e-3", "--trials", "50")
+    assert 0.03 < noisy["rms_error_m"] < 0.3 and noisy["crb_rms_m"] == pytest.approx(0.116, abs=0.001)
+    grid = run_json(capsys, "tdoa", "simulate", "--grid", "0.5", "--plot", str(tmp_path / "fig6.png"))
+    assert grid["points"] == 100 and grid["max_error_nearest_m"] < 1e-6
+    rooms = run_json(capsys, "tdoa", "simulate", "--rooms", "1,2", "--noise", "distance:1e-3")
+    assert [row["size_m"] for row in rooms["rooms"]] == [1.0, 2.0]
+    code, out, _ = run(capsys, "tdoa", "simulate")
+    assert code == 0 and "estimate (2.500000, 2.000000) m, status ok" in out
+    for args, message in [
+        (["--point", "7,2"], "outside the 5 x 5 m room"),
+        (["--noise", "loud"], "KIND:SIGMA"),
+        (["--point", "1,1", "--grid", "0.2"], "one of --point"),
+        (["--length-m", "0"], "L must be > 0"),
+        (["--detector", "pll"], "xcorr or iq"),
+    ]:
+        code, _, err = run(capsys, "tdoa", "simulate", *args)
+        assert code == 2 and message in err and err.count("\n") == 1, (args, err)
+
+
+def test_photodiode_commands(capsys, tmp_path):
+    spectrum = run_json(capsys, "photodiode", "spectrum", "--plot", str(tmp_path / "fig2.png"))
+    assert [row["frequency_hz"] for row in spectrum["beacons"]] == [1200.0, 1400.0]
+    assert all(row["aoa_error_deg"] < 0.1 for row in spectrum["beacons"])
+    rows = run_json(capsys, "photodiode", "compare", "--points", "40")
+    cube, camera = rows
+    assert cube["receiver"] == "corner cube" and camera["coverage"] == 1.0
+    assert cube["mean_error_m"] > camera["mean_error_m"]

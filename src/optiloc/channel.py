@@ -5,11 +5,16 @@ The line-of-sight gain of paper 002 eq. (2), for Lambertian LEDs: a beacon radia
 ``A`` at distance ``d`` whose normal makes the angle ``phi`` with the incoming light collects
 ``A cos(phi) / d^2`` of it, if ``phi`` is inside its field of view. The camera renderer uses it for
 spot brightness, the photodiode receivers for their photocurrents.
+
+Also here: the line-of-sight delay, the shot and thermal noise of a photodiode front end
+(:class:`PhotodiodeNoise`), and, beyond the papers, first-order diffuse reflections off the walls of
+a rectangular :class:`Room` (:func:`reflected_paths`), the multipath the papers call negligible.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -17,13 +22,24 @@ from numpy.typing import ArrayLike, NDArray
 from optiloc.errors import InputError
 from optiloc.geometry import as_vectors, unit_vectors
 
-__all__ = ["DOWN", "UP", "lambertian_gain", "lambertian_order"]
+__all__ = [
+    "DOWN",
+    "SPEED_OF_LIGHT_M_S",
+    "UP",
+    "PhotodiodeNoise",
+    "Room",
+    "lambertian_gain",
+    "lambertian_order",
+    "propagation_delay",
+    "reflected_paths",
+]
 
 FloatArray = NDArray[np.float64]
 DOWN = (0.0, 0.0, -1.0)
 """A ceiling beacon's normal."""
 UP = (0.0, 0.0, 1.0)
 """A level receiver's normal."""
+SPEED_OF_LIGHT_M_S = 299_792_458.0
 
 
 def lambertian_order(semi_angle_rad: float) -> float:
@@ -84,3 +100,198 @@ def lambertian_gain(
     inside = (cos_emission > 0.0) & (cos_incidence > 0.0) & (cos_incidence >= math.cos(half_fov_rad) - 1e-12)
     gain = (order + 1.0) / (2.0 * math.pi * distance**2) * np.clip(cos_emission, 0.0, None) ** order
     return np.asarray(np.where(inside, gain * cos_incidence * area_m2, 0.0))
+
+
+def propagation_delay(transmitters_m: ArrayLike, receivers_m: ArrayLike) -> FloatArray:
+    """Line-of-sight delay ``d / c`` [s], broadcast over the leading axes of ``(..., 3)`` positions."""
+    tx = as_vectors(transmitters_m, "transmitter positions")
+    rx = as_vectors(receivers_m, "receiver positions")
+    return np.asarray(np.linalg.norm(rx - tx, axis=-1) / SPEED_OF_LIGHT_M_S)
+
+
+@dataclass(frozen=True)
+class PhotodiodeNoise:
+    """Shot and thermal noise of a photodiode with a FET transimpedance front end.
+
+    The standard indoor VLC model (T. Komine and M. Nakagawa, IEEE Trans. Consum. Electron. 50(1),
+    2004, eqs. (7)-(9)); the defaults are that paper's, except the bandwidth.
+
+    Attributes
+    ----------
+    bandwidth_hz : float
+        Noise bandwidth ``B`` [Hz].
+    responsivity_a_per_w : float
+        Photodiode responsivity ``R_p`` [A/W].
+    area_m2 : float
+        Detector area ``A`` [m^2] (its capacitance grows with it).
+    background_current_a : float
+        Photocurrent of the ambient light ``I_bg`` [A].
+    temperature_k : float
+        Absolute temperature ``T_k`` [K].
+    open_loop_gain : float
+        Open-loop voltage gain ``G`` of the amplifier.
+    capacitance_f_per_m2 : float
+        Fixed capacitance of the photodiode per unit area ``eta`` [F/m^2] (112 pF/cm^2).
+    channel_noise_factor : float
+        FET channel noise factor ``Gamma``.
+    transconductance_s : float
+        FET transconductance ``g_m`` [S].
+    """
+
+    bandwidth_hz: float = 10e6
+    responsivity_a_per_w: float = 0.54
+    area_m2: float = 1e-4
+    background_current_a: float = 5.1e-3
+    temperature_k: float = 295.0
+    open_loop_gain: float = 10.0
+    capacitance_f_per_m2: float = 1.12e-6
+    channel_noise_factor: float = 1.5
+    transconductance_s: float = 30e-3
+
+    def __post_init__(self) -> None:
+        for name in self.__dataclass_fields__:
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0) or (value == 0.0 and name != "background_current_a"):
+                raise InputError(f"photodiode noise: {name} must be > 0, got {value!r}")
+
+    def variance_a2(self, received_power_w: ArrayLike) -> FloatArray:
+        """Total noise variance ``sigma_shot^2 + sigma_thermal^2`` [A^2] at a received optical power [W].
+
+        Notes
+        -----
+        ``sigma_shot^2 = 2 q (R_p P_r + I_bg I_2) B`` and ``sigma_thermal^2 = 8 pi k T eta A I_2 B^2 / G
+        + 16 pi^2 k T Gamma eta^2 A^2 I_3 B^3 / g_m``, with ``I_2 = 0.562`` and ``I_3 = 0.0868`` the
+        noise-bandwidth factors of the front end.
+        """
+        power = np.asarray(received_power_w, dtype=np.float64)
+        q, k = 1.602176634e-19, 1.380649e-23
+        i2, i3 = 0.562, 0.0868
+        b = self.bandwidth_hz
+        shot = 2.0 * q * (self.responsivity_a_per_w * power + self.background_current_a * i2) * b
+        capacitance = self.capacitance_f_per_m2 * self.area_m2
+        thermal = 8.0 * math.pi * k * self.temperature_k * capacitance * i2 * b**2 / self.open_loop_gain
+        thermal += (
+            16.0
+            * math.pi**2
+            * k
+            * self.temperature_k
+            * self.channel_noise_factor
+            * capacitance**2
+            * i3
+            * b**3
+            / (self.transconductance_s)
+        )
+        return np.asarray(shot + thermal)
+
+    def snr(self, received_power_w: ArrayLike) -> FloatArray:
+        """Electrical SNR ``(R_p P_r)^2 / sigma^2`` (a ratio, not dB) at a received optical power [W]."""
+        signal = self.responsivity_a_per_w * np.asarray(received_power_w, dtype=np.float64)
+        return np.asarray(signal**2 / self.variance_a2(received_power_w))
+
+
+@dataclass(frozen=True)
+class Room:
+    """A rectangular room ``[0, width] x [0, depth] x [0, height]`` [m] whose four walls reflect
+    diffusely (Lambertian) with ``reflectivity``; floor and ceiling do not reflect."""
+
+    width_m: float
+    depth_m: float
+    height_m: float
+    reflectivity: float = 0.8
+
+    def __post_init__(self) -> None:
+        for name in ("width_m", "depth_m", "height_m"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise InputError(f"room {name} must be > 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.reflectivity <= 1.0:
+            raise InputError(f"wall reflectivity must be in [0, 1], got {self.reflectivity!r}")
+
+    def contains(self, points_m: ArrayLike) -> NDArray[np.bool_]:
+        """Whether points ``(..., 3)`` are inside the room (walls included)."""
+        p = as_vectors(points_m, "points")
+        size = np.array([self.width_m, self.depth_m, self.height_m])
+        return np.asarray(np.all((p >= 0.0) & (p <= size), axis=-1))
+
+    def wall_patches(self, patch_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Centres ``(k, 3)``, inward normals ``(k, 3)`` and areas ``(k,)`` [m^2] of wall patches at most
+        ``patch_m`` on a side."""
+        if not (math.isfinite(patch_m) and patch_m > 0.0):
+            raise InputError(f"wall patch size must be > 0 m, got {patch_m!r}")
+        centres, normals, areas = [], [], []
+        z_count = max(1, math.ceil(self.height_m / patch_m))
+        z = (np.arange(z_count) + 0.5) * self.height_m / z_count
+        for along, fixed, axis, normal in (
+            (self.width_m, 0.0, 0, (0.0, 1.0, 0.0)),
+            (self.width_m, self.depth_m, 0, (0.0, -1.0, 0.0)),
+            (self.depth_m, 0.0, 1, (1.0, 0.0, 0.0)),
+            (self.depth_m, self.width_m, 1, (-1.0, 0.0, 0.0)),
+        ):
+            count = max(1, math.ceil(along / patch_m))
+            s = (np.arange(count) + 0.5) * along / count
+            grid_s, grid_z = np.meshgrid(s, z, indexing="ij")
+            points = np.zeros((grid_s.size, 3))
+            points[:, axis] = grid_s.ravel()
+            points[:, 1 - axis] = fixed
+            points[:, 2] = grid_z.ravel()
+            centres.append(points)
+            normals.append(np.broadcast_to(normal, points.shape))
+            areas.append(np.full(len(points), along / count * self.height_m / z_count))
+        return np.concatenate(centres), np.concatenate(normals), np.concatenate(areas)
+
+
+def reflected_paths(
+    transmitters_m: ArrayLike,
+    receivers_m: ArrayLike,
+    room: Room,
+    *,
+    order: float = 1.0,
+    receiver_normals: ArrayLike = UP,
+    area_m2: float = 1.0,
+    half_fov_rad: float = math.pi / 2,
+    patch_m: float = 0.1,
+) -> tuple[FloatArray, FloatArray]:
+    """First-order diffuse reflections off the walls: the gain and the delay of every wall patch's path.
+
+    Parameters
+    ----------
+    transmitters_m : array_like, shape (n, 3)
+        Ceiling LEDs (facing down) [m].
+    receivers_m : array_like, shape (r, 3)
+        Receivers [m], with ``receiver_normals`` (one, or ``(r, 3)``).
+    room : Room
+    order, area_m2, half_fov_rad :
+        As for :func:`lambertian_gain`.
+    patch_m : float
+        Side of the wall patches the integral is summed over [m].
+
+    Returns
+    -------
+    gains : ndarray, shape (n, r, k)
+        DC gain through each of the ``k`` patches (fraction of the LED's power).
+    delays_s : ndarray, shape (n, r, k)
+        Path length over ``c`` [s].
+
+    Notes
+    -----
+    The first bounce of the usual VLC multipath integral (J. R. Barry et al., IEEE JSAC 11(3), 1993):
+    an LED lights a patch ``dA`` with paper 002's eq. (2) gain (the patch a receiver of area ``dA``
+    facing into the room); the patch re-radiates ``rho`` of it as a first-order Lambertian source
+    towards the receiver, ``h = h_LED->patch * rho * cos(phi_out) cos(phi_in) A_R / (pi d^2)``. The
+    papers neglect this path (paper 002 after eq. (2)).
+    """
+    tx = as_vectors(transmitters_m, "transmitter positions").reshape(-1, 3)
+    rx = as_vectors(receivers_m, "receiver positions").reshape(-1, 3)
+    centres, normals, patch_area = room.wall_patches(patch_m)
+    into_patch = lambertian_gain(tx[:, None, :], centres[None, :, :], order=order, receiver_normals=normals[None])
+    into_patch = into_patch * patch_area  # (n, k)
+    out = rx[:, None, :] - centres[None, :, :]  # (r, k, 3)
+    distance = np.linalg.norm(out, axis=-1)
+    direction = out / distance[..., None]
+    cos_out = np.sum(direction * normals[None], axis=-1)
+    rx_normals = np.broadcast_to(unit_vectors(receiver_normals, "receiver normals"), rx.shape)
+    cos_in = -np.sum(direction * rx_normals[:, None, :], axis=-1)
+    seen = (cos_out > 0.0) & (cos_in > 0.0) & (cos_in >= math.cos(half_fov_rad) - 1e-12)
+    onward = np.where(seen, room.reflectivity * cos_out * cos_in * area_m2 / (math.pi * distance**2), 0.0)
+    gains = into_patch[:, None, :] * onward[None, :, :]
+    path = np.linalg.norm(centres[None, :, :] - tx[:, None, :], axis=-1)[:, None, :] + distance[None, :, :]
+    return np.asarray(gains), np.asarray(path / SPEED_OF_LIGHT_M_S)

@@ -29,6 +29,7 @@ __all__ = [
     "EVERYWHERE",
     "HEMISPHERE",
     "FieldOfView",
+    "angle_between",
     "as_vectors",
     "azimuth_is_defined",
     "azimuth_polar",
@@ -87,6 +88,14 @@ def unit_vectors(directions: ArrayLike, name: str = "directions") -> FloatArray:
         raise InputError(f"{name}: {int(np.count_nonzero(norm == 0.0))} zero-length direction(s)")
     unit: FloatArray = array / norm
     return unit
+
+
+def angle_between(first: ArrayLike, second: ArrayLike) -> FloatArray:
+    """Angles [rad] between directions ``(..., 3)`` (any lengths), by ``atan2(|a x b|, a . b)``: accurate
+    near 0 and pi, where ``arccos`` of the dot product is not."""
+    a = np.asarray(first, dtype=np.float64)
+    b = np.asarray(second, dtype=np.float64)
+    return np.asarray(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
 
 
 def azimuth_polar(directions: ArrayLike) -> tuple[FloatArray, FloatArray]:

@@ -19,7 +19,10 @@ from optiloc.errors import OutputError
 from optiloc.evaluate import Evaluation
 from optiloc.ids.roc import RateRow
 from optiloc.montecarlo import MonteCarloResult
+from optiloc.photodiode import CornerCubeMeasurement
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
+from optiloc.solve.tdoa import distance_differences, tdoa_covariance
+from optiloc.tdoa_study import GridResult, PointResult, Scenario
 
 __all__ = [
     "LAYOUT_COLOURS",
@@ -30,8 +33,13 @@ __all__ = [
     "plot_height_ratio_sweep",
     "plot_identification_rates",
     "plot_monte_carlo",
+    "plot_photodiode_spectra",
     "plot_positions",
     "plot_room_map",
+    "plot_room_sweep",
+    "plot_tdoa_dop_map",
+    "plot_tdoa_error_map",
+    "plot_tdoa_hyperbolas",
     "save_figure",
 ]
 
@@ -329,3 +337,115 @@ def evaluation_figure(evaluation: Evaluation, beacons_m: NDArray[np.float64] | N
     if title:
         figure.suptitle(title, fontsize=11)
     return figure
+
+
+def plot_tdoa_hyperbolas(scenario: Scenario, result: PointResult, ax: Axes | None = None) -> Axes:
+    """Paper 002 Figs. 3 and 4: each LED's hyperbola of the measured distance difference (of the first
+    trial), the LEDs, the true point and the estimates."""
+    ax = _axes(ax)
+    room = scenario.room
+    xs = np.linspace(0.0, room.width_m, 401)
+    ys = np.linspace(0.0, room.depth_m, 401)
+    grid = np.stack(np.meshgrid(xs, ys, indexing="xy"), axis=-1)
+    field = distance_differences(grid, scenario.leds_m, scenario.receiver)
+    measured = distance_differences(result.point_m, scenario.leds_m, scenario.receiver)
+    for i, colour in enumerate(("tab:blue", "tab:red", "tab:green", "tab:purple")[: len(scenario.leds_m)]):
+        ax.contour(xs, ys, field[..., i] - measured[i], levels=[0.0], colors=colour, linewidths=1.2)
+        x, y = scenario.leds_m[i, :2]
+        ax.plot(
+            x, y, "*", color=colour, markersize=12, label=f"LED {i + 1} ({scenario.link.frequencies_hz[i] / 1e6:g} MHz)"
+        )
+    estimates = result.estimates_m
+    finite = np.all(np.isfinite(estimates), axis=1)
+    if finite.any():
+        ax.plot(*estimates[finite].T, ".", color="0.3", markersize=3, alpha=0.6, label=f"estimates ({finite.sum()})")
+    ax.plot(*result.point_m, "x", color="k", markersize=9, mew=2, label="true position")
+    ax.set_xlim(0, room.width_m)
+    ax.set_ylim(0, room.depth_m)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def plot_tdoa_error_map(result: GridResult, ax: Axes | None = None) -> Axes:
+    """Paper 002 Fig. 6: the error of the intersection nearest the truth over the floor (log scale),
+    points with two intersections in the room ringed."""
+    ax = _axes(ax)
+    step = float(result.xs_m[1] - result.xs_m[0]) if len(result.xs_m) > 1 else 1.0
+    extent = (
+        result.xs_m[0] - step / 2,
+        result.xs_m[-1] + step / 2,
+        result.ys_m[0] - step / 2,
+        result.ys_m[-1] + step / 2,
+    )
+    errors = np.where(np.isfinite(result.nearest_errors_m), result.nearest_errors_m, np.nan)
+    image = ax.imshow(
+        np.log10(np.maximum(errors * 1000.0, 1e-9)), origin="lower", extent=extent, cmap="viridis", aspect="equal"
+    )
+    ax.figure.colorbar(image, ax=ax, label="log10(error [mm])")
+    ambiguous = result.status == "ambiguous"
+    grid_x, grid_y = np.meshgrid(result.xs_m, result.ys_m, indexing="xy")
+    ax.plot(grid_x[ambiguous], grid_y[ambiguous], "o", mfc="none", mec="w", markersize=4, label="ambiguous")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("error of the nearest intersection", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+    return ax
+
+
+def plot_tdoa_dop_map(scenario: Scenario, ax: Axes | None = None) -> Axes:
+    """How many millimetres of position a micrometre of distance-difference error costs over the floor
+    (``sqrt(tr((J^T J)^-1))``, log scale); its ridge is where the two hyperbolas touch (singular)."""
+    ax = _axes(ax)
+    xs = np.linspace(0.0, scenario.room.width_m, 301)
+    ys = np.linspace(0.0, scenario.room.depth_m, 301)
+    grid = np.stack(np.meshgrid(xs, ys, indexing="xy"), axis=-1)
+    unit = tdoa_covariance(grid, scenario.leds_m, scenario.receiver, 1.0)
+    dop = np.sqrt(np.clip(unit[..., 0, 0] + unit[..., 1, 1], 0.0, 1e12))
+    image = ax.pcolormesh(xs, ys, np.log10(dop), cmap="magma", shading="auto", vmax=5.0)
+    ax.figure.colorbar(image, ax=ax, label="log10(DOP [m per m of D])")
+    ax.plot(*scenario.leds_m[:, :2].T, "*", color="c", markersize=12, label="LEDs")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("dilution of precision of TDOA", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+    return ax
+
+
+def plot_room_sweep(rows: Sequence[Mapping[str, float]], ax: Axes | None = None) -> Axes:
+    """Paper 002 Fig. 5: mean and maximum error over the floor against the room's size."""
+    ax = _axes(ax)
+    sizes = [row["size_m"] for row in rows]
+    ax.plot(sizes, [1000 * row["mean_error_nearest_m"] for row in rows], "o-", label="mean")
+    ax.plot(sizes, [1000 * row["max_error_nearest_m"] for row in rows], "s--", label="max")
+    ax.set_xlabel("room side s (an s x s x s room) [m]")
+    ax.set_ylabel("position error [mm]")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=9)
+    return ax
+
+
+def plot_photodiode_spectra(
+    measurement: CornerCubeMeasurement, frequencies_hz: Sequence[float], ax: Axes | None = None
+) -> Axes:
+    """Paper 000 Fig. 2: the amplitude spectra of the three photodiodes, shifted apart, with the
+    beacons' frequencies marked."""
+    ax = _axes(ax)
+    spectra = measurement.spectrum_a * 1e9
+    shift = float(spectra.max()) * 1.2
+    for k, spectrum in enumerate(spectra):
+        ax.plot(measurement.spectrum_frequencies_hz / 1e3, spectrum + k * shift, lw=1.0, label=f"I{k + 1}")
+    for f in frequencies_hz:
+        ax.axvline(f / 1e3, color="0.6", ls=":", lw=0.8)
+    top = max(frequencies_hz) * 1.6 / 1e3
+    ax.set_xlim(0, top)
+    ax.set_xlabel("frequency [kHz]")
+    ax.set_ylabel("photocurrent amplitude [nA] (shifted)")
+    ax.legend(fontsize=9)
+    ax.grid(alpha=0.3)
+    return ax

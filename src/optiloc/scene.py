@@ -40,7 +40,7 @@ from optiloc._files import parse_document, read_text
 from optiloc.beacons import BeaconMap, beacons_from_document, load_beacons
 from optiloc.camera import CameraModel, camera_from_document, load_camera
 from optiloc.errors import FileFormatError, InputError
-from optiloc.geometry import global_to_body, unit_vectors
+from optiloc.geometry import angle_between, global_to_body, unit_vectors
 from optiloc.ids import Plan, plan_frequencies, plan_from_codes
 
 __all__ = [
@@ -294,9 +294,7 @@ class Scene:
         seen = projected.visible & self.camera.in_image(projected.pixels)
         if not seen.any():
             return math.nan
-        read = self.camera.unproject(projected.pixels[seen])
-        true = body[seen]
-        angle = np.arctan2(np.linalg.norm(np.cross(read, true), axis=-1), np.sum(read * true, axis=-1))
+        angle = angle_between(self.camera.unproject(projected.pixels[seen]), body[seen])
         return float(np.sqrt(np.mean(angle**2)))
 
     def identifiers(self) -> dict[float, str]:

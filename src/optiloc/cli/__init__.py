@@ -20,6 +20,7 @@ from optiloc.cli.beacons import beacons_app
 from optiloc.cli.camera import camera_app
 from optiloc.cli.dop import dop_app, table_i_table
 from optiloc.cli.ids import ids_app
+from optiloc.cli.photodiode import photodiode_app, tdoa_app
 from optiloc.cli.solve import montecarlo, solve_app
 from optiloc.cli.video import evaluate, locate, locate_image, render, scene_app
 from optiloc.errors import OptilocError
@@ -46,6 +47,8 @@ app.command("render")(render)
 app.command("locate")(locate)
 app.command("locate-image")(locate_image)
 app.command("evaluate")(evaluate)
+app.add_typer(tdoa_app, name="tdoa")
+app.add_typer(photodiode_app, name="photodiode")
 
 
 def _version(value: bool) -> None:

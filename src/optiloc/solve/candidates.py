@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
 from optiloc.errors import InputError
-from optiloc.geometry import as_vectors
+from optiloc.geometry import angle_between, as_vectors
 from optiloc.solve import _kernels
 from optiloc.solve.core import (
     Core,
@@ -99,8 +99,7 @@ def pair_angles(directions: FloatArray, first: NDArray[np.intp], second: NDArray
     Paper 000 eq. (8): ``gamma_mn = arccos(r_m . r_n / (|r_m| |r_n|))``, the angle difference of
     arrival, the same in every frame; computed with ``atan2`` so that it stays accurate near 0 and pi.
     """
-    a, b = directions[..., first, :], directions[..., second, :]
-    return np.asarray(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+    return angle_between(directions[..., first, :], directions[..., second, :])
 
 
 def pair_weights(weights: FloatArray, first: NDArray[np.intp], second: NDArray[np.intp]) -> FloatArray:

@@ -1,0 +1,278 @@
+"""``optiloc tdoa`` (paper 002's two-photodiode TDOA) and ``optiloc photodiode`` (the corner cube)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from functools import partial
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+from rich.table import Table
+
+from optiloc.cli._common import JsonOption, PlotOption, emit, parse_floats, print_written, progress_bar, save_plot
+from optiloc.cli._common import stdout as console
+from optiloc.errors import InputError
+
+if TYPE_CHECKING:
+    from optiloc.photodiode import PhaseMethod
+
+__all__ = ["photodiode_app", "tdoa_app"]
+
+tdoa_app = typer.Typer(
+    rich_markup_mode=None,
+    help="Two-photodiode phase TDOA (paper 002): hyperbolas, the floor's error profile, room sizes, noise.",
+    no_args_is_help=True,
+)
+photodiode_app = typer.Typer(
+    rich_markup_mode=None,
+    help="The corner-cube photodiode receiver: its spectrum and its positioning against a camera's.",
+    no_args_is_help=True,
+)
+
+
+def _mm(metres: float) -> str:
+    return "n/a" if not math.isfinite(metres) else f"{1000.0 * metres:.4g}"
+
+
+def _counting(advance: Callable[[int, int | None], None], total: int) -> Callable[[int], None]:
+    """A progress callback taking increments, for a bar that takes totals."""
+    done = [0]
+
+    def step(count: int) -> None:
+        done[0] += count
+        advance(done[0], total)
+
+    return step
+
+
+@tdoa_app.command("simulate")
+def tdoa_simulate(
+    point: Annotated[str | None, typer.Option("--point", help="Receiver midpoint X,Y [m]; default 2.5,2.")] = None,
+    grid: Annotated[float | None, typer.Option("--grid", help="Instead: one fix per cell of this size [m].")] = None,
+    rooms: Annotated[
+        str | None, typer.Option("--rooms", help="Instead: s x s x s rooms of these sides [m], e.g. 1,2,3,4,5.")
+    ] = None,
+    noise: Annotated[
+        str | None,
+        typer.Option("--noise", help="KIND:SIGMA; KIND distance [m], phase [rad], time [s] or signal [A/sample]."),
+    ] = None,
+    trials: Annotated[int, typer.Option("--trials", help="Noise draws at --point.")] = 1,
+    azimuth_deg: Annotated[float, typer.Option("--azimuth-deg", help="Receiver azimuth theta [deg].")] = 30.0,
+    length_m: Annotated[float, typer.Option("--length-m", help="Receiver length L [m].")] = 0.127,
+    reflections: Annotated[
+        float | None, typer.Option("--reflections", help="Walls reflecting this fraction (first-order, diffuse).")
+    ] = None,
+    detector: Annotated[str, typer.Option("--detector", help="Phase detector: xcorr or iq.")] = "xcorr",
+    seed: Annotated[int, typer.Option("--seed", help="Noise seed.")] = 0,
+    plot: PlotOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Paper 002's simulation: 5 x 5 x 3 m room, LEDs at (2, 4, 3) and (4, 2, 3) m at 1 and 2 MHz, a
+    12.7 cm receiver on a 0.85 m desk at 30 deg. Noise-free unless --noise is given."""
+    from optiloc.plot import new_figure, plot_room_sweep, plot_tdoa_hyperbolas
+    from optiloc.tdoa_study import error_grid, paper_scenario, parse_noise, room_sweep, simulate_point, with_reflections
+
+    if detector not in ("xcorr", "iq"):
+        raise InputError(f"--detector: expected xcorr or iq, got {detector!r}")
+    phase_method: PhaseMethod = "iq" if detector == "iq" else "xcorr"
+    if sum(option is not None for option in (point, grid, rooms)) > 1:
+        raise InputError("give one of --point, --grid, --rooms")
+    spec = parse_noise(noise) if noise is not None else None
+    scenario = paper_scenario(azimuth_deg=azimuth_deg, length_m=length_m)
+    if reflections is not None:
+        scenario = with_reflections(scenario, reflections)
+    label = f"noise {spec.kind} {spec.sigma:g} {spec.unit}" if spec else "noise-free"
+    if rooms is not None:
+        sizes = parse_floats(rooms, rooms.count(",") + 1, ",", "--rooms")
+        with progress_bar("rooms", not as_json) as advance:
+            rows = room_sweep(sizes, spec, method=phase_method, rng=seed, progress=_counting(advance, 625 * len(sizes)))
+        document: dict[str, Any] = {"noise": label, "rooms": rows}
+        written = save_plot(plot, lambda: _figure(new_figure()[0], plot_room_sweep, rows))
+
+        def render() -> None:
+            table = Table(title=f"paper 002 Fig. 5: error over the floor against the room's size ({label})")
+            for column in ("room [m]", "mean [mm]", "max [mm]", "median DOP", "ambiguous", "no fix"):
+                table.add_column(column, justify="right")
+            for row in rows:
+                statuses = row["statuses"]
+                none = sum(v for k, v in statuses.items() if k not in ("ok", "ambiguous"))
+                table.add_row(
+                    f"{row['size_m']:g}", _mm(row["mean_error_nearest_m"]), _mm(row["max_error_nearest_m"]),
+                    f"{row['median_dop']:.0f}", str(statuses.get("ambiguous", 0)), str(none),
+                )  # fmt: skip
+            console.print(table)
+            console.print("errors of the intersection nearest the truth (a prior picks it where two fit)")
+    elif grid is not None:
+        cells = max(1, round(scenario.room.width_m / grid) * round(scenario.room.depth_m / grid))
+        with progress_bar("floor grid", not as_json) as advance:
+            result = error_grid(scenario, grid, spec, rng=seed, method=phase_method, progress=_counting(advance, cells))
+        document = {"noise": label, "spacing_m": grid, **result.summary()}
+        written = save_plot(plot, lambda: _grid_figure(scenario, result))
+
+        def render() -> None:
+            summary = result.summary()
+            console.print(f"paper 002 Fig. 6: {summary['points']} points on a {grid:g} m grid, {label}")
+            console.print(f"  statuses: {', '.join(f'{k} {v}' for k, v in summary['statuses'].items())}")
+            console.print(
+                f"  nearest intersection: mean {_mm(summary['mean_error_nearest_m'])} mm, "
+                f"max {_mm(summary['max_error_nearest_m'])} mm (paper: mean 0.691, max 5.568 mm)"
+            )
+            console.print(
+                f"  the fix as chosen: mean {_mm(summary['mean_error_m'])} mm, max {_mm(summary['max_error_m'])} mm"
+            )
+            console.print(f"  DOP (m per m of D): median {summary['median_dop']:.0f}, max {summary['max_dop']:.3g}")
+    else:
+        x, y = parse_floats(point, 2, ",", "--point") if point is not None else (2.5, 2.0)
+        outcome = simulate_point(scenario, (x, y), spec, trials=trials, rng=seed, method=phase_method)
+        document = {"noise": label, **outcome.as_dict()}
+        written = save_plot(
+            plot, lambda: _figure(new_figure(1, 5.5, 5.0)[0], partial(plot_tdoa_hyperbolas, scenario), outcome)
+        )
+
+        def render() -> None:
+            summary = outcome.as_dict()
+            console.print(f"receiver at ({x:g}, {y:g}) m, {label}, {trials} trial(s)")
+            if trials == 1:
+                estimate = summary["estimate_m"]
+                console.print(
+                    f"  estimate ({estimate[0]:.6f}, {estimate[1]:.6f}) m, status {summary['status']}, "
+                    f"error {_mm(summary['mean_error_m'])} mm, DOP {summary['dop']:.1f}"
+                )
+                if summary["note"]:
+                    console.print(f"  {summary['note']}")
+            else:
+                console.print(
+                    f"  error: mean {_mm(summary['mean_error_m'])} mm, median {_mm(summary['median_error_m'])}, "
+                    f"RMS {_mm(summary['rms_error_m'])} (CRB {_mm(summary['crb_rms_m'])} mm)"
+                )
+                console.print(f"  statuses: {', '.join(f'{k} {v}' for k, v in summary['statuses'].items())}")
+
+    if written:
+        document["plot"] = written
+    emit(as_json, document, render)
+    if not as_json:
+        print_written(document)
+
+
+def _grid_figure(scenario: Any, result: Any) -> Any:
+    from optiloc.plot import new_figure, plot_tdoa_dop_map, plot_tdoa_error_map
+
+    figure, (left, right) = new_figure(2, 6.0, 5.0)
+    plot_tdoa_error_map(result, left)
+    plot_tdoa_dop_map(scenario, right)
+    return figure
+
+
+def _figure(figure: Any, draw: Any, data: Any) -> Any:
+    draw(data, figure.axes[0])
+    return figure
+
+
+@photodiode_app.command("spectrum")
+def photodiode_spectrum(
+    position: Annotated[str, typer.Option("--position", help="Receiver position X,Y,Z [m].")] = "0.45,0.6,0.2",
+    plot: PlotOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """Paper 000 Fig. 2: two beacons at 1.2 and 1.4 kHz seen by the three photodiodes of a corner cube,
+    their amplitudes, and the AOAs they give."""
+    import numpy as np
+
+    from optiloc.beacons import BeaconMap
+    from optiloc.geometry import angle_between
+    from optiloc.photodiode import CornerCube, corner_cube_measure
+    from optiloc.plot import new_figure
+    from optiloc.simulate import body_directions
+
+    where = np.array(parse_floats(position, 3, ",", "--position"))
+    beacons = BeaconMap(["B1", "B2"], [[0.0, 0.5, 1.25], [0.5, 1.0, 1.25]])
+    frequencies = [1200.0, 1400.0]
+    measured = corner_cube_measure(CornerCube(), beacons, frequencies, where, rng=0)
+    truth = body_directions(where, beacons.positions)
+    rows = []
+    for k, beacon in enumerate(beacons.ids):
+        row: dict[str, Any] = {"beacon": beacon, "frequency_hz": frequencies[k]}
+        row["amplitudes_a"] = measured.amplitudes_a[k].tolist()
+        if beacon in measured.bearings.ids:
+            direction = measured.bearings.directions[measured.bearings.ids.index(beacon)]
+            row["aoa_error_deg"] = float(np.degrees(angle_between(direction, truth[k])))
+        else:
+            row["aoa_error_deg"] = None
+        rows.append(row)
+    document: dict[str, Any] = {"position_m": where.tolist(), "threshold_a": measured.threshold_a, "beacons": rows}
+    written = save_plot(plot, lambda: _spectrum_figure(new_figure(1, 6.0, 4.2)[0], measured, frequencies))
+    if written:
+        document["plot"] = written
+
+    def render() -> None:
+        table = Table(title="corner cube: tone amplitude per photodiode [nA], AOA error")
+        for column in ("beacon", "f [kHz]", "I1", "I2", "I3", "AOA error [deg]"):
+            table.add_column(column, justify="right")
+        for row in rows:
+            error = row["aoa_error_deg"]
+            table.add_row(
+                row["beacon"], f"{row['frequency_hz'] / 1e3:g}", *(f"{1e9 * a:.2f}" for a in row["amplitudes_a"]),
+                "outside the octant" if error is None else f"{error:.3f}",
+            )  # fmt: skip
+        console.print(table)
+        print_written(document)
+
+    emit(as_json, document, render)
+
+
+def _spectrum_figure(figure: Any, measured: Any, frequencies: list[float]) -> Any:
+    from optiloc.plot import plot_photodiode_spectra
+
+    plot_photodiode_spectra(measured, frequencies, figure.axes[0])
+    return figure
+
+
+@photodiode_app.command("compare")
+def photodiode_compare(
+    points: Annotated[int, typer.Option("--points", help="Random receiver positions in the 1 m^3 volume.")] = 300,
+    tilt_deg: Annotated[float, typer.Option("--tilt-deg", help="Corner cube: photodiode misalignment [deg].")] = 1.5,
+    gain_error: Annotated[float, typer.Option("--gain-error", help="Corner cube: relative channel gain error.")] = 0.03,
+    camera_sigma_deg: Annotated[float, typer.Option("--camera-sigma-deg", help="Camera angular error [deg].")] = 1.0,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    as_json: JsonOption = False,
+) -> None:
+    """Corner cube against camera on paper 000's nine beacons (3 x 3, 0.5 m apart, 1.25 m up) over a
+    1 m^3 working volume, orientation known (AOA)."""
+    from optiloc.beacons import grid_layout
+    from optiloc.receiver_comparison import compare_receivers
+
+    if points < 1:
+        raise InputError("--points must be at least 1")
+    beacons = grid_layout(3, 3, 0.5, 1.25, center=(0.5, 0.5))
+    with progress_bar("receivers", not as_json) as advance:
+        cube, camera = compare_receivers(
+            beacons, ((0.0, 1.0), (0.0, 1.0), (0.0, 1.0)), points=points, tilt_sigma_deg=tilt_deg,
+            gain_sigma=gain_error, camera_sigma_deg=camera_sigma_deg, rng=seed,
+            progress=_counting(advance, points),
+        )  # fmt: skip
+    rows = [cube.as_dict(), camera.as_dict()]
+    papers = {"corner cube": "2.4 deg, ~5 cm", "camera": "~1 deg, 1.4 cm"}
+
+    def render() -> None:
+        table = Table(title=f"corner cube vs camera, {points} positions in 1 m^3 under 9 beacons (AOA)")
+        for column in (
+            "receiver",
+            "coverage",
+            "beacons seen",
+            "AOA RMS [deg]",
+            "mean [mm]",
+            "median",
+            "p95",
+            "paper 000",
+        ):
+            table.add_column(column, justify="right")
+        for row in rows:
+            table.add_row(
+                row["receiver"], f"{100 * row['coverage']:.1f}%", f"{row['beacons_seen_mean']:.2f}",
+                f"{row['bearing_error_rms_deg']:.2f}", _mm(row["mean_error_m"]), _mm(row["median_error_m"]),
+                _mm(row["p95_error_m"]), papers[row["receiver"]],
+            )  # fmt: skip
+        console.print(table)
+
+    emit(as_json, rows, render)

@@ -1,0 +1,424 @@
+"""Two-photodiode phase TDOA: a receiver of known length and azimuth, positioned by hyperbolas.
+
+Paper 002: two photodiodes ``R1``, ``R2`` at the ends of a receiver of length ``L`` whose azimuth
+``theta`` is known (a gyro) and whose plane is ``H`` below the LEDs' ceiling. For each LED ``i`` the
+distance difference ``D^i = d_i1 - d_i2`` (from the phase difference of its tone at the two
+photodiodes, eq. (6)) puts the receiver's midpoint on a conic: a hyperbola for ``D^i != 0``
+(eqs. (10)-(12)), a straight line for ``D^i = 0`` (eq. (13)). Two LEDs give two conics; their
+intersection is the position.
+
+This module solves that intersection exactly: each conic as a 3x3 matrix, the two eliminated into a
+quartic (all its real roots), each candidate polished by Gauss-Newton on the unsquared distance
+differences (eq. (7)). Squaring (eq. (10)) merges the ``+D`` and ``-D`` branches; the polish and the
+sign test of eq. (8) discard the wrong branch. What survives inside the room is the answer; more
+than one survivor is reported as ambiguous, none inside the room as out of bounds.
+
+=====================================================  ==========================================
+case                                                   result
+=====================================================  ==========================================
+``|D^i| >= L`` (no hyperbola: a triangle's sides)       status ``inconsistent``, no position
+the conics do not meet (noise moved them apart)        status ``inconsistent``, no position
+several intersections inside the room                  status ``ambiguous``, the others in
+                                                       ``alternatives``
+intersections only outside the room                    status ``out_of_bounds``, the nearest kept
+singular geometry (the two gradients parallel)         status ``degenerate_geometry``
+NaN distance differences, ``L <= 0``, ``H <= 0``        :class:`~optiloc.errors.InputError`
+=====================================================  ==========================================
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.polynomial import Polynomial
+from numpy.typing import ArrayLike, NDArray
+
+from optiloc.channel import SPEED_OF_LIGHT_M_S
+from optiloc.errors import InputError
+from optiloc.solve.fix import FixStatus
+
+__all__ = [
+    "SPEED_OF_LIGHT_M_S",
+    "TdoaFix",
+    "TdoaReceiver",
+    "distance_differences",
+    "intersect_conics",
+    "receiver_ends",
+    "solve_tdoa",
+    "tdoa_conic",
+    "tdoa_covariance",
+    "tdoa_jacobian",
+]
+
+FloatArray = NDArray[np.float64]
+_ROTATION = 0.6154797087
+"""A generic turn of the plane before elimination, so no conic is aligned with the elimination axis."""
+_DEGENERATE_DOP = 1e7
+"""Position error per metre of distance-difference error beyond which the geometry is singular."""
+
+
+@dataclass(frozen=True)
+class TdoaReceiver:
+    """The two-photodiode receiver of paper 002 (Fig. 1).
+
+    Attributes
+    ----------
+    length_m : float
+        Distance ``L`` between the photodiodes [m].
+    azimuth_rad : float
+        Receiver azimuth ``theta`` from the x axis, counter-clockwise [rad] (from a gyro).
+    height_m : float
+        Height of the receiver plane above the floor [m] (paper 002: a desk, 0.85 m).
+    """
+
+    length_m: float
+    azimuth_rad: float
+    height_m: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.length_m) and self.length_m > 0.0):
+            raise InputError(f"receiver length L must be > 0 m, got {self.length_m!r}")
+        for name in ("azimuth_rad", "height_m"):
+            if not math.isfinite(getattr(self, name)):
+                raise InputError(f"receiver {name} must be finite, got {getattr(self, name)!r}")
+
+    @property
+    def axis(self) -> FloatArray:
+        """Unit vector from ``R1`` to ``R2`` in the floor plane, shape (2,)."""
+        return np.array([math.cos(self.azimuth_rad), math.sin(self.azimuth_rad)])
+
+
+@dataclass(frozen=True, eq=False)
+class TdoaFix:
+    """The receiver's midpoint from distance differences, with its quality.
+
+    Attributes
+    ----------
+    position_m : ndarray, shape (3,)
+        Midpoint of the receiver (``z`` its plane's height) [m]; NaN without a position.
+    status : FixStatus
+    covariance_m2 : ndarray, shape (2, 2)
+        Horizontal covariance for the given ``sigma_m`` (:func:`tdoa_covariance`) [m^2]; NaN without.
+    dop : float
+        ``sqrt(tr((J^T J)^-1))``: metres of position per metre of distance-difference error.
+    residual_m : float
+        RMS of measured minus predicted distance differences at the position [m].
+    alternatives : tuple of ndarray
+        Other intersections that fit (``ambiguous``) or lie outside the room.
+    note : str
+        Why a fix without status ``ok`` is what it is.
+    """
+
+    position_m: FloatArray
+    status: FixStatus
+    covariance_m2: FloatArray
+    dop: float
+    residual_m: float
+    alternatives: tuple[FloatArray, ...] = field(default=())
+    note: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """``True`` when the status is ``OK``."""
+        return self.status is FixStatus.OK
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``estimate_m`` (x, y, z), ``status``, ``dop``, ``covariance_m2``, ``residual_m``,
+        ``alternatives_m``, ``note``."""
+        return {
+            "estimate_m": self.position_m.tolist(),
+            "status": self.status.value,
+            "dop": self.dop,
+            "covariance_m2": self.covariance_m2.tolist(),
+            "residual_m": self.residual_m,
+            "alternatives_m": [a.tolist() for a in self.alternatives],
+            "note": self.note,
+        }
+
+
+def _leds(leds_m: ArrayLike) -> FloatArray:
+    leds = np.asarray(leds_m, dtype=np.float64)
+    if leds.ndim != 2 or leds.shape[1] != 3 or len(leds) < 2:
+        raise InputError(f"LED positions must be (n >= 2, 3), got shape {leds.shape}")
+    if not np.all(np.isfinite(leds)):
+        raise InputError("LED positions must be finite")
+    return leds
+
+
+def receiver_ends(midpoints_m: ArrayLike, receiver: TdoaReceiver) -> tuple[FloatArray, FloatArray]:
+    """Photodiode positions ``R1, R2`` ``(..., 3)`` of receivers whose midpoints are ``(..., 2)`` [m]:
+    ``R1,2 = m -+ (L/2) (cos theta, sin theta)`` (paper 002 section 2)."""
+    mid = np.asarray(midpoints_m, dtype=np.float64)
+    half = 0.5 * receiver.length_m * receiver.axis
+    z = np.full((*mid.shape[:-1], 1), receiver.height_m)
+    return np.concatenate([mid - half, z], axis=-1), np.concatenate([mid + half, z], axis=-1)
+
+
+def distance_differences(midpoints_m: ArrayLike, leds_m: ArrayLike, receiver: TdoaReceiver) -> FloatArray:
+    """``D^i = d_i1 - d_i2`` ``(..., n)`` [m] for receivers at ``midpoints_m`` ``(..., 2)``.
+
+    Notes
+    -----
+    Paper 002 eqs. (6)-(7), ``d_ij`` the distance from LED ``i`` to photodiode ``j``.
+    """
+    leds = _leds(leds_m)
+    first, second = receiver_ends(midpoints_m, receiver)
+    d1 = np.linalg.norm(first[..., None, :] - leds, axis=-1)
+    d2 = np.linalg.norm(second[..., None, :] - leds, axis=-1)
+    return np.asarray(d1 - d2)
+
+
+def tdoa_jacobian(midpoints_m: ArrayLike, leds_m: ArrayLike, receiver: TdoaReceiver) -> FloatArray:
+    """``dD^i / d(x, y)`` ``(..., n, 2)``: how the distance differences change with the midpoint."""
+    leds = _leds(leds_m)
+    first, second = receiver_ends(midpoints_m, receiver)
+    r1 = first[..., None, :] - leds
+    r2 = second[..., None, :] - leds
+    g = r1 / np.linalg.norm(r1, axis=-1, keepdims=True) - r2 / np.linalg.norm(r2, axis=-1, keepdims=True)
+    return np.asarray(g[..., :2])
+
+
+def tdoa_covariance(
+    midpoints_m: ArrayLike, leds_m: ArrayLike, receiver: TdoaReceiver, sigma_m: ArrayLike
+) -> FloatArray:
+    """Cramer-Rao bound ``(J^T W J)^-1`` ``(..., 2, 2)`` [m^2] of the midpoint for independent Gaussian
+    distance-difference errors of standard deviations ``sigma_m`` (one, or one per LED) [m].
+
+    Notes
+    -----
+    Phase noise ``sigma_phi`` [rad] on the tone at ``f_i`` is ``sigma_D = sigma_phi c / (2 pi f_i)``
+    (eq. (6)); a time-difference error ``sigma_t`` [s] is ``sigma_D = c sigma_t``.
+    """
+    jac = tdoa_jacobian(midpoints_m, leds_m, receiver)
+    sigma = np.broadcast_to(np.asarray(sigma_m, dtype=np.float64), jac.shape[:-1])
+    weighted = jac / sigma[..., None]
+    normal = np.einsum("...ni,...nj->...ij", weighted, weighted)
+    det = normal[..., 0, 0] * normal[..., 1, 1] - normal[..., 0, 1] ** 2
+    adjugate = np.empty_like(normal)
+    adjugate[..., 0, 0], adjugate[..., 1, 1] = normal[..., 1, 1], normal[..., 0, 0]
+    adjugate[..., 0, 1] = adjugate[..., 1, 0] = -normal[..., 0, 1]
+    singular = det <= 1e-300
+    return np.asarray(
+        np.where(singular[..., None, None], np.inf, adjugate / np.where(singular, 1.0, det)[..., None, None])
+    )
+
+
+def tdoa_conic(led_m: ArrayLike, difference_m: float, receiver: TdoaReceiver) -> FloatArray:
+    """The conic of midpoints ``(x, y)`` with distance difference ``D`` to one LED, as the symmetric 3x3
+    matrix ``M`` of ``[x, y, 1] M [x, y, 1]^T = 0``.
+
+    Notes
+    -----
+    Paper 002 eq. (10) in ``x_i = X_i - x``, ``y_i = Y_i - y``, ``H`` the LED's height above the
+    receiver plane: ``x_i^2 (4 L^2 cos^2 theta - 4 D^2) + y_i^2 (4 L^2 sin^2 theta - 4 D^2) +
+    8 L^2 x_i y_i sin theta cos theta = D^2 (L^2 - D^2 + 4 H^2)``; a hyperbola (eqs. (11)-(12)) for
+    ``D != 0``, the double line ``x_i cos theta + y_i sin theta = 0`` (eq. (13)) for ``D = 0``. It
+    holds both branches, ``+D`` and ``-D``.
+    """
+    x0, y0, z0 = np.asarray(led_m, dtype=np.float64)
+    height = z0 - receiver.height_m
+    length, d = receiver.length_m, float(difference_m)
+    c, s = math.cos(receiver.azimuth_rad), math.sin(receiver.azimuth_rad)
+    a = 4.0 * length**2 * c * c - 4.0 * d * d
+    b = 8.0 * length**2 * s * c
+    cc = 4.0 * length**2 * s * s - 4.0 * d * d
+    right = d * d * (length**2 - d * d + 4.0 * height**2)
+    # in the LED-centred coordinates (x_i, y_i), then moved: x_i = x0 - x, y_i = y0 - y
+    local = np.array([[a, b / 2.0, 0.0], [b / 2.0, cc, 0.0], [0.0, 0.0, -right]])
+    move = np.array([[-1.0, 0.0, x0], [0.0, -1.0, y0], [0.0, 0.0, 1.0]])
+    return np.asarray(move.T @ local @ move)
+
+
+def intersect_conics(first: ArrayLike, second: ArrayLike) -> FloatArray:
+    """The real intersection points ``(k, 2)`` (k <= 4) of two conics given as 3x3 symmetric matrices.
+
+    The plane is turned by a generic angle, ``y`` eliminated (the resultant of the two quadratics in
+    ``y`` is a quartic in ``x``: every root is found), and each point recovered from the two conics'
+    common ``y``. Points are approximate where the conics meet at a small angle; polish them on the
+    equations the conics came from.
+    """
+    turn = np.array(
+        [[math.cos(_ROTATION), -math.sin(_ROTATION), 0.0], [math.sin(_ROTATION), math.cos(_ROTATION), 0.0], [0, 0, 1.0]]
+    )
+    m1 = turn.T @ np.asarray(first, dtype=np.float64) @ turn
+    m2 = turn.T @ np.asarray(second, dtype=np.float64) @ turn
+
+    def in_y(m: FloatArray) -> tuple[Polynomial, Polynomial, Polynomial]:
+        """``alpha y^2 + beta(x) y + gamma(x)``."""
+        return (
+            Polynomial([m[1, 1]]),
+            Polynomial([2.0 * m[1, 2], 2.0 * m[0, 1]]),
+            Polynomial([m[2, 2], 2.0 * m[0, 2], m[0, 0]]),
+        )
+
+    a1, b1, g1 = in_y(m1)
+    a2, b2, g2 = in_y(m2)
+    p = a1 * g2 - a2 * g1
+    q = a1 * b2 - a2 * b1
+    resultant = p * p - q * (b1 * g2 - b2 * g1)
+    coefficients = resultant.coef
+    scale = np.max(np.abs(coefficients)) if coefficients.size else 0.0
+    if scale == 0.0:
+        return np.empty((0, 2))
+    trimmed = Polynomial(np.where(np.abs(coefficients) > 1e-14 * scale, coefficients, 0.0)).trim()
+    points: list[tuple[float, float]] = []
+    for root in trimmed.roots() if trimmed.degree() > 0 else []:
+        if abs(root.imag) > 1e-6 * max(1.0, abs(root.real)):
+            continue
+        x = float(root.real)
+        qx = float(q(x))
+        candidates: list[float] = []
+        if abs(qx) > 1e-12 * max(1.0, float(np.abs(q.coef).max())):
+            candidates.append(-float(p(x)) / qx)
+        else:  # both conics' y-quadratics are proportional here: solve the first
+            alpha, beta, gamma = float(a1(x)), float(b1(x)), float(g1(x))
+            if alpha == 0.0:
+                candidates += [-gamma / beta] if beta != 0.0 else []
+            else:
+                disc = beta * beta - 4.0 * alpha * gamma
+                if disc >= -1e-12 * beta * beta:
+                    root_d = math.sqrt(max(disc, 0.0))
+                    candidates += [(-beta - root_d) / (2 * alpha), (-beta + root_d) / (2 * alpha)]
+        points += [(x, y) for y in candidates]
+    if not points:
+        return np.empty((0, 2))
+    turned = np.array(points)
+    return np.asarray(turned @ turn[:2, :2].T)
+
+
+def _polish(
+    start: FloatArray, measured: FloatArray, leds: FloatArray, receiver: TdoaReceiver, weights: FloatArray
+) -> tuple[FloatArray, float]:
+    """Gauss-Newton on the unsquared distance differences (eq. (7)) from ``start``; (point, weighted RMS)."""
+    point = start.copy()
+    for _ in range(30):
+        residual = measured - distance_differences(point, leds, receiver)
+        jac = tdoa_jacobian(point, leds, receiver) * weights[:, None]
+        step, *_ = np.linalg.lstsq(jac, residual * weights, rcond=None)
+        if not np.all(np.isfinite(step)):
+            break
+        if np.linalg.norm(step) > 1.0:  # far from a root of the unsquared equations: a wrong branch
+            step *= 1.0 / np.linalg.norm(step)
+        point = point + step
+        if np.linalg.norm(step) < 1e-13 * max(1.0, float(np.linalg.norm(point))):
+            break
+    residual = measured - distance_differences(point, leds, receiver)
+    return point, float(np.sqrt(np.mean(residual**2)))
+
+
+def solve_tdoa(
+    differences_m: ArrayLike,
+    leds_m: ArrayLike,
+    receiver: TdoaReceiver,
+    *,
+    room_m: tuple[float, float, float, float] | None = None,
+    sigma_m: float | ArrayLike = 1e-3,
+    prior_m: ArrayLike | None = None,
+) -> TdoaFix:
+    """The receiver's midpoint from the distance differences of two (or more) LEDs.
+
+    Parameters
+    ----------
+    differences_m : array_like, shape (n,)
+        ``D^i = d_i1 - d_i2`` per LED [m] (eq. (6); :func:`optiloc.photodiode.measure_distance_differences`).
+    leds_m : array_like, shape (n, 3)
+        LED positions [m], above the receiver plane.
+    receiver : TdoaReceiver
+        Its length, azimuth and height.
+    room_m : (x_min, y_min, x_max, y_max), optional
+        Where the receiver can be [m]; intersections outside are alternatives, not answers.
+    sigma_m : float or array_like
+        Standard deviation of each distance difference [m], for the covariance and the fit's weights.
+    prior_m : array_like, shape (2,), optional
+        Where the receiver probably is (the previous fix): of several intersections inside the room
+        the nearest is the position (the status stays ``ambiguous``).
+
+    Returns
+    -------
+    TdoaFix
+
+    Notes
+    -----
+    Paper 002 eqs. (10)-(13): the conics of the first two LEDs intersected exactly
+    (:func:`intersect_conics`); with more LEDs every candidate is refined by weighted least squares
+    on all of them and the best fit kept. A candidate survives when, polished on the unsquared
+    equations (7), it reproduces the measured ``D^i`` (so it satisfies eq. (8) with the sign of
+    ``D^i``, not only its square).
+    """
+    leds = _leds(leds_m)
+    measured = np.asarray(differences_m, dtype=np.float64).reshape(-1)
+    if measured.shape != (len(leds),):
+        raise InputError(f"{len(measured)} distance differences for {len(leds)} LEDs")
+    if not np.all(np.isfinite(measured)):
+        raise InputError("distance differences must be finite (a NaN phase?)")
+    heights = leds[:, 2] - receiver.height_m
+    if np.any(heights <= 0.0):
+        raise InputError("every LED must be above the receiver plane (H > 0)")
+    sigma = np.broadcast_to(np.asarray(sigma_m, dtype=np.float64), measured.shape)
+    if not np.all(np.isfinite(sigma) & (sigma > 0.0)):
+        raise InputError(f"sigma_m must be > 0, got {sigma_m!r}")
+    nan2 = np.full((2, 2), math.nan)
+
+    def failed(status: FixStatus, note: str, dop: float = math.nan) -> TdoaFix:
+        return TdoaFix(np.full(3, math.nan), status, nan2, dop, math.nan, note=note)
+
+    if np.any(np.abs(measured) >= receiver.length_m):
+        worst = int(np.argmax(np.abs(measured)))
+        return failed(
+            FixStatus.INCONSISTENT,
+            f"|D| = {abs(measured[worst]):.6g} m >= L = {receiver.length_m:g} m for LED {worst + 1}: no hyperbola",
+        )
+    conics = [tdoa_conic(leds[i], measured[i], receiver) for i in (0, 1)]
+    weights = 1.0 / sigma
+    tolerance = 1e-6 * float(np.min(sigma)) + 1e-12
+    found: list[tuple[FloatArray, float]] = []
+    for start in intersect_conics(*conics):
+        point, rms = _polish(start, measured, leds, receiver, weights)
+        fits = rms <= tolerance if len(leds) == 2 else np.isfinite(rms)
+        if fits and not any(np.linalg.norm(point - other) < 1e-7 for other, _ in found):
+            found.append((point, rms))
+    if not found:
+        return failed(FixStatus.INCONSISTENT, "the hyperbolas do not meet: no position fits these differences")
+    if len(leds) > 2:  # keep the best fit and the others that fit as well as the noise allows
+        best = min(rms for _, rms in found)
+        found = [(p, r) for p, r in found if r <= best + 3.0 * float(np.sqrt(np.mean(sigma**2)))]
+    found.sort(key=lambda item: item[1])
+
+    def inside(point: FloatArray) -> bool:
+        if room_m is None:
+            return True
+        x_min, y_min, x_max, y_max = room_m
+        return bool(x_min <= point[0] <= x_max and y_min <= point[1] <= y_max)
+
+    kept = [p for p, _ in found if inside(p)]
+    status, note = FixStatus.OK, ""
+    if not kept:
+        x_min, y_min, x_max, y_max = room_m or (0.0, 0.0, 0.0, 0.0)
+        centre = np.array([(x_min + x_max) / 2.0, (y_min + y_max) / 2.0])
+        kept = sorted((p for p, _ in found), key=lambda p: float(np.linalg.norm(p - centre)))
+        status, note = FixStatus.OUT_OF_BOUNDS, "every intersection lies outside the room"
+    elif len(kept) > 1:
+        status, note = FixStatus.AMBIGUOUS, f"{len(kept)} intersections inside the room fit"
+        if prior_m is not None:
+            prior = np.asarray(prior_m, dtype=np.float64).reshape(-1)[:2]
+            kept.sort(key=lambda p: float(np.linalg.norm(p - prior)))
+    chosen = kept[0]
+    others = tuple(np.array([*p, receiver.height_m]) for p in [p for p, _ in found if p is not chosen])
+    covariance = tdoa_covariance(chosen, leds, receiver, sigma)
+    unit = tdoa_covariance(chosen, leds, receiver, 1.0)
+    dop = float(math.sqrt(np.trace(unit))) if np.all(np.isfinite(unit)) else math.inf
+    if not dop < _DEGENERATE_DOP:
+        return failed(FixStatus.DEGENERATE_GEOMETRY, "the two hyperbolas are tangent here: no fix", dop)
+    residual = measured - distance_differences(chosen, leds, receiver)
+    return TdoaFix(
+        np.array([chosen[0], chosen[1], receiver.height_m]),
+        status,
+        covariance,
+        dop,
+        float(np.sqrt(np.mean(residual**2))),
+        others,
+        note,
+    )

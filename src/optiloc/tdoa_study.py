@@ -1,0 +1,336 @@
+"""Paper 002's simulation, reproduced: one point, the floor grid, the room-size sweep, the noise study.
+
+The scenario (paper 002 section 4): a 5 x 5 x 3 m room, LEDs at (2, 4, 3) and (4, 2, 3) m modulated
+at 1 and 2 MHz, a 12.7 cm receiver on a 0.85 m desk at azimuth 30 deg. The paper adds "Gaussian, zero
+mean, standard deviation 1e-3" measurement noise without saying to what; :class:`NoiseSpec` offers
+the physically meaningful readings:
+
+``distance``  on each distance difference ``D^i`` [m];
+``phase``     on each phase difference ``phi^i`` [rad], ``sigma_D = sigma c / (2 pi f_i)``;
+``time``      on each time difference [s], ``sigma_D = c sigma``;
+``signal``    white noise on every photocurrent sample [A], through the whole receiver chain
+              (sampling, band-pass, phase detector; :class:`optiloc.photodiode.TdoaLink`).
+
+Each has its Cramer-Rao bound (:func:`distance_sigma_m`, then
+:func:`optiloc.solve.tdoa.tdoa_covariance`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from optiloc.channel import SPEED_OF_LIGHT_M_S, Room
+from optiloc.errors import InputError
+from optiloc.evaluate import error_stats
+from optiloc.photodiode import PhaseMethod, TdoaLink, measure_distance_differences
+from optiloc.solve.tdoa import TdoaFix, TdoaReceiver, distance_differences, solve_tdoa, tdoa_covariance
+
+__all__ = [
+    "NOISE_KINDS",
+    "GridResult",
+    "NoiseSpec",
+    "PointResult",
+    "Scenario",
+    "distance_sigma_m",
+    "error_grid",
+    "paper_scenario",
+    "parse_noise",
+    "room_sweep",
+    "simulate_point",
+    "with_reflections",
+]
+
+FloatArray = NDArray[np.float64]
+NoiseKind = Literal["distance", "phase", "time", "signal"]
+NOISE_KINDS: tuple[NoiseKind, ...] = ("distance", "phase", "time", "signal")
+
+
+@dataclass(frozen=True)
+class NoiseSpec:
+    """Gaussian measurement noise: its kind (what it is added to) and standard deviation."""
+
+    kind: NoiseKind
+    sigma: float
+
+    def __post_init__(self) -> None:
+        if self.kind not in NOISE_KINDS:
+            raise InputError(f"unknown noise kind {self.kind!r}; expected one of {', '.join(NOISE_KINDS)}")
+        if not (math.isfinite(self.sigma) and self.sigma >= 0.0):
+            raise InputError(f"noise sigma must be >= 0, got {self.sigma!r}")
+
+    @property
+    def unit(self) -> str:
+        return {"distance": "m", "phase": "rad", "time": "s", "signal": "A"}[self.kind]
+
+
+def parse_noise(text: str) -> NoiseSpec:
+    """``KIND:SIGMA`` (e.g. ``distance:1e-3``) as a :class:`NoiseSpec`."""
+    kind, sep, value = text.partition(":")
+    try:
+        sigma = float(value)
+    except ValueError:
+        sigma = math.nan
+    if not sep or not math.isfinite(sigma):
+        raise InputError(f"--noise: expected KIND:SIGMA with KIND one of {', '.join(NOISE_KINDS)}, got {text!r}")
+    return NoiseSpec(kind, sigma)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A room, its LEDs and tones, and the receiver: everything a TDOA simulation needs."""
+
+    room: Room
+    link: TdoaLink
+
+    @property
+    def leds_m(self) -> FloatArray:
+        return self.link.leds_m
+
+    @property
+    def receiver(self) -> TdoaReceiver:
+        return self.link.receiver
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        return (0.0, 0.0, self.room.width_m, self.room.depth_m)
+
+    def check_point(self, point_m: FloatArray) -> None:
+        if not (0.0 <= point_m[0] <= self.room.width_m and 0.0 <= point_m[1] <= self.room.depth_m):
+            raise InputError(
+                f"receiver at ({point_m[0]:g}, {point_m[1]:g}) m is outside the "
+                f"{self.room.width_m:g} x {self.room.depth_m:g} m room"
+            )
+
+
+def paper_scenario(
+    size_m: float | None = None, *, azimuth_deg: float = 30.0, length_m: float = 0.127, reflections: bool = False
+) -> Scenario:
+    """Paper 002's scenario; with ``size_m`` the room is an ``s x s x s`` cube with the LEDs and the
+    desk scaled with it (the room-size sweep of Fig. 5: our reading, the paper gives no layout)."""
+    if size_m is None:
+        room = Room(5.0, 5.0, 3.0)
+        leds, desk = np.array([[2.0, 4.0, 3.0], [4.0, 2.0, 3.0]]), 0.85
+    else:
+        if not (math.isfinite(size_m) and size_m > 0.0):
+            raise InputError(f"room size must be > 0 m, got {size_m!r}")
+        room = Room(size_m, size_m, size_m)
+        leds = np.array([[0.4, 0.8, 1.0], [0.8, 0.4, 1.0]]) * size_m
+        desk = 0.85 / 3.0 * size_m
+    receiver = TdoaReceiver(length_m, math.radians(azimuth_deg), desk)
+    link = TdoaLink(leds, np.array([1e6, 2e6]), receiver, room=room if reflections else None)
+    if receiver.length_m >= min(room.width_m, room.depth_m):
+        raise InputError(f"receiver length {length_m:g} m does not fit in the room")
+    return Scenario(room, link)
+
+
+def distance_sigma_m(noise: NoiseSpec, scenario: Scenario, point_m: FloatArray) -> FloatArray:
+    """Standard deviation of each distance difference ``(n,)`` [m] under ``noise`` (its CRB for
+    ``signal``: :meth:`optiloc.photodiode.TdoaLink.phase_sigma_rad`)."""
+    freqs = scenario.link.frequencies_hz
+    scale = SPEED_OF_LIGHT_M_S / (2.0 * math.pi * freqs)
+    if noise.kind == "distance":
+        return np.full(len(freqs), noise.sigma)
+    if noise.kind == "time":
+        return np.full(len(freqs), SPEED_OF_LIGHT_M_S * noise.sigma)
+    if noise.kind == "phase":
+        return np.asarray(noise.sigma * scale)
+    return np.asarray(scenario.link.phase_sigma_rad(point_m, noise.sigma) * scale)
+
+
+def _measure(
+    scenario: Scenario, point_m: FloatArray, noise: NoiseSpec | None, rng: np.random.Generator, method: PhaseMethod
+) -> FloatArray:
+    """Measured distance differences at ``point_m``: exact plus noise, or through the signal chain."""
+    if (noise is not None and noise.kind == "signal") or scenario.link.room is not None:
+        sigma_a = noise.sigma if noise is not None and noise.kind == "signal" else 0.0
+        samples = scenario.link.signals(point_m, noise_a=sigma_a, rng=rng)
+        measured = measure_distance_differences(
+            samples, scenario.link.sample_rate_hz, scenario.link.frequencies_hz, method
+        )
+        if noise is None or noise.kind == "signal":
+            return measured
+    else:
+        measured = distance_differences(point_m, scenario.leds_m, scenario.receiver)
+    if noise is None or noise.sigma == 0.0:
+        return measured
+    return np.asarray(measured + rng.normal(0.0, 1.0, measured.shape) * distance_sigma_m(noise, scenario, point_m))
+
+
+def _fix(
+    scenario: Scenario,
+    point_m: FloatArray,
+    noise: NoiseSpec | None,
+    rng: np.random.Generator,
+    method: PhaseMethod,
+    prior: FloatArray | None = None,
+) -> TdoaFix:
+    """One measurement at ``point_m`` and its fix (the solver weighted by the noise's sigma, 1 mm if none)."""
+    noisy = noise is not None and noise.sigma > 0.0
+    sigma = distance_sigma_m(noise, scenario, point_m) if noise is not None and noisy else np.full(2, 1e-3)
+    measured = _measure(scenario, point_m, noise, rng, method)
+    return solve_tdoa(
+        measured, scenario.leds_m, scenario.receiver, room_m=scenario.bounds, sigma_m=sigma, prior_m=prior
+    )
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """Fixes of one point over noise trials."""
+
+    point_m: FloatArray
+    fixes: tuple[TdoaFix, ...]
+    crb_rms_m: float
+    """``sqrt(tr(CRB))`` of the horizontal position [m] (NaN noise-free)."""
+
+    @property
+    def estimates_m(self) -> FloatArray:
+        return np.array([f.position_m[:2] for f in self.fixes])
+
+    @property
+    def errors_m(self) -> FloatArray:
+        return np.asarray(np.linalg.norm(self.estimates_m - self.point_m, axis=1))
+
+    def as_dict(self) -> dict[str, Any]:
+        offsets = self.estimates_m - self.point_m
+        offsets = offsets[np.all(np.isfinite(offsets), axis=1)]
+        stats = error_stats(np.column_stack([offsets, np.zeros(len(offsets))]))
+        statuses: dict[str, int] = {}
+        for fix in self.fixes:
+            statuses[fix.status.value] = statuses.get(fix.status.value, 0) + 1
+        document: dict[str, Any] = {
+            "point_m": self.point_m.tolist(),
+            "trials": len(self.fixes),
+            "statuses": statuses,
+            "crb_rms_m": self.crb_rms_m,
+            "mean_error_m": stats.mean_m,
+            "median_error_m": stats.median_m,
+            "rms_error_m": stats.rms_m,
+            "max_error_m": stats.max_m,
+        }
+        if len(self.fixes) == 1:
+            document |= self.fixes[0].as_dict()
+        return document
+
+
+def simulate_point(
+    scenario: Scenario,
+    point_m: Any,
+    noise: NoiseSpec | None = None,
+    *,
+    trials: int = 1,
+    rng: int | np.random.Generator = 0,
+    method: PhaseMethod = "xcorr",
+    prior: bool = False,
+) -> PointResult:
+    """Fixes of a receiver at ``point_m`` (x, y) [m] over ``trials`` noise draws (paper 002 Figs. 3, 4).
+
+    ``prior``: of several intersections in the room take the one nearest the true point (as a
+    tracker's previous fix would).
+    """
+    point = np.asarray(point_m, dtype=np.float64).reshape(2)
+    scenario.check_point(point)
+    if trials < 1:
+        raise InputError(f"trials must be >= 1, got {trials}")
+    generator = np.random.default_rng(rng)
+    fixes = tuple(_fix(scenario, point, noise, generator, method, point if prior else None) for _ in range(trials))
+    crb = math.nan
+    if noise is not None and noise.sigma > 0:
+        sigma = distance_sigma_m(noise, scenario, point)
+        crb = float(math.sqrt(np.trace(tdoa_covariance(point, scenario.leds_m, scenario.receiver, sigma))))
+    return PointResult(point, fixes, crb)
+
+
+@dataclass(frozen=True)
+class GridResult:
+    """The error profile over the floor (paper 002 Fig. 6)."""
+
+    xs_m: FloatArray
+    ys_m: FloatArray
+    errors_m: FloatArray
+    """``(ny, nx)`` horizontal error of the fix [m]; NaN where there is none."""
+    nearest_errors_m: FloatArray
+    """``(ny, nx)`` error of the intersection nearest the truth (what a prior would pick) [m]."""
+    status: NDArray[np.str_]
+    dop: FloatArray
+    """``(ny, nx)`` metres of position per metre of distance-difference error at the true point."""
+
+    def summary(self) -> dict[str, Any]:
+        finite = self.errors_m[np.isfinite(self.errors_m)]
+        nearest = self.nearest_errors_m[np.isfinite(self.nearest_errors_m)]
+        values, counts = np.unique(self.status, return_counts=True)
+        return {
+            "points": int(self.errors_m.size),
+            "statuses": {str(v): int(c) for v, c in zip(values, counts, strict=True)},
+            "max_error_m": float(finite.max()) if finite.size else math.nan,
+            "mean_error_m": float(finite.mean()) if finite.size else math.nan,
+            "max_error_nearest_m": float(nearest.max()) if nearest.size else math.nan,
+            "mean_error_nearest_m": float(nearest.mean()) if nearest.size else math.nan,
+            "median_dop": float(np.median(self.dop)),
+            "max_dop": float(np.max(self.dop)),
+        }
+
+
+def error_grid(
+    scenario: Scenario,
+    spacing_m: float = 0.2,
+    noise: NoiseSpec | None = None,
+    *,
+    rng: int | np.random.Generator = 0,
+    method: PhaseMethod = "xcorr",
+    progress: Callable[[int], None] | None = None,
+) -> GridResult:
+    """One fix at the centre of every ``spacing_m`` cell of the floor (paper 002 Fig. 6)."""
+    if not (math.isfinite(spacing_m) and 0.0 < spacing_m <= min(scenario.room.width_m, scenario.room.depth_m)):
+        raise InputError(f"grid spacing must be in (0, room side] m, got {spacing_m!r}")
+    xs = np.arange(spacing_m / 2.0, scenario.room.width_m, spacing_m)
+    ys = np.arange(spacing_m / 2.0, scenario.room.depth_m, spacing_m)
+    generator = np.random.default_rng(rng)
+    errors = np.full((len(ys), len(xs)), math.nan)
+    nearest = np.full_like(errors, math.nan)
+    status = np.empty(errors.shape, dtype="<U20")
+    points = np.stack(np.meshgrid(xs, ys, indexing="xy"), axis=-1)
+    unit = tdoa_covariance(points, scenario.leds_m, scenario.receiver, 1.0)
+    dop = np.sqrt(np.clip(unit[..., 0, 0] + unit[..., 1, 1], 0.0, None))
+    for iy in range(len(ys)):
+        for ix in range(len(xs)):
+            point = points[iy, ix]
+            fix = _fix(scenario, point, noise, generator, method)
+            status[iy, ix] = fix.status.value
+            if fix.status.has_position:
+                errors[iy, ix] = np.linalg.norm(fix.position_m[:2] - point)
+                candidates = [fix.position_m, *fix.alternatives]
+                nearest[iy, ix] = min(float(np.linalg.norm(c[:2] - point)) for c in candidates)
+        if progress is not None:
+            progress(len(xs))
+    return GridResult(xs, ys, errors, nearest, status, dop)
+
+
+def room_sweep(
+    sizes_m: Any,
+    noise: NoiseSpec | None,
+    *,
+    points_per_side: int = 25,
+    rng: int = 0,
+    method: PhaseMethod = "xcorr",
+    progress: Callable[[int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Mean and maximum error over the floor of ``s x s x s`` rooms (paper 002 Fig. 5), the layout
+    scaled with the room (:func:`paper_scenario`), ``points_per_side`` grid cells along each wall."""
+    rows = []
+    for size in np.asarray(sizes_m, dtype=np.float64).reshape(-1):
+        scenario = paper_scenario(float(size))
+        result = error_grid(scenario, float(size) / points_per_side, noise, rng=rng, method=method, progress=progress)
+        rows.append({"size_m": float(size), **result.summary()})
+    return rows
+
+
+def with_reflections(scenario: Scenario, reflectivity: float) -> Scenario:
+    """The same scenario with walls of this reflectivity (first-order diffuse reflections)."""
+    room = replace(scenario.room, reflectivity=reflectivity)
+    return Scenario(room, replace(scenario.link, room=room))
