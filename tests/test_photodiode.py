@@ -91,3 +91,17 @@ def test_corner_cube_errs_more_and_sees_less_than_a_camera():
     assert 0.005 < camera.as_dict()["mean_error_m"] < 0.025
     ideal, _ = compare_receivers(beacons, ((0, 1), (0, 1), (0, 1)), points=60, tilt_sigma_deg=0.0, gain_sigma=0.0)
     assert np.median(ideal.errors_m) < 1e-3  # an ideal cube: only photodiode noise
+
+
+def test_wall_reflections_mislead_the_corner_cube():
+    """Light off the walls reaches photodiodes the beacon's direct light misses: beacons outside the
+    octant seem to be in it, with wrong AOAs."""
+    beacons = grid_layout(3, 3, 0.5, 1.25, center=(1.5, 1.5))
+    volume = ((1.0, 2.0), (1.0, 2.0), (0.0, 1.0))
+    dry, _ = compare_receivers(beacons, volume, points=40, tilt_sigma_deg=0.0, gain_sigma=0.0)
+    wet, _ = compare_receivers(
+        beacons, volume, points=40, tilt_sigma_deg=0.0, gain_sigma=0.0, room=Room(3.0, 3.0, 1.25, 0.5)
+    )
+    assert wet.beacons_seen_mean > dry.beacons_seen_mean
+    assert wet.bearing_error_rms_deg > 3 * dry.bearing_error_rms_deg
+    assert np.mean(wet.errors_m) > 3 * np.mean(dry.errors_m)

@@ -123,11 +123,14 @@ class CornerCube:
         *,
         power_w: float | ArrayLike = 1.0,
         order: float = 1.0,
+        room: Room | None = None,
     ) -> FloatArray:
         """DC photocurrents ``(n_beacons, 3)`` [A] of the three photodiodes from ceiling beacons.
 
         Each photodiode is a receiver of paper 002's eq. (2) facing its own normal (a 90 deg half field
-        of view: light from behind it gives nothing), times its gain error.
+        of view: light from behind it gives nothing), times its gain error. With a ``room``, each
+        beacon's light off the walls (first-order, :func:`optiloc.channel.reflected_paths`) adds to it:
+        at kHz modulation it arrives in phase, and pulls the AOA towards the walls.
         """
         beacons = as_vectors(beacons_m, "beacon positions").reshape(-1, 3)
         position = as_vectors(position_m, "receiver position").reshape(3)
@@ -137,6 +140,12 @@ class CornerCube:
             beacons[:, None, :], position, order=order, transmitter_normals=DOWN, receiver_normals=normals[None],
             area_m2=self.area_m2,
         )  # fmt: skip
+        if room is not None:
+            reflected, _ = reflected_paths(
+                beacons, np.repeat(position[None], 3, axis=0), room, order=order, receiver_normals=normals,
+                area_m2=self.area_m2,
+            )  # fmt: skip
+            gain = gain + reflected.sum(axis=-1)
         power = np.asarray(power_w, dtype=np.float64).reshape(-1, 1)
         return np.asarray(gain * power * self.responsivity_a_per_w * (1.0 + self.gain_errors))
 
@@ -446,6 +455,7 @@ def corner_cube_measure(
     duration_s: float = 0.1,
     noise: PhotodiodeNoise | None = None,
     sigma_floor_rad: float = math.radians(2.4),
+    room: Room | None = None,
     rng: int | np.random.Generator | None = None,
 ) -> CornerCubeMeasurement:
     """Sample the three photocurrents, identify the beacons by frequency, and measure their AOAs.
@@ -457,7 +467,8 @@ def corner_cube_measure(
     three photodiodes (inside the octant); its AOA is :meth:`CornerCube.directions` of the three
     amplitudes (paper 000 section II.B.1, with frequency identification by FFT). The bearings' stated
     sigma is the amplitude noise turned into angle, at least ``sigma_floor_rad`` (by default the
-    2.4 deg paper 000 reports for a real corner cube: misalignment and gain errors dominate).
+    2.4 deg paper 000 reports for a real corner cube: misalignment and gain errors dominate). With a
+    ``room`` the walls' reflections add to the photocurrents.
     """
     freqs = np.asarray(frequencies_hz, dtype=np.float64).reshape(-1)
     if len(freqs) != len(beacons):
@@ -469,7 +480,7 @@ def corner_cube_measure(
     generator = np.random.default_rng(rng)
     count = round(sample_rate_hz * duration_s)
     t = np.arange(count) / sample_rate_hz
-    currents = cube.photocurrents(beacons.positions, position_m, orientation, power_w=power_w, order=order)
+    currents = cube.photocurrents(beacons.positions, position_m, orientation, power_w=power_w, order=order, room=room)
     phases = generator.uniform(0.0, 2.0 * math.pi, len(freqs))
     drive = 1.0 + depth * np.cos(2.0 * math.pi * freqs[:, None] * t[None, :] + phases[:, None])  # (n, N)
     samples = currents.T @ drive  # (3, N)

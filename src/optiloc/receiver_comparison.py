@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optiloc.beacons import BeaconMap
+from optiloc.channel import Room
 from optiloc.errors import InputError
 from optiloc.evaluate import error_stats
 from optiloc.geometry import FieldOfView, angle_between
@@ -74,6 +75,7 @@ def compare_receivers(
     camera_sigma_deg: float = 1.0,
     camera_fov: FieldOfView | None = None,
     power_w: float = 1.0,
+    room: Room | None = None,
     rng: int = 0,
     progress: Callable[[int], None] | None = None,
 ) -> tuple[ReceiverStats, ReceiverStats]:
@@ -97,6 +99,9 @@ def compare_receivers(
     power_w : float
         Beacon optical power [W] (each modulated at its own frequency for the corner cube, 1.2 kHz
         and up in 0.2 kHz steps like paper 000 Fig. 2).
+    room : Room, optional
+        Reflecting walls: their first-order reflections reach the corner cube's photodiodes (the
+        camera sees them as diffuse background, not as spots, and is left as it is).
 
     Returns
     -------
@@ -118,7 +123,7 @@ def compare_receivers(
     for index, position in enumerate(positions):
         truth = body_directions(position, beacons.positions)
         cube = CornerCube.imperfect(math.radians(tilt_sigma_deg), gain_sigma, rng=index % cubes)
-        measured = corner_cube_measure(cube, beacons, frequencies, position, power_w=power_w, rng=generator)
+        measured = corner_cube_measure(cube, beacons, frequencies, position, power_w=power_w, room=room, rng=generator)
         camera = simulate_bearings(position, beacons, sigma_rad=math.radians(camera_sigma_deg), fov=fov, rng=generator)
         for name, bearings in (("corner cube", measured.bearings), ("camera", camera)):
             errors, seen, angles = results[name]

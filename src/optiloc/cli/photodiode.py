@@ -234,21 +234,27 @@ def photodiode_compare(
     tilt_deg: Annotated[float, typer.Option("--tilt-deg", help="Corner cube: photodiode misalignment [deg].")] = 1.5,
     gain_error: Annotated[float, typer.Option("--gain-error", help="Corner cube: relative channel gain error.")] = 0.03,
     camera_sigma_deg: Annotated[float, typer.Option("--camera-sigma-deg", help="Camera angular error [deg].")] = 1.0,
+    reflections: Annotated[
+        float | None,
+        typer.Option("--reflections", help="The 3 x 3 x 1.25 m room's walls reflect this fraction (corner cube)."),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
     as_json: JsonOption = False,
 ) -> None:
-    """Corner cube against camera on paper 000's nine beacons (3 x 3, 0.5 m apart, 1.25 m up) over a
-    1 m^3 working volume, orientation known (AOA)."""
+    """Corner cube against camera on paper 000's nine beacons (3 x 3, 0.5 m apart, 1.25 m up, in the
+    middle of a 3 x 3 m room) over a 1 m^3 working volume, orientation known (AOA)."""
     from optiloc.beacons import grid_layout
+    from optiloc.channel import Room
     from optiloc.receiver_comparison import compare_receivers
 
     if points < 1:
         raise InputError("--points must be at least 1")
-    beacons = grid_layout(3, 3, 0.5, 1.25, center=(0.5, 0.5))
+    beacons = grid_layout(3, 3, 0.5, 1.25, center=(1.5, 1.5))  # in the middle of a 3 x 3 m room
+    room = Room(3.0, 3.0, 1.25, reflections) if reflections is not None else None
     with progress_bar("receivers", not as_json) as advance:
         cube, camera = compare_receivers(
-            beacons, ((0.0, 1.0), (0.0, 1.0), (0.0, 1.0)), points=points, tilt_sigma_deg=tilt_deg,
-            gain_sigma=gain_error, camera_sigma_deg=camera_sigma_deg, rng=seed,
+            beacons, ((1.0, 2.0), (1.0, 2.0), (0.0, 1.0)), points=points, tilt_sigma_deg=tilt_deg,
+            gain_sigma=gain_error, camera_sigma_deg=camera_sigma_deg, room=room, rng=seed,
             progress=_counting(advance, points),
         )  # fmt: skip
     rows = [cube.as_dict(), camera.as_dict()]

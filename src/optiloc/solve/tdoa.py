@@ -376,6 +376,9 @@ def solve_tdoa(
     tolerance = 1e-6 * float(np.min(sigma)) + 1e-12
     found: list[tuple[FloatArray, float]] = []
     for start in intersect_conics(*conics):
+        predicted = distance_differences(start, leds, receiver)[:2]
+        if np.any(np.abs(predicted - measured[:2]) > np.abs(predicted + measured[:2]) + 1e-6 * receiver.length_m):
+            continue  # on the -D branch of a squared conic (eq. (8) fails its sign)
         point, rms = _polish(start, measured, leds, receiver, weights)
         fits = rms <= tolerance if len(leds) == 2 else np.isfinite(rms)
         if fits and not any(np.linalg.norm(point - other) < 1e-7 for other, _ in found):
