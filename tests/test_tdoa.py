@@ -150,3 +150,12 @@ def test_bad_tdoa_input_is_refused_or_flagged():
     with pytest.raises(InputError, match="KIND:SIGMA"):
         parse_noise("distance")
     assert np.all(np.isinf(tdoa_covariance([3.0, 3.0], LEDS[[0, 0]], RECEIVER, 1e-3)))  # one LED twice: singular
+
+
+def test_the_tdoa_benchmark_compares_on_the_same_points():
+    from optiloc.bench import run_benchmarks
+
+    rows = {row.name: row for row in run_benchmarks(1, ["tdoa"])}
+    among = rows["tdoa true crossing among the answers, 100 points"]
+    assert among.value == 1.0 and among.baseline < 1.0  # least squares from one start misses crossings
+    assert rows["tdoa single fix, 2 LEDs"].unit == "us"

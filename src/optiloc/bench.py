@@ -205,6 +205,55 @@ def _bench_solve(repeats: int) -> list[BenchRow]:
     return rows
 
 
+@benchmark("tdoa")
+def _bench_tdoa(repeats: int) -> list[BenchRow]:
+    """Paper 002's two-photodiode TDOA: the exact conic intersection against a general least-squares
+    solver started at the room's centre (what one would write without it), on the same 100 points."""
+    from scipy.optimize import least_squares
+
+    from optiloc.solve.tdoa import distance_differences, solve_tdoa
+    from optiloc.tdoa_study import paper_scenario
+
+    scenario = paper_scenario()
+    leds, receiver = scenario.leds_m, scenario.receiver
+    rng = np.random.default_rng(5)
+    points = rng.uniform(0.05, 4.95, (100, 2))
+    measured = distance_differences(points, leds, receiver)
+
+    def exact() -> list[Any]:
+        return [solve_tdoa(d, leds, receiver, room_m=scenario.bounds, prior_m=(2.5, 2.5)) for d in measured]
+
+    def residual(point: Any, target: Any) -> Any:
+        return distance_differences(point, leds, receiver) - target
+
+    def general() -> list[Any]:
+        return [least_squares(residual, (2.5, 2.5), args=(d,)).x for d in measured]
+
+    fixed, searched = exact(), general()
+    exact_s = median_seconds(exact, repeats) / len(points)
+    general_s = median_seconds(general, repeats) / len(points)
+    right_exact = np.mean([f.status.has_position and np.linalg.norm(f.position_m[:2] - p) < 1e-6
+                           for f, p in zip(fixed, points, strict=True)])  # fmt: skip
+    right_general = np.mean([np.linalg.norm(x - p) < 1e-6 for x, p in zip(searched, points, strict=True)])
+    seen = np.mean([
+        f.status.has_position and min(np.linalg.norm(c[:2] - p) for c in (f.position_m, *f.alternatives)) < 1e-6
+        for f, p in zip(fixed, points, strict=True)
+    ])  # fmt: skip
+    return [
+        BenchRow.better_when_lower(
+            "tdoa single fix, 2 LEDs", 1e6 * exact_s, "us", 1e6 * general_s, "scipy least_squares from the centre"
+        ),
+        BenchRow.rate(
+            "tdoa true crossing among the answers, 100 points", float(seen), "share", float(right_general),
+            "least_squares: the true crossing found",
+        ),
+        BenchRow.rate(
+            "tdoa true crossing chosen (prior: room centre)", float(right_exact), "share", float(right_general),
+            "least_squares from the centre",
+        ),
+    ]  # fmt: skip
+
+
 def run_benchmarks(repeats: int = 5, only: Iterable[str] | None = None) -> list[BenchRow]:
     """Run the registered benchmarks (all, or those named in ``only``) and return their rows."""
     if repeats < 1:

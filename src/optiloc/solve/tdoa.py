@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.polynomial import Polynomial
+from numpy.polynomial import polynomial as poly
 from numpy.typing import ArrayLike, NDArray
 
 from optiloc.channel import SPEED_OF_LIGHT_M_S
@@ -164,21 +164,24 @@ def distance_differences(midpoints_m: ArrayLike, leds_m: ArrayLike, receiver: Td
     -----
     Paper 002 eqs. (6)-(7), ``d_ij`` the distance from LED ``i`` to photodiode ``j``.
     """
-    leds = _leds(leds_m)
-    first, second = receiver_ends(midpoints_m, receiver)
-    d1 = np.linalg.norm(first[..., None, :] - leds, axis=-1)
-    d2 = np.linalg.norm(second[..., None, :] - leds, axis=-1)
-    return np.asarray(d1 - d2)
+    return _differences(np.asarray(midpoints_m, dtype=np.float64), _leds(leds_m), receiver)[0]
 
 
 def tdoa_jacobian(midpoints_m: ArrayLike, leds_m: ArrayLike, receiver: TdoaReceiver) -> FloatArray:
     """``dD^i / d(x, y)`` ``(..., n, 2)``: how the distance differences change with the midpoint."""
-    leds = _leds(leds_m)
-    first, second = receiver_ends(midpoints_m, receiver)
-    r1 = first[..., None, :] - leds
-    r2 = second[..., None, :] - leds
-    g = r1 / np.linalg.norm(r1, axis=-1, keepdims=True) - r2 / np.linalg.norm(r2, axis=-1, keepdims=True)
-    return np.asarray(g[..., :2])
+    return _differences(np.asarray(midpoints_m, dtype=np.float64), _leds(leds_m), receiver)[1]
+
+
+def _differences(mid: FloatArray, leds: FloatArray, receiver: TdoaReceiver) -> tuple[FloatArray, FloatArray]:
+    """Distance differences ``(..., n)`` and their gradients ``(..., n, 2)`` at midpoints ``(..., 2)``
+    (unchecked inputs: the solver's inner loop)."""
+    half = 0.5 * receiver.length_m * receiver.axis
+    height2 = (leds[:, 2] - receiver.height_m) ** 2
+    r1 = mid[..., None, :] - half - leds[:, :2]
+    r2 = mid[..., None, :] + half - leds[:, :2]
+    d1 = np.sqrt(np.sum(r1 * r1, axis=-1) + height2)
+    d2 = np.sqrt(np.sum(r2 * r2, axis=-1) + height2)
+    return d1 - d2, r1 / d1[..., None] - r2 / d2[..., None]
 
 
 def tdoa_covariance(
@@ -246,35 +249,29 @@ def intersect_conics(first: ArrayLike, second: ArrayLike) -> FloatArray:
     m1 = turn.T @ np.asarray(first, dtype=np.float64) @ turn
     m2 = turn.T @ np.asarray(second, dtype=np.float64) @ turn
 
-    def in_y(m: FloatArray) -> tuple[Polynomial, Polynomial, Polynomial]:
-        """``alpha y^2 + beta(x) y + gamma(x)``."""
-        return (
-            Polynomial([m[1, 1]]),
-            Polynomial([2.0 * m[1, 2], 2.0 * m[0, 1]]),
-            Polynomial([m[2, 2], 2.0 * m[0, 2], m[0, 0]]),
-        )
-
-    a1, b1, g1 = in_y(m1)
-    a2, b2, g2 = in_y(m2)
+    # each conic as alpha y^2 + beta(x) y + gamma(x): coefficient arrays, lowest power first
+    a1, b1, g1 = m1[1, 1], np.array([2.0 * m1[1, 2], 2.0 * m1[0, 1]]), np.array([m1[2, 2], 2.0 * m1[0, 2], m1[0, 0]])
+    a2, b2, g2 = m2[1, 1], np.array([2.0 * m2[1, 2], 2.0 * m2[0, 1]]), np.array([m2[2, 2], 2.0 * m2[0, 2], m2[0, 0]])
     p = a1 * g2 - a2 * g1
     q = a1 * b2 - a2 * b1
-    resultant = p * p - q * (b1 * g2 - b2 * g1)
-    coefficients = resultant.coef
-    scale = np.max(np.abs(coefficients)) if coefficients.size else 0.0
+    resultant = poly.polysub(
+        poly.polymul(p, p), poly.polymul(q, poly.polysub(poly.polymul(b1, g2), poly.polymul(b2, g1)))
+    )
+    scale = float(np.max(np.abs(resultant)))
     if scale == 0.0:
         return np.empty((0, 2))
-    trimmed = Polynomial(np.where(np.abs(coefficients) > 1e-14 * scale, coefficients, 0.0)).trim()
+    trimmed = poly.polytrim(np.where(np.abs(resultant) > 1e-14 * scale, resultant, 0.0))
     points: list[tuple[float, float]] = []
-    for root in trimmed.roots() if trimmed.degree() > 0 else []:
+    for root in poly.polyroots(trimmed) if len(trimmed) > 1 else []:
         if abs(root.imag) > 1e-6 * max(1.0, abs(root.real)):
             continue
         x = float(root.real)
-        qx = float(q(x))
+        qx = float(poly.polyval(x, q))
         candidates: list[float] = []
-        if abs(qx) > 1e-12 * max(1.0, float(np.abs(q.coef).max())):
-            candidates.append(-float(p(x)) / qx)
+        if abs(qx) > 1e-12 * max(1.0, float(np.abs(q).max())):
+            candidates.append(-float(poly.polyval(x, p)) / qx)
         else:  # both conics' y-quadratics are proportional here: solve the first
-            alpha, beta, gamma = float(a1(x)), float(b1(x)), float(g1(x))
+            alpha, beta, gamma = float(a1), float(poly.polyval(x, b1)), float(poly.polyval(x, g1))
             if alpha == 0.0:
                 candidates += [-gamma / beta] if beta != 0.0 else []
             else:
@@ -292,20 +289,25 @@ def intersect_conics(first: ArrayLike, second: ArrayLike) -> FloatArray:
 def _polish(
     start: FloatArray, measured: FloatArray, leds: FloatArray, receiver: TdoaReceiver, weights: FloatArray
 ) -> tuple[FloatArray, float]:
-    """Gauss-Newton on the unsquared distance differences (eq. (7)) from ``start``; (point, weighted RMS)."""
+    """Gauss-Newton on the unsquared distance differences (eq. (7)) from ``start``; (point, RMS residual [m])."""
     point = start.copy()
     for _ in range(30):
-        residual = measured - distance_differences(point, leds, receiver)
-        jac = tdoa_jacobian(point, leds, receiver) * weights[:, None]
-        step, *_ = np.linalg.lstsq(jac, residual * weights, rcond=None)
-        if not np.all(np.isfinite(step)):
+        predicted, gradient = _differences(point, leds, receiver)
+        jac = gradient * weights[:, None]
+        rhs = (measured - predicted) * weights
+        normal = jac.T @ jac
+        det = normal[0, 0] * normal[1, 1] - normal[0, 1] ** 2
+        if not det > 0.0:
             break
-        if np.linalg.norm(step) > 1.0:  # far from a root of the unsquared equations: a wrong branch
-            step *= 1.0 / np.linalg.norm(step)
+        g = jac.T @ rhs
+        step = np.array([normal[1, 1] * g[0] - normal[0, 1] * g[1], normal[0, 0] * g[1] - normal[0, 1] * g[0]]) / det
+        length = math.hypot(step[0], step[1])
+        if length > 1.0:  # far from a root of the unsquared equations: a wrong branch
+            step /= length
         point = point + step
-        if np.linalg.norm(step) < 1e-13 * max(1.0, float(np.linalg.norm(point))):
+        if length < 1e-13 * max(1.0, math.hypot(point[0], point[1])):
             break
-    residual = measured - distance_differences(point, leds, receiver)
+    residual = measured - _differences(point, leds, receiver)[0]
     return point, float(np.sqrt(np.mean(residual**2)))
 
 
