@@ -25,6 +25,7 @@ def test_lambertian_channel_of_paper_002():
 
 def test_noise_model_and_snr():
     noise = PhotodiodeNoise()
+    assert noise.variance_a2(1e-6) == pytest.approx(9.2855e-15, rel=1e-4)  # Komine and Nakagawa's defaults, 10 MHz
     assert noise.variance_a2(0.0) > 0.0  # thermal and background shot noise even in the dark
     assert noise.variance_a2(1e-3) > noise.variance_a2(1e-6)
     assert noise.snr(2e-6) == pytest.approx((0.54 * 2e-6) ** 2 / noise.variance_a2(2e-6))
@@ -69,7 +70,7 @@ def test_frequency_identification_like_fig_2():
     position = np.array([0.45, 0.6, 0.2])
     measured = corner_cube_measure(CornerCube(), beacons, [1200.0, 1400.0], position, rng=0)
     currents = CornerCube().photocurrents(beacons.positions, position)
-    assert np.allclose(measured.amplitudes_a, currents, rtol=1e-3)
+    assert np.allclose(measured.currents_a, currents, rtol=1e-3)
     truth = body_directions(position, beacons.positions)
     assert measured.bearings.ids == ("B1", "B2")
     assert np.allclose(measured.bearings.directions, truth, atol=1e-3)

@@ -159,3 +159,43 @@ def test_the_tdoa_benchmark_compares_on_the_same_points():
     among = rows["tdoa true crossing among the answers, 100 points"]
     assert among.value == 1.0 and among.baseline < 1.0  # least squares from one start misses crossings
     assert rows["tdoa single fix, 2 LEDs"].unit == "us"
+
+
+def test_points_on_the_straight_lines_of_eq_13():
+    """Where one LED's D is (nearly) 0 its conic is (nearly) a double line: the crossing is still found."""
+    rng = np.random.default_rng(4)
+    across = np.array([-math.sin(RECEIVER.azimuth_rad), math.cos(RECEIVER.azimuth_rad)])
+    points = [LEDS[i, :2] + s * across + rng.uniform(-1e-4, 1e-4, 2) for i in (0, 1) for s in np.linspace(-4, 4, 81)]
+    points = [p for p in points if np.all((p >= 0.0) & (p <= 5.0))]
+    points += [np.array([3.905, 0.70044]), np.array([3.5, 1.40192379]), np.array([3.04330129757, 2.19048608771])]
+    assert len(points) > 60
+    for point in points:
+        fix = solve_tdoa(distance_differences(point, LEDS, RECEIVER), LEDS, RECEIVER, room_m=ROOM)
+        assert fix.status.has_position
+        assert min(np.linalg.norm(c[:2] - point) for c in (fix.position_m, *fix.alternatives)) < 1e-6
+    on_wall = solve_tdoa(distance_differences([5.0, 1.0], LEDS, RECEIVER), LEDS, RECEIVER, room_m=ROOM)
+    assert on_wall.status is not FixStatus.OUT_OF_BOUNDS  # a midpoint on the wall is in the room
+
+
+def test_singular_receivers_and_physical_limits():
+    tiny = TdoaReceiver(1e-7, 0.5, 0.85)
+    fix = solve_tdoa(distance_differences([2.5, 2.0], LEDS, tiny), LEDS, tiny, room_m=ROOM)
+    assert fix.status is FixStatus.DEGENERATE_GEOMETRY and fix.dop > 1e7
+    with pytest.raises(InputError, match="wrap their phase difference"):
+        TdoaLink(LEDS, np.array([1e9, 1.3e9]), TdoaReceiver(0.5, 0.0, 0.85), sample_rate_hz=1e10, duration_s=1e-6)
+    with pytest.raises(InputError, match="through a wall"):
+        simulate_point(paper_scenario(), [0.02, 2.5])
+    with pytest.raises(InputError, match="beyond any receiver"):
+        NoiseSpec("signal", 1e300)
+
+
+def test_the_modelled_photodiode_noise():
+    """``photodiode:1``: the shot and thermal noise of the link at each point, and its SNR reported."""
+    scenario = paper_scenario()
+    result = simulate_point(scenario, [2.5, 2.0], NoiseSpec("photodiode", 1e-3), trials=20, rng=2)
+    snr = np.array(result.as_dict()["photodiode_snr_db"])
+    assert snr.shape == (2, 2) and np.all((snr > 10.0) & (snr < 30.0))  # 1 W LEDs, 1 cm^2, 10 MHz
+    assert result.crb_rms_m == pytest.approx(
+        1e-3 * simulate_point(scenario, [2.5, 2.0], NoiseSpec("photodiode", 1.0)).crb_rms_m
+    )
+    assert 0.3 < np.sqrt(np.mean(result.errors_m**2)) / result.crb_rms_m < 3.0

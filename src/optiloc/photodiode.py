@@ -29,7 +29,15 @@ from scipy.spatial.transform import Rotation
 
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
-from optiloc.channel import DOWN, SPEED_OF_LIGHT_M_S, PhotodiodeNoise, Room, lambertian_gain, reflected_paths
+from optiloc.channel import (
+    DOWN,
+    SPEED_OF_LIGHT_M_S,
+    PhotodiodeNoise,
+    Room,
+    lambertian_gain,
+    propagation_delay,
+    reflected_paths,
+)
 from optiloc.errors import InputError
 from optiloc.geometry import as_vectors, global_to_body, unit_vectors
 from optiloc.solve.tdoa import TdoaReceiver, receiver_ends
@@ -41,6 +49,7 @@ __all__ = [
     "PhaseMethod",
     "TdoaLink",
     "band_pass",
+    "check_receiver_fits",
     "corner_cube_measure",
     "measure_distance_differences",
     "phase_difference",
@@ -104,6 +113,10 @@ class CornerCube:
     def imperfect(cls, tilt_sigma_rad: float, gain_sigma: float, rng: int | np.random.Generator = 0) -> CornerCube:
         """A cube whose photodiodes are tilted by Gaussian rotation vectors of ``tilt_sigma_rad`` per axis
         and whose channel gains are off by a Gaussian ``gain_sigma`` (relative)."""
+        if not (
+            math.isfinite(tilt_sigma_rad) and tilt_sigma_rad >= 0.0 and math.isfinite(gain_sigma) and gain_sigma >= 0
+        ):
+            raise InputError(f"corner cube: tilt and gain sigmas must be >= 0, got {tilt_sigma_rad!r}, {gain_sigma!r}")
         generator = np.random.default_rng(rng)
         return cls(
             normal_errors_rad=generator.normal(0.0, tilt_sigma_rad, (3, 3)),
@@ -276,6 +289,12 @@ class TdoaLink:
                 f"TDOA link: tones {', '.join(f'{f:g}' for f in freqs)} Hz and their bands must lie in "
                 f"(0, {self.sample_rate_hz / 2:g}) Hz, below half the {self.sample_rate_hz:g} Hz sample rate"
             )
+        wrap = SPEED_OF_LIGHT_M_S / (2.0 * self.receiver.length_m)
+        if np.any(freqs >= wrap):
+            raise InputError(
+                f"TDOA link: tones at or above c / 2L = {wrap:.4g} Hz wrap their phase difference "
+                f"(|D| < L = {self.receiver.length_m:g} m needs f < c / 2L)"
+            )
         cycles = freqs.min() * self.duration_s
         if cycles < 50:
             raise InputError(
@@ -285,8 +304,6 @@ class TdoaLink:
             raise InputError("TDOA link: every LED must be above the receiver plane")
         if self.room is not None and np.any(~self.room.contains(leds)):
             raise InputError("TDOA link: an LED lies outside the room")
-        if self.room is not None and self.receiver.length_m >= min(self.room.width_m, self.room.depth_m):
-            raise InputError(f"TDOA link: receiver length {self.receiver.length_m:g} m does not fit in the room")
         object.__setattr__(self, "leds_m", leds)
         object.__setattr__(self, "frequencies_hz", freqs)
 
@@ -299,14 +316,14 @@ class TdoaLink:
         """Gains ``(n, 2, p)`` [A/W] and delays ``(n, 2, p)`` [s] of every path from each LED to each
         photodiode: the line of sight first, then (with a room) each wall patch's reflection."""
         mid = np.asarray(midpoint_m, dtype=np.float64).reshape(2)
-        if self.room is not None and not (0.0 <= mid[0] <= self.room.width_m and 0.0 <= mid[1] <= self.room.depth_m):
-            raise InputError(f"receiver at ({mid[0]:g}, {mid[1]:g}) m is outside the room")
+        if self.room is not None:
+            check_receiver_fits(mid, self.receiver, self.room)
         ends = np.stack(receiver_ends(mid, self.receiver))  # (2, 3)
         scale = self.responsivity_a_per_w
         los = lambertian_gain(
             self.leds_m[:, None, :], ends[None], order=self.order, area_m2=self.area_m2, half_fov_rad=self.half_fov_rad
         )[..., None] * scale  # fmt: skip
-        delay = (np.linalg.norm(ends[None] - self.leds_m[:, None, :], axis=-1) / SPEED_OF_LIGHT_M_S)[..., None]
+        delay = propagation_delay(self.leds_m[:, None, :], ends[None])[..., None]
         if self.room is None:
             return np.asarray(los), np.asarray(delay)
         gains, delays = reflected_paths(
@@ -314,24 +331,36 @@ class TdoaLink:
         )
         return np.concatenate([los, gains * scale], axis=-1), np.concatenate([delay, delays], axis=-1)
 
+    def phasors(self, midpoint_m: ArrayLike) -> NDArray[np.complex128]:
+        """Each tone's complex gain ``(n, 2)`` [A/W] at each photodiode: every path carries the same
+        tone, so their sum is one sinusoid, the phasor sum ``sum_p g_p exp(-j 2 pi f tau_p)``."""
+        gains, delays = self.paths(midpoint_m)
+        turns = np.exp(-2j * math.pi * self.frequencies_hz[:, None, None] * delays)
+        return np.asarray(np.sum(gains * turns, axis=-1))
+
+    def snr_db(self, midpoint_m: ArrayLike, noise_a: float) -> FloatArray:
+        """Each tone's SNR ``(n, 2)`` [dB] at each photodiode: tone power ``A^2 / 2`` over the noise
+        variance per sample ``noise_a^2``."""
+        amplitude = self.power_w * np.abs(self.phasors(midpoint_m))
+        return np.asarray(10.0 * np.log10(amplitude**2 / 2.0 / noise_a**2))
+
     def signals(
         self, midpoint_m: ArrayLike, *, noise_a: float = 0.0, rng: int | np.random.Generator | None = None
     ) -> FloatArray:
         """Photocurrents ``(2, N)`` [A] of the two photodiodes (eq. (3)), with white Gaussian noise of
         ``noise_a`` [A] per sample (:meth:`noise_a` gives the shot and thermal level)."""
-        gains, delays = self.paths(midpoint_m)
+        gains, _ = self.paths(midpoint_m)
+        phasors = self.phasors(midpoint_m)
         t = self.times_s
         out = np.zeros((2, len(t)))
         for i, f in enumerate(self.frequencies_hz):
-            # every path carries the same tone: their sum is one sinusoid, the phasor sum of the paths
-            phasors = np.sum(gains[i] * np.exp(-2j * math.pi * f * delays[i]), axis=-1)  # (2,)
             for j in range(2):
-                tone = np.abs(phasors[j]) * np.cos(2.0 * math.pi * f * t + np.angle(phasors[j]))
+                tone = np.abs(phasors[i, j]) * np.cos(2.0 * math.pi * f * t + np.angle(phasors[i, j]))
                 out[j] += self.power_w * (gains[i, j].sum() + tone)
+        if not (math.isfinite(noise_a) and 0.0 <= noise_a <= 1.0):
+            raise InputError(f"noise must be in [0, 1] A per sample, got {noise_a!r}")
         if noise_a > 0.0:
             out += np.random.default_rng(rng).normal(0.0, noise_a, out.shape)
-        elif noise_a < 0.0 or not math.isfinite(noise_a):
-            raise InputError(f"noise_a must be >= 0, got {noise_a!r}")
         return out
 
     def noise_a(self, midpoint_m: ArrayLike, noise: PhotodiodeNoise | None = None) -> float:
@@ -346,12 +375,32 @@ class TdoaLink:
 
     def phase_sigma_rad(self, midpoint_m: ArrayLike, noise_a: float) -> FloatArray:
         """Cramer-Rao bound ``(n,)`` [rad] of each tone's phase difference for white noise ``noise_a``
-        [A] per sample: each photodiode's phase ``sigma^2 = 2 noise^2 / (A^2 N)``, summed over the two."""
-        gains, _ = self.paths(midpoint_m)
-        amplitude = self.power_w * np.abs(gains.sum(axis=2))  # (n, 2), the line of sight dominates
+        [A] per sample: each photodiode's phase ``sigma^2 = 2 noise^2 / (A^2 N)`` (``A`` the tone's
+        amplitude, the phasor sum of its paths), summed over the two."""
+        amplitude = self.power_w * np.abs(self.phasors(midpoint_m))  # (n, 2)
         count = len(self.times_s)
         variance = 2.0 * noise_a**2 / (amplitude**2 * count)
         return np.asarray(np.sqrt(variance.sum(axis=1)))
+
+
+def check_receiver_fits(midpoint_m: FloatArray, receiver: TdoaReceiver, room: Room) -> None:
+    """Both photodiodes of a receiver at ``midpoint_m`` (x, y) must lie in the room's floor plan.
+
+    Raises
+    ------
+    InputError
+        Naming the point and the room.
+    """
+    ends = np.stack(receiver_ends(midpoint_m, receiver))[:, :2]
+    edge = 1e-9
+    inside = (ends >= -edge) & (ends <= np.array([room.width_m, room.depth_m]) + edge)
+    if not np.all(inside):
+        room_text = f"the {room.width_m:g} x {room.depth_m:g} m room"
+        outside = not (0.0 <= midpoint_m[0] <= room.width_m and 0.0 <= midpoint_m[1] <= room.depth_m)
+        where = f"is outside {room_text}" if outside else f"puts a photodiode through a wall of {room_text}"
+        raise InputError(
+            f"a receiver at ({midpoint_m[0]:g}, {midpoint_m[1]:g}) m {where} (L = {receiver.length_m:g} m)"
+        )
 
 
 def _band_half_width(frequencies_hz: FloatArray) -> FloatArray:
@@ -432,10 +481,13 @@ class CornerCubeMeasurement:
 
     bearings: Bearings
     """Body-frame AOAs of the beacons identified in all three photodiodes."""
-    amplitudes_a: FloatArray
-    """``(n, 3)`` tone amplitude of each beacon in each photodiode [A]."""
+    currents_a: FloatArray
+    """``(n, 3)`` each beacon's mean photocurrent in each photodiode, measured: its tone's amplitude
+    over the modulation depth [A] (what :meth:`CornerCube.photocurrents` gives, plus noise)."""
     threshold_a: float
-    """An amplitude must exceed this in all three photodiodes for the beacon to be used [A]."""
+    """A beacon's ``currents_a`` must exceed this in all three photodiodes for it to be used [A]."""
+    detected: NDArray[np.bool_]
+    """``(n,)`` which beacons were detected in all three photodiodes (used)."""
     spectrum_frequencies_hz: FloatArray
     spectrum_a: FloatArray
     """``(3, K)`` one-sided amplitude spectra (paper 000 Fig. 2)."""
@@ -463,7 +515,9 @@ def corner_cube_measure(
     Each beacon's power is ``power_w (1 + depth cos(2 pi f_b t + phase_b))`` (its own frequency, a
     random phase); each photodiode adds shot and thermal noise (``noise``, by default
     :class:`optiloc.channel.PhotodiodeNoise` over the sampled band ``fs / 2`` with the cube's area and
-    responsivity). A beacon is used when its tone stands 6 noise amplitudes above the floor in all
+    responsivity). A beacon is used when its tone's amplitude exceeds 6 times the noise's own
+    amplitude per bin (the Hann-windowed RMS ``sigma sqrt(2 * 1.5 / N)``; about 3.6 times the RMS of
+    the noise amplitude a bin shows) in all
     three photodiodes (inside the octant); its AOA is :meth:`CornerCube.directions` of the three
     amplitudes (paper 000 section II.B.1, with frequency identification by FFT). The bearings' stated
     sigma is the amplitude noise turned into angle, at least ``sigma_floor_rad`` (by default the
@@ -497,4 +551,4 @@ def corner_cube_measure(
     stated = max(sigma_floor_rad, noise_angle)
     ids = [beacons.ids[k] for k in np.flatnonzero(lit)]
     bearings = Bearings(ids, directions[lit], stated) if ids else Bearings([], np.empty((0, 3)), stated)
-    return CornerCubeMeasurement(bearings, amplitudes / depth, threshold / depth, grid, spectrum)
+    return CornerCubeMeasurement(bearings, amplitudes / depth, threshold / depth, lit, grid, spectrum)

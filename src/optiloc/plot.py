@@ -340,8 +340,8 @@ def evaluation_figure(evaluation: Evaluation, beacons_m: NDArray[np.float64] | N
 
 
 def plot_tdoa_hyperbolas(scenario: Scenario, result: PointResult, ax: Axes | None = None) -> Axes:
-    """Paper 002 Figs. 3 and 4: each LED's hyperbola of the measured distance difference (of the first
-    trial), the LEDs, the true point and the estimates."""
+    """Paper 002 Figs. 3 and 4: each LED's hyperbola of the true point's distance difference (the
+    branch of its sign), the LEDs, the true point and the estimates of every trial."""
     ax = _axes(ax)
     room = scenario.room
     xs = np.linspace(0.0, room.width_m, 401)
@@ -397,7 +397,7 @@ def plot_tdoa_error_map(result: GridResult, ax: Axes | None = None) -> Axes:
 
 
 def plot_tdoa_dop_map(scenario: Scenario, ax: Axes | None = None) -> Axes:
-    """How many millimetres of position a micrometre of distance-difference error costs over the floor
+    """How many metres of position a metre of distance-difference error costs over the floor
     (``sqrt(tr((J^T J)^-1))``, log scale); its ridge is where the two hyperbolas touch (singular)."""
     ax = _axes(ax)
     xs = np.linspace(0.0, scenario.room.width_m, 301)

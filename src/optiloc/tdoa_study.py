@@ -9,7 +9,10 @@ the physically meaningful readings:
 ``phase``     on each phase difference ``phi^i`` [rad], ``sigma_D = sigma c / (2 pi f_i)``;
 ``time``      on each time difference [s], ``sigma_D = c sigma``;
 ``signal``    white noise on every photocurrent sample [A], through the whole receiver chain
-              (sampling, band-pass, phase detector; :class:`optiloc.photodiode.TdoaLink`).
+              (sampling, band-pass, phase detector; :class:`optiloc.photodiode.TdoaLink`);
+``photodiode`` the same with the shot and thermal noise of the photodiodes at each point
+              (:class:`optiloc.channel.PhotodiodeNoise` over the sampled band) times SIGMA (1: as
+              modelled).
 
 Each has its Cramer-Rao bound (:func:`distance_sigma_m`, then
 :func:`optiloc.solve.tdoa.tdoa_covariance`).
@@ -28,7 +31,7 @@ from numpy.typing import NDArray
 from optiloc.channel import SPEED_OF_LIGHT_M_S, Room
 from optiloc.errors import InputError
 from optiloc.evaluate import error_stats
-from optiloc.photodiode import PhaseMethod, TdoaLink, measure_distance_differences
+from optiloc.photodiode import PhaseMethod, TdoaLink, check_receiver_fits, measure_distance_differences
 from optiloc.solve.tdoa import TdoaFix, TdoaReceiver, distance_differences, solve_tdoa, tdoa_covariance
 
 __all__ = [
@@ -47,8 +50,8 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-NoiseKind = Literal["distance", "phase", "time", "signal"]
-NOISE_KINDS: tuple[NoiseKind, ...] = ("distance", "phase", "time", "signal")
+NoiseKind = Literal["distance", "phase", "time", "signal", "photodiode"]
+NOISE_KINDS: tuple[NoiseKind, ...] = ("distance", "phase", "time", "signal", "photodiode")
 
 
 @dataclass(frozen=True)
@@ -63,10 +66,21 @@ class NoiseSpec:
             raise InputError(f"unknown noise kind {self.kind!r}; expected one of {', '.join(NOISE_KINDS)}")
         if not (math.isfinite(self.sigma) and self.sigma >= 0.0):
             raise InputError(f"noise sigma must be >= 0, got {self.sigma!r}")
+        largest = 1.0 if self.kind == "signal" else 1e6
+        if self.sigma > largest:
+            raise InputError(f"noise {self.kind}: sigma {self.sigma:g} is beyond any receiver (at most {largest:g})")
 
     @property
     def unit(self) -> str:
-        return {"distance": "m", "phase": "rad", "time": "s", "signal": "A"}[self.kind]
+        return {"distance": "m", "phase": "rad", "time": "s", "signal": "A", "photodiode": "x modelled"}[self.kind]
+
+    def sample_noise_a(self, scenario: Scenario, point_m: FloatArray) -> float:
+        """White noise per photocurrent sample [A] of the ``signal`` and ``photodiode`` kinds (else 0)."""
+        if self.kind == "signal":
+            return self.sigma
+        if self.kind == "photodiode":
+            return self.sigma * scenario.link.noise_a(point_m)
+        return 0.0
 
 
 def parse_noise(text: str) -> NoiseSpec:
@@ -101,11 +115,15 @@ class Scenario:
         return (0.0, 0.0, self.room.width_m, self.room.depth_m)
 
     def check_point(self, point_m: FloatArray) -> None:
-        if not (0.0 <= point_m[0] <= self.room.width_m and 0.0 <= point_m[1] <= self.room.depth_m):
-            raise InputError(
-                f"receiver at ({point_m[0]:g}, {point_m[1]:g}) m is outside the "
-                f"{self.room.width_m:g} x {self.room.depth_m:g} m room"
-            )
+        """Refuse a midpoint whose receiver does not fit in the room (both photodiodes inside)."""
+        check_receiver_fits(point_m, self.receiver, self.room)
+
+    def fits(self, point_m: FloatArray) -> bool:
+        try:
+            self.check_point(point_m)
+        except InputError:
+            return False
+        return True
 
 
 def paper_scenario(
@@ -140,20 +158,21 @@ def distance_sigma_m(noise: NoiseSpec, scenario: Scenario, point_m: FloatArray) 
         return np.full(len(freqs), SPEED_OF_LIGHT_M_S * noise.sigma)
     if noise.kind == "phase":
         return np.asarray(noise.sigma * scale)
-    return np.asarray(scenario.link.phase_sigma_rad(point_m, noise.sigma) * scale)
+    return np.asarray(scenario.link.phase_sigma_rad(point_m, noise.sample_noise_a(scenario, point_m)) * scale)
 
 
 def _measure(
     scenario: Scenario, point_m: FloatArray, noise: NoiseSpec | None, rng: np.random.Generator, method: PhaseMethod
 ) -> FloatArray:
     """Measured distance differences at ``point_m``: exact plus noise, or through the signal chain."""
-    if (noise is not None and noise.kind == "signal") or scenario.link.room is not None:
-        sigma_a = noise.sigma if noise is not None and noise.kind == "signal" else 0.0
+    on_samples = noise is not None and noise.kind in ("signal", "photodiode")
+    if on_samples or scenario.link.room is not None:
+        sigma_a = noise.sample_noise_a(scenario, point_m) if noise is not None else 0.0
         samples = scenario.link.signals(point_m, noise_a=sigma_a, rng=rng)
         measured = measure_distance_differences(
             samples, scenario.link.sample_rate_hz, scenario.link.frequencies_hz, method
         )
-        if noise is None or noise.kind == "signal":
+        if noise is None or on_samples:
             return measured
     else:
         measured = distance_differences(point_m, scenario.leds_m, scenario.receiver)
@@ -171,8 +190,7 @@ def _fix(
     prior: FloatArray | None = None,
 ) -> TdoaFix:
     """One measurement at ``point_m`` and its fix (the solver weighted by the noise's sigma, 1 mm if none)."""
-    noisy = noise is not None and noise.sigma > 0.0
-    sigma = distance_sigma_m(noise, scenario, point_m) if noise is not None and noisy else np.full(2, 1e-3)
+    sigma = distance_sigma_m(noise, scenario, point_m) if noise is not None and noise.sigma > 0.0 else np.full(2, 1e-3)
     measured = _measure(scenario, point_m, noise, rng, method)
     return solve_tdoa(
         measured, scenario.leds_m, scenario.receiver, room_m=scenario.bounds, sigma_m=sigma, prior_m=prior
@@ -187,6 +205,8 @@ class PointResult:
     fixes: tuple[TdoaFix, ...]
     crb_rms_m: float
     """``sqrt(tr(CRB))`` of the horizontal position [m] (NaN noise-free)."""
+    snr_db: FloatArray
+    """``(n, 2)`` each tone's SNR at each photodiode under the modelled shot and thermal noise [dB]."""
 
     @property
     def estimates_m(self) -> FloatArray:
@@ -208,6 +228,7 @@ class PointResult:
             "trials": len(self.fixes),
             "statuses": statuses,
             "crb_rms_m": self.crb_rms_m,
+            "photodiode_snr_db": self.snr_db.tolist(),
             "mean_error_m": stats.mean_m,
             "median_error_m": stats.median_m,
             "rms_error_m": stats.rms_m,
@@ -243,7 +264,7 @@ def simulate_point(
     if noise is not None and noise.sigma > 0:
         sigma = distance_sigma_m(noise, scenario, point)
         crb = float(math.sqrt(np.trace(tdoa_covariance(point, scenario.leds_m, scenario.receiver, sigma))))
-    return PointResult(point, fixes, crb)
+    return PointResult(point, fixes, crb, scenario.link.snr_db(point, scenario.link.noise_a(point)))
 
 
 @dataclass(frozen=True)
@@ -300,6 +321,9 @@ def error_grid(
     for iy in range(len(ys)):
         for ix in range(len(xs)):
             point = points[iy, ix]
+            if not scenario.fits(point):  # a photodiode would be through the wall
+                status[iy, ix] = "does_not_fit"
+                continue
             fix = _fix(scenario, point, noise, generator, method)
             status[iy, ix] = fix.status.value
             if fix.status.has_position:
@@ -316,15 +340,21 @@ def room_sweep(
     noise: NoiseSpec | None,
     *,
     points_per_side: int = 25,
+    azimuth_deg: float = 30.0,
+    length_m: float = 0.127,
+    reflectivity: float | None = None,
     rng: int = 0,
     method: PhaseMethod = "xcorr",
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Mean and maximum error over the floor of ``s x s x s`` rooms (paper 002 Fig. 5), the layout
-    scaled with the room (:func:`paper_scenario`), ``points_per_side`` grid cells along each wall."""
+    scaled with the room (:func:`paper_scenario`), ``points_per_side`` grid cells along each wall;
+    the receiver's azimuth and length as given, the walls reflecting ``reflectivity`` if given."""
     rows = []
     for size in np.asarray(sizes_m, dtype=np.float64).reshape(-1):
-        scenario = paper_scenario(float(size))
+        scenario = paper_scenario(float(size), azimuth_deg=azimuth_deg, length_m=length_m)
+        if reflectivity is not None:
+            scenario = with_reflections(scenario, reflectivity)
         result = error_grid(scenario, float(size) / points_per_side, noise, rng=rng, method=method, progress=progress)
         rows.append({"size_m": float(size), **result.summary()})
     return rows

@@ -55,7 +55,11 @@ def tdoa_simulate(
     ] = None,
     noise: Annotated[
         str | None,
-        typer.Option("--noise", help="KIND:SIGMA; KIND distance [m], phase [rad], time [s] or signal [A/sample]."),
+        typer.Option(
+            "--noise",
+            help="KIND:SIGMA; KIND distance [m], phase [rad], time [s], signal [A/sample] or photodiode "
+            "[x the modelled shot and thermal noise].",
+        ),
     ] = None,
     trials: Annotated[int, typer.Option("--trials", help="Noise draws at --point.")] = 1,
     azimuth_deg: Annotated[float, typer.Option("--azimuth-deg", help="Receiver azimuth theta [deg].")] = 30.0,
@@ -63,7 +67,9 @@ def tdoa_simulate(
     reflections: Annotated[
         float | None, typer.Option("--reflections", help="Walls reflecting this fraction (first-order, diffuse).")
     ] = None,
-    detector: Annotated[str, typer.Option("--detector", help="Phase detector: xcorr or iq.")] = "xcorr",
+    detector: Annotated[
+        str, typer.Option("--detector", help="Phase detector (signal noise, reflections): xcorr or iq.")
+    ] = "xcorr",
     seed: Annotated[int, typer.Option("--seed", help="Noise seed.")] = 0,
     plot: PlotOption = None,
     as_json: JsonOption = False,
@@ -78,6 +84,12 @@ def tdoa_simulate(
     phase_method: PhaseMethod = "iq" if detector == "iq" else "xcorr"
     if sum(option is not None for option in (point, grid, rooms)) > 1:
         raise InputError("give one of --point, --grid, --rooms")
+    if trials != 1 and (grid is not None or rooms is not None):
+        raise InputError("--trials is for --point: --grid and --rooms make one fix per point")
+    if trials < 1:
+        raise InputError(f"--trials must be at least 1, got {trials}")
+    if grid is not None and not (math.isfinite(grid) and 0.0 < grid <= 5.0):
+        raise InputError(f"--grid must be a cell size in (0, 5] m, got {grid:g}")
     spec = parse_noise(noise) if noise is not None else None
     scenario = paper_scenario(azimuth_deg=azimuth_deg, length_m=length_m)
     if reflections is not None:
@@ -86,20 +98,24 @@ def tdoa_simulate(
     if rooms is not None:
         sizes = parse_floats(rooms, rooms.count(",") + 1, ",", "--rooms")
         with progress_bar("rooms", not as_json) as advance:
-            rows = room_sweep(sizes, spec, method=phase_method, rng=seed, progress=_counting(advance, 625 * len(sizes)))
+            rows = room_sweep(
+                sizes, spec, azimuth_deg=azimuth_deg, length_m=length_m, reflectivity=reflections, method=phase_method,
+                rng=seed, progress=_counting(advance, 625 * len(sizes)),
+            )  # fmt: skip
         document: dict[str, Any] = {"noise": label, "rooms": rows}
         written = save_plot(plot, lambda: _figure(new_figure()[0], plot_room_sweep, rows))
 
         def render() -> None:
             table = Table(title=f"paper 002 Fig. 5: error over the floor against the room's size ({label})")
-            for column in ("room [m]", "mean [mm]", "max [mm]", "median DOP", "ambiguous", "no fix"):
+            for column in ("room [m]", "mean [mm]", "max [mm]", "median DOP", "ambiguous", "no fix", "does not fit"):
                 table.add_column(column, justify="right")
             for row in rows:
                 statuses = row["statuses"]
-                none = sum(v for k, v in statuses.items() if k not in ("ok", "ambiguous"))
+                none = sum(v for k, v in statuses.items() if k not in ("ok", "ambiguous", "does_not_fit"))
                 table.add_row(
                     f"{row['size_m']:g}", _mm(row["mean_error_nearest_m"]), _mm(row["max_error_nearest_m"]),
                     f"{row['median_dop']:.0f}", str(statuses.get("ambiguous", 0)), str(none),
+                    str(statuses.get("does_not_fit", 0)),
                 )  # fmt: skip
             console.print(table)
             console.print("errors of the intersection nearest the truth (a prior picks it where two fit)")
@@ -133,6 +149,10 @@ def tdoa_simulate(
         def render() -> None:
             summary = outcome.as_dict()
             console.print(f"receiver at ({x:g}, {y:g}) m, {label}, {trials} trial(s)")
+            snr = ", ".join(
+                f"LED {i + 1}: {a:.1f} / {b:.1f} dB" for i, (a, b) in enumerate(summary["photodiode_snr_db"])
+            )
+            console.print(f"  SNR at R1 / R2 under modelled shot and thermal noise: {snr}")
             if trials == 1:
                 estimate = summary["estimate_m"]
                 console.print(
@@ -187,18 +207,21 @@ def photodiode_spectrum(
 
     where = np.array(parse_floats(position, 3, ",", "--position"))
     beacons = BeaconMap(["B1", "B2"], [[0.0, 0.5, 1.25], [0.5, 1.0, 1.25]])
+    if not (np.all(np.abs(where[:2]) <= 100.0) and -100.0 <= where[2] <= 1.25 - 0.01):
+        raise InputError(f"--position {position}: expected a receiver below the beacons (z < 1.24 m), within 100 m")
     frequencies = [1200.0, 1400.0]
     measured = corner_cube_measure(CornerCube(), beacons, frequencies, where, rng=0)
     truth = body_directions(where, beacons.positions)
     rows = []
     for k, beacon in enumerate(beacons.ids):
         row: dict[str, Any] = {"beacon": beacon, "frequency_hz": frequencies[k]}
-        row["amplitudes_a"] = measured.amplitudes_a[k].tolist()
+        row["currents_a"] = measured.currents_a[k].tolist()
+        row["in_octant"] = bool(CornerCube.in_view(truth[k]))
+        row["detected"] = bool(measured.detected[k])
+        row["aoa_error_deg"] = None
         if beacon in measured.bearings.ids:
             direction = measured.bearings.directions[measured.bearings.ids.index(beacon)]
             row["aoa_error_deg"] = float(np.degrees(angle_between(direction, truth[k])))
-        else:
-            row["aoa_error_deg"] = None
         rows.append(row)
     document: dict[str, Any] = {"position_m": where.tolist(), "threshold_a": measured.threshold_a, "beacons": rows}
     written = save_plot(plot, lambda: _spectrum_figure(new_figure(1, 6.0, 4.2)[0], measured, frequencies))
@@ -206,14 +229,15 @@ def photodiode_spectrum(
         document["plot"] = written
 
     def render() -> None:
-        table = Table(title="corner cube: tone amplitude per photodiode [nA], AOA error")
+        table = Table(title="corner cube: each beacon's photocurrent per photodiode [nA], AOA error")
         for column in ("beacon", "f [kHz]", "I1", "I2", "I3", "AOA error [deg]"):
             table.add_column(column, justify="right")
         for row in rows:
             error = row["aoa_error_deg"]
             table.add_row(
-                row["beacon"], f"{row['frequency_hz'] / 1e3:g}", *(f"{1e9 * a:.2f}" for a in row["amplitudes_a"]),
-                "outside the octant" if error is None else f"{error:.3f}",
+                row["beacon"], f"{row['frequency_hz'] / 1e3:g}", *(f"{1e9 * a:.2f}" for a in row["currents_a"]),
+                f"{error:.3f}" if error is not None
+                else ("outside the octant" if not row["in_octant"] else "not detected (below the noise)"),
             )  # fmt: skip
         console.print(table)
         print_written(document)
@@ -249,6 +273,8 @@ def photodiode_compare(
 
     if points < 1:
         raise InputError("--points must be at least 1")
+    if not (tilt_deg >= 0.0 and gain_error >= 0.0 and camera_sigma_deg > 0.0):
+        raise InputError("--tilt-deg and --gain-error must be >= 0 and --camera-sigma-deg > 0")
     beacons = grid_layout(3, 3, 0.5, 1.25, center=(1.5, 1.5))  # in the middle of a 3 x 3 m room
     room = Room(3.0, 3.0, 1.25, reflections) if reflections is not None else None
     with progress_bar("receivers", not as_json) as advance:

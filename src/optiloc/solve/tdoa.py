@@ -36,12 +36,10 @@ import numpy as np
 from numpy.polynomial import polynomial as poly
 from numpy.typing import ArrayLike, NDArray
 
-from optiloc.channel import SPEED_OF_LIGHT_M_S
 from optiloc.errors import InputError
 from optiloc.solve.fix import FixStatus
 
 __all__ = [
-    "SPEED_OF_LIGHT_M_S",
     "TdoaFix",
     "TdoaReceiver",
     "distance_differences",
@@ -56,6 +54,8 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 _ROTATION = 0.6154797087
 """A generic turn of the plane before elimination, so no conic is aligned with the elimination axis."""
+_NEAR_LINE = 1e-2
+"""``|D| / L`` below which a conic is nearly eq. (13)'s double line."""
 _DEGENERATE_DOP = 1e7
 """Position error per metre of distance-difference error beyond which the geometry is singular."""
 
@@ -263,7 +263,7 @@ def intersect_conics(first: ArrayLike, second: ArrayLike) -> FloatArray:
     trimmed = poly.polytrim(np.where(np.abs(resultant) > 1e-14 * scale, resultant, 0.0))
     points: list[tuple[float, float]] = []
     for root in poly.polyroots(trimmed) if len(trimmed) > 1 else []:
-        if abs(root.imag) > 1e-6 * max(1.0, abs(root.real)):
+        if abs(root.imag) > 1e-2 * max(1.0, abs(root.real)):  # a double root split by rounding is kept
             continue
         x = float(root.real)
         qx = float(poly.polyval(x, q))
@@ -284,6 +284,20 @@ def intersect_conics(first: ArrayLike, second: ArrayLike) -> FloatArray:
         return np.empty((0, 2))
     turned = np.array(points)
     return np.asarray(turned @ turn[:2, :2].T)
+
+
+def _line_meets_conic(led_m: FloatArray, receiver: TdoaReceiver, conic: FloatArray) -> FloatArray:
+    """Where eq. (13)'s line of one LED (``D = 0``: midpoints whose axis points past the LED's foot at
+    right angles) crosses another LED's conic: up to 2 points ``(k, 2)``."""
+    across = np.array([-math.sin(receiver.azimuth_rad), math.cos(receiver.azimuth_rad), 0.0])
+    foot = np.array([led_m[0], led_m[1], 1.0])
+    a, b, c = across @ conic @ across, 2.0 * foot @ conic @ across, foot @ conic @ foot
+    if a == 0.0:
+        roots = np.array([-c / b]) if b != 0.0 else np.empty(0)
+    else:
+        disc = b * b - 4.0 * a * c
+        roots = np.empty(0) if disc < 0.0 else (-b + np.array([-1.0, 1.0]) * math.sqrt(disc)) / (2.0 * a)
+    return np.asarray(foot[:2] + roots[:, None] * across[:2])
 
 
 def _polish(
@@ -377,10 +391,15 @@ def solve_tdoa(
     weights = 1.0 / sigma
     tolerance = 1e-6 * float(np.min(sigma)) + 1e-12
     found: list[tuple[FloatArray, float]] = []
-    for start in intersect_conics(*conics):
+    starts = [intersect_conics(*conics)]
+    for i in (0, 1):  # near eq. (13)'s line the quartic's double roots split: start from the line too
+        if abs(measured[i]) < _NEAR_LINE * receiver.length_m:
+            starts.append(_line_meets_conic(leds[i], receiver, conics[1 - i]))
+    for start in np.concatenate(starts):
         predicted = distance_differences(start, leds, receiver)[:2]
-        if np.any(np.abs(predicted - measured[:2]) > np.abs(predicted + measured[:2]) + 1e-6 * receiver.length_m):
-            continue  # on the -D branch of a squared conic (eq. (8) fails its sign)
+        wrong = np.abs(predicted + measured[:2]) < 0.1 * np.abs(predicted - measured[:2])
+        if np.any(wrong & (np.abs(measured[:2]) > _NEAR_LINE * receiver.length_m)):
+            continue  # plainly on the -D branch of a squared conic (eq. (8) fails its sign)
         point, rms = _polish(start, measured, leds, receiver, weights)
         fits = rms <= tolerance if len(leds) == 2 else np.isfinite(rms)
         if fits and not any(np.linalg.norm(point - other) < 1e-7 for other, _ in found):
@@ -396,7 +415,8 @@ def solve_tdoa(
         if room_m is None:
             return True
         x_min, y_min, x_max, y_max = room_m
-        return bool(x_min <= point[0] <= x_max and y_min <= point[1] <= y_max)
+        edge = 1e-9  # a receiver on a wall is in the room
+        return bool(x_min - edge <= point[0] <= x_max + edge and y_min - edge <= point[1] <= y_max + edge)
 
     kept = [p for p, _ in found if inside(p)]
     status, note = FixStatus.OK, ""
@@ -416,7 +436,8 @@ def solve_tdoa(
     unit = tdoa_covariance(chosen, leds, receiver, 1.0)
     dop = float(math.sqrt(np.trace(unit))) if np.all(np.isfinite(unit)) else math.inf
     if not dop < _DEGENERATE_DOP:
-        return failed(FixStatus.DEGENERATE_GEOMETRY, "the two hyperbolas are tangent here: no fix", dop)
+        note = "singular geometry (the hyperbolas touch here, or the receiver is too short): no fix"
+        return failed(FixStatus.DEGENERATE_GEOMETRY, note, dop)
     residual = measured - distance_differences(chosen, leds, receiver)
     return TdoaFix(
         np.array([chosen[0], chosen[1], receiver.height_m]),
