@@ -160,6 +160,8 @@ def track(
     sums: np.ndarray,
     centroid: np.ndarray,
     weight: np.ndarray,
+    alive: np.ndarray,
+    max_dark: int,
     threshold: float,
     ambient: float,
     sum_floor: float,
@@ -178,8 +180,9 @@ def track(
     centroid within one box radius. Record the sum, the centroid and the weight in row ``frame %
     window``; when bright, move the box towards the centroid by ``trust = sum / (sum + 4 floor)`` and
     the velocity by ``max(gain, 1 / (bright frames + 1)) * trust`` of the miss (a running mean at first,
-    then slow; all of it when the spot had to be found in the larger box). Returns the box centres used
-    ``(k, 2)`` (for the colour planes).
+    then slow; all of it when the spot had to be found in the larger box). After a predicted step, a
+    track dark for more than ``max_dark`` frames or off the frame ends (``alive`` false). Returns the
+    box centres used ``(k, 2)`` (for the colour planes).
     """
     row = frame % window
     centres = np.empty((len(slots), 2), dtype=np.int64)
@@ -229,4 +232,9 @@ def track(
         else:
             centroid[s, row, 0], centroid[s, row, 1] = pu, pv
             weight[s, row] = 0.0
+        if predict:
+            u_now, v_now = position[s, 0], position[s, 1]
+            off = u_now < 0.0 or v_now < 0.0 or u_now > plane.shape[1] - 1 or v_now > plane.shape[0] - 1
+            if off or frame - last_bright[s] > max_dark:
+                alive[s] = False
     return centres

@@ -280,7 +280,8 @@ class Tracker:
         centres = _spots.track(
             planes.luma, slots, predict, frame, self.window, self.position, self.velocity, self.radius, self.nominal,
             self.birth, self.last_bright, self.seen, self.background, self.sums, self.centroid, self.weight,
-            threshold, self.level[0], _SUM_SIGMA * self.level[1], _VELOCITY_GAIN, _BACKGROUND_RATE,
+            self.alive, self.max_dark, threshold, self.level[0], _SUM_SIGMA * self.level[1], _VELOCITY_GAIN,
+            _BACKGROUND_RATE,
         )  # fmt: skip
         if self.colours != ("luma",):
             self._colour_sums(planes, slots, centres, frame)
@@ -297,12 +298,7 @@ class Tracker:
         self.damaged[frame % self.window] = planes.damaged
         slots = np.flatnonzero(self.alive)
         if len(slots):
-            self._record(planes, slots, frame, predict=True)
-            position = self.position[slots]
-            lost = frame - self.last_bright[slots] > self.max_dark
-            lost |= (position[:, 0] < 0) | (position[:, 1] < 0)
-            lost |= (position[:, 0] > self.width - 1) | (position[:, 1] > self.height - 1)
-            self.alive[slots[lost]] = False
+            self._record(planes, slots, frame, predict=True)  # tracks dark too long or off the frame end
         if frame % self.settings.detect_every == 0:
             self._detect(planes, frame)
         self.count += 1
@@ -318,29 +314,29 @@ class Tracker:
             planes.luma, self.settings, scratch=self._scratch, generation=self.detections, level=self.level
         )
         slots = np.flatnonzero(self.alive)
+        centres = spots[:, 10:12]
+        extents = np.maximum(spots[:, 5] - spots[:, 4], spots[:, 7] - spots[:, 6]) / 2.0
+        radii = np.clip(np.ceil(extents) + self.settings.margin_px, _MIN_RADIUS_PX + 1, 60).astype(np.int64)
+        new = np.ones(len(spots), dtype=bool)
+        if len(slots) and len(spots):
+            positions = self.position[slots]  # (k, 2) against the spots (m, 2)
+            middle = (spots[:, [4, 6]] + spots[:, [5, 7]]) / 2.0
+            half = (spots[:, [5, 7]] - spots[:, [4, 6]]) / 2.0 + 0.5
+            inside = np.all(np.abs(positions[None] - middle[:, None]) <= half[:, None], axis=-1)  # (m, k)
+            reach = np.max(np.abs(positions[None] - centres[:, None]), axis=-1) - self.radius[slots][None]
+            merged = np.count_nonzero(inside, axis=1) > 1  # two followed spots in one blob: neither moves
+            followed = ~merged & ((reach.min(axis=1) <= 0) | inside.any(axis=1))
+            self.position[slots[np.argmin(reach[followed], axis=1)]] = centres[followed]  # re-centred
+            new = ~merged & ~followed
         fresh: list[int] = []
-        for spot in spots:
-            centre = spot[10:12]
-            extent = max(spot[5] - spot[4], spot[7] - spot[6]) / 2.0
-            radius = int(min(max(math.ceil(extent) + self.settings.margin_px, _MIN_RADIUS_PX + 1), 60))
-            if len(slots):
-                inside = (
-                    np.abs(self.position[slots] - (spot[[4, 6]] + spot[[5, 7]]) / 2.0)
-                    <= ((spot[[5, 7]] - spot[[4, 6]]) / 2.0 + 0.5)
-                ).all(axis=1)
-                if np.count_nonzero(inside) > 1:  # two followed spots merged into one blob: neither moves
-                    continue
-                reach = np.max(np.abs(self.position[slots] - centre), axis=1) - self.radius[slots]
-                if np.min(reach) <= 0 or inside.any():  # already followed: the search's centroid re-centres it
-                    self.position[slots[np.argmin(reach)]] = centre
-                    continue
+        for centre, radius in zip(centres[new], radii[new], strict=True):
             if any(np.max(np.abs(self.position[s] - centre)) <= self.radius[s] for s in fresh):
                 continue
             slot = self._free_slot()
             self.alive[slot], self.number[slot], self.birth[slot] = True, self.created, frame
             self.created += 1
-            self.position[slot], self.velocity[slot], self.radius[slot] = centre, 0.0, radius
-            self.nominal[slot] = radius
+            self.position[slot], self.velocity[slot], self.radius[slot] = centre, 0.0, int(radius)
+            self.nominal[slot] = int(radius)
             self.last_bright[slot], self.seen[slot] = frame, 0
             fresh.append(slot)
         self._space()  # before the fresh tracks' first measure: their backgrounds from their own borders
@@ -356,18 +352,19 @@ class Tracker:
             self.radius[slots] = self.nominal[slots]
             return
         order = slots[np.argsort(self.birth[slots], kind="stable")]
-        for i, keep in enumerate(order):
-            if not self.alive[keep]:
-                continue
-            for other in order[i + 1 :]:
-                apart = np.max(np.abs(self.position[other] - self.position[keep]))
-                if self.alive[other] and apart < self.nominal[keep] / 2:
-                    self.alive[other] = False
-        slots = np.flatnonzero(self.alive)
+        gaps = np.max(np.abs(self.position[order, None, :] - self.position[None, order, :]), axis=-1)
+        twins = np.triu(gaps < self.nominal[order, None] / 2.0, 1)  # (older, younger) on one spot
+        if twins.any():  # rare: the older of each pair keeps the spot, unless it has gone itself
+            keep = np.ones(len(order), dtype=bool)
+            for i in range(len(order)):
+                if keep[i]:
+                    keep[twins[i]] = False
+            self.alive[order[~keep]] = False
+            order, gaps = order[keep], gaps[np.ix_(keep, keep)]
+        slots = order
         if len(slots) < 2:
             self.radius[slots] = self.nominal[slots]
             return
-        gaps = np.max(np.abs(self.position[slots, None, :] - self.position[None, slots, :]), axis=-1)
         np.fill_diagonal(gaps, np.inf)
         room = np.floor((gaps.min(axis=1) - 1.0) / 2.0).astype(np.int64)
         self.radius[slots] = np.clip(room, _MIN_RADIUS_PX, self.nominal[slots])
