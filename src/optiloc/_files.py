@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +15,7 @@ import yaml
 
 from optiloc.errors import FileFormatError, OutputError
 
-__all__ = ["CsvStream", "jsonable", "parse_document", "read_text", "write_text"]
+__all__ = ["CsvStream", "csv_records", "finite_number", "jsonable", "parse_document", "read_text", "write_text"]
 
 
 def read_text(path: Path) -> str:
@@ -31,6 +32,27 @@ def read_text(path: Path) -> str:
         raise FileFormatError(path, "", "no such file") from None
     except (OSError, UnicodeDecodeError) as error:
         raise FileFormatError(path, "", f"cannot read the file: {error}") from None
+
+
+def csv_records(text: str) -> Iterator[tuple[int, list[str]]]:
+    """The records of a CSV text with their line numbers, fields stripped; blank lines and lines
+    starting with ``#`` are skipped."""
+    reader = csv.reader(io.StringIO(text))
+    for record in reader:
+        if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
+            continue
+        yield reader.line_num, [value.strip() for value in record]
+
+
+def finite_number(path: Path, line: int, name: str, text: str, unit: str = "") -> float:
+    """``text`` as a finite float, else a :class:`FileFormatError` naming the file, line and field."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise FileFormatError(path, f"line {line}", f"{name}: expected a finite number{unit}, got {text!r}")
+    return value
 
 
 def write_text(path: Path, text: str) -> Path:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optiloc._files import read_text, write_text
+from optiloc._files import csv_records, finite_number, read_text, write_text
 from optiloc.errors import FileFormatError, InputError
 from optiloc.geometry import direction_from_azimuth_polar
 
@@ -108,16 +108,6 @@ class Bearings:
         return Bearings([self.ids[k] for k in index], self.directions[index], self.sigma_rad[index], self.time_s)
 
 
-def _parse_float(path: Path, line: int, name: str, text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise FileFormatError(path, f"line {line}", f"{name}: expected a finite number, got {text!r}")
-    return value
-
-
 def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bearings]:
     """Read a bearing CSV file (module notes) into one :class:`Bearings` per epoch.
 
@@ -131,14 +121,9 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
     """
     file_path = Path(path)
     text = read_text(file_path)
-    reader = csv.reader(io.StringIO(text))
     header: tuple[str, ...] | None = None
     epochs: dict[float, list[tuple[int, str, NDArray[np.float64], float]]] = {}
-    for record in reader:
-        if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
-            continue
-        fields = [value.strip() for value in record]
-        line = reader.line_num
+    for line, fields in csv_records(text):
         if header is None:
             header = tuple(fields)
             base = header[:-1] if header and header[-1] == "sigma_deg" else header
@@ -153,19 +138,19 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
         if len(fields) != len(header):
             raise FileFormatError(file_path, f"line {line}", f"expected {len(header)} values, got {len(fields)}")
         values = dict(zip(header, fields, strict=True))
-        time_s = _parse_float(file_path, line, "t_s", values["t_s"])
+        time_s = finite_number(file_path, line, "t_s", values["t_s"])
         if "ux" in values:
-            direction = np.array([_parse_float(file_path, line, k, values[k]) for k in ("ux", "uy", "uz")])
+            direction = np.array([finite_number(file_path, line, k, values[k]) for k in ("ux", "uy", "uz")])
             if not np.any(direction):
                 raise FileFormatError(file_path, f"line {line}", "the direction (ux, uy, uz) is zero")
         else:
-            azimuth = math.radians(_parse_float(file_path, line, "azimuth_deg", values["azimuth_deg"]))
-            polar = math.radians(_parse_float(file_path, line, "polar_deg", values["polar_deg"]))
+            azimuth = math.radians(finite_number(file_path, line, "azimuth_deg", values["azimuth_deg"]))
+            polar = math.radians(finite_number(file_path, line, "polar_deg", values["polar_deg"]))
             direction = direction_from_azimuth_polar(azimuth, polar)
         sigma = sigma_rad
         if sigma is None:
             sigma = (
-                math.radians(_parse_float(file_path, line, "sigma_deg", values["sigma_deg"]))
+                math.radians(finite_number(file_path, line, "sigma_deg", values["sigma_deg"]))
                 if "sigma_deg" in values
                 else DEFAULT_SIGMA_RAD
             )

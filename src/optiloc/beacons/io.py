@@ -16,7 +16,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +23,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from optiloc._files import parse_document, read_text, write_text
+from optiloc._files import csv_records, finite_number, parse_document, read_text, write_text
 from optiloc.beacons.map import BeaconMap, MapEntryError
 from optiloc.errors import FileFormatError
 
@@ -101,46 +100,28 @@ def beacons_from_document(document: Any, path: str | Path) -> BeaconMap:
 
 
 def _from_csv(path: Path, text: str) -> BeaconMap:
-    reader = csv.reader(io.StringIO(text))
     header: list[str] | None = None
     ids: list[str] = []
     rows: list[list[float]] = []
     lines: list[int] = []
-    for record in reader:
-        if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
-            continue
-        fields = [value.strip() for value in record]
+    for line, fields in csv_records(text):
         if header is None:
             header = fields
             if tuple(header) != CSV_COLUMNS:
                 raise FileFormatError(
-                    path,
-                    f"line {reader.line_num}",
-                    f"expected the columns {','.join(CSV_COLUMNS)}, got {','.join(header)}",
+                    path, f"line {line}", f"expected the columns {','.join(CSV_COLUMNS)}, got {','.join(header)}"
                 )
             continue
         if len(fields) != len(CSV_COLUMNS):
-            raise FileFormatError(
-                path,
-                f"line {reader.line_num}",
-                f"expected {len(CSV_COLUMNS)} values, got {len(fields)}",
-            )
-        coordinates = []
-        for name, value in zip(CSV_COLUMNS[1:], fields[1:], strict=True):
-            try:
-                number = float(value)
-            except ValueError:
-                number = math.nan
-            if not math.isfinite(number):
-                raise FileFormatError(
-                    path,
-                    f"line {reader.line_num}",
-                    f"{name}: expected a finite number [m], got {value!r}",
-                )
-            coordinates.append(number)
+            raise FileFormatError(path, f"line {line}", f"expected {len(CSV_COLUMNS)} values, got {len(fields)}")
+        rows.append(
+            [
+                finite_number(path, line, name, value, " [m]")
+                for name, value in zip(CSV_COLUMNS[1:], fields[1:], strict=True)
+            ]
+        )
         ids.append(fields[0])
-        rows.append(coordinates)
-        lines.append(reader.line_num)
+        lines.append(line)
     if header is None:
         raise FileFormatError(path, "", f"the file is empty; expected the header {','.join(CSV_COLUMNS)}")
     try:

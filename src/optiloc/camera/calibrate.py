@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from optiloc._files import read_text, write_text
+from optiloc._files import csv_records, finite_number, read_text, write_text
 from optiloc.beacons import BeaconMap
 from optiloc.camera.model import CameraModel
 from optiloc.errors import FileFormatError, InputError
@@ -73,44 +73,28 @@ def load_observations(path: str | Path) -> Observations:
         Wrong columns, non-numeric values, a zero quaternion, or no rows; naming the line.
     """
     file_path = Path(path)
-    reader = csv.reader(io.StringIO(read_text(file_path)))
     header = None
     rows: list[list[float]] = []
     ids: list[str] = []
-    for record in reader:
-        if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
-            continue
-        fields = [value.strip() for value in record]
+    for line, fields in csv_records(read_text(file_path)):
         if header is None:
             header = tuple(fields)
             if header != OBSERVATION_COLUMNS:
                 raise FileFormatError(
-                    file_path,
-                    f"line {reader.line_num}",
-                    f"expected the columns {','.join(OBSERVATION_COLUMNS)}",
+                    file_path, f"line {line}", f"expected the columns {','.join(OBSERVATION_COLUMNS)}"
                 )
             continue
         if len(fields) != len(OBSERVATION_COLUMNS):
             raise FileFormatError(
-                file_path,
-                f"line {reader.line_num}",
-                f"expected {len(OBSERVATION_COLUMNS)} values, got {len(fields)}",
+                file_path, f"line {line}", f"expected {len(OBSERVATION_COLUMNS)} values, got {len(fields)}"
             )
-        values = []
-        for name, text in zip(OBSERVATION_COLUMNS, fields, strict=True):
-            if name in ("pose", "id"):
-                continue
-            try:
-                number = float(text)
-            except ValueError:
-                number = math.nan
-            if not math.isfinite(number):
-                raise FileFormatError(
-                    file_path, f"line {reader.line_num}", f"{name}: expected a finite number, got {text!r}"
-                )
-            values.append(number)
+        values = [
+            finite_number(file_path, line, name, text)
+            for name, text in zip(OBSERVATION_COLUMNS, fields, strict=True)
+            if name not in ("pose", "id")
+        ]
         if not any(values[3:7]):
-            raise FileFormatError(file_path, f"line {reader.line_num}", "the quaternion qx,qy,qz,qw is zero")
+            raise FileFormatError(file_path, f"line {line}", "the quaternion qx,qy,qz,qw is zero")
         rows.append(values)
         ids.append(fields[8])
     if not rows:
