@@ -143,3 +143,9 @@ def test_a_sensor_that_cannot_keep_up_with_the_frame_rate_is_refused(tmp_path, c
     with pytest.raises(FileFormatError, match=message) as caught:
         load_scene(path)
     assert caught.value.where == where
+
+
+def test_a_file_may_extend_an_embedded_scene_that_extends_another(tmp_path):
+    (tmp_path / "mine.yaml").write_text("extends: imperfect\nname: mine\n")
+    mine = load_scene(tmp_path / "mine.yaml")
+    assert mine.name == "mine" and mine.calibration_error.k_scale == 1.015 and len(mine.beacons) == 9

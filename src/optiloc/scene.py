@@ -455,9 +455,7 @@ def _scene_document(path: Path, seen: tuple[Path, ...]) -> Any:
     if not isinstance(base_name, str):
         raise FileFormatError(path, "extends", "expected the name of an embedded scene or a scene file's path")
     if base_name in EMBEDDED_SCENES:
-        import yaml
-
-        return _merged(yaml.safe_load(embedded_scene_text(base_name)), document)
+        return _merged(_embedded_document(base_name), document)
     base_path = (path.parent / base_name).resolve()
     if base_path in seen or base_path == path.resolve():
         raise FileFormatError(path, "extends", f"{base_name} extends, in the end, this file itself")
@@ -493,14 +491,17 @@ def embedded_scene_text(name: str = DEFAULT_SCENE) -> str:
     return resources.files("optiloc").joinpath(f"data/{EMBEDDED_SCENES[name]}").read_text(encoding="utf-8")
 
 
-def _embedded(name: str, **changes: Any) -> Scene:
+def _embedded_document(name: str) -> Any:
+    """An embedded scene's document, with the embedded scene it ``extends`` merged in."""
     import yaml
 
     document = yaml.safe_load(embedded_scene_text(name))
     base = document.pop("extends", None)
-    if base is not None:
-        document = _merged(yaml.safe_load(embedded_scene_text(base)), document)
-    return _build(_merged(document, changes), Path(f"<{name} scene>"), Path.cwd())
+    return document if base is None else _merged(_embedded_document(base), document)
+
+
+def _embedded(name: str, **changes: Any) -> Scene:
+    return _build(_merged(_embedded_document(name), changes), Path(f"<{name} scene>"), Path.cwd())
 
 
 def default_scene(**changes: Any) -> Scene:
