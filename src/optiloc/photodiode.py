@@ -53,6 +53,7 @@ __all__ = [
     "corner_cube_measure",
     "measure_distance_differences",
     "phase_difference",
+    "receiver_misfit",
     "tone_amplitudes",
 ]
 
@@ -334,7 +335,9 @@ class TdoaLink:
     def phasors(self, midpoint_m: ArrayLike) -> NDArray[np.complex128]:
         """Each tone's complex gain ``(n, 2)`` [A/W] at each photodiode: every path carries the same
         tone, so their sum is one sinusoid, the phasor sum ``sum_p g_p exp(-j 2 pi f tau_p)``."""
-        gains, delays = self.paths(midpoint_m)
+        return self._phasors(*self.paths(midpoint_m))
+
+    def _phasors(self, gains: FloatArray, delays: FloatArray) -> NDArray[np.complex128]:
         turns = np.exp(-2j * math.pi * self.frequencies_hz[:, None, None] * delays)
         return np.asarray(np.sum(gains * turns, axis=-1))
 
@@ -349,16 +352,16 @@ class TdoaLink:
     ) -> FloatArray:
         """Photocurrents ``(2, N)`` [A] of the two photodiodes (eq. (3)), with white Gaussian noise of
         ``noise_a`` [A] per sample (:meth:`noise_a` gives the shot and thermal level)."""
-        gains, _ = self.paths(midpoint_m)
-        phasors = self.phasors(midpoint_m)
+        if not (math.isfinite(noise_a) and 0.0 <= noise_a <= 1.0):
+            raise InputError(f"noise must be in [0, 1] A per sample, got {noise_a!r}")
+        gains, delays = self.paths(midpoint_m)
+        phasors = self._phasors(gains, delays)
         t = self.times_s
         out = np.zeros((2, len(t)))
         for i, f in enumerate(self.frequencies_hz):
             for j in range(2):
                 tone = np.abs(phasors[i, j]) * np.cos(2.0 * math.pi * f * t + np.angle(phasors[i, j]))
                 out[j] += self.power_w * (gains[i, j].sum() + tone)
-        if not (math.isfinite(noise_a) and 0.0 <= noise_a <= 1.0):
-            raise InputError(f"noise must be in [0, 1] A per sample, got {noise_a!r}")
         if noise_a > 0.0:
             out += np.random.default_rng(rng).normal(0.0, noise_a, out.shape)
         return out
@@ -383,24 +386,24 @@ class TdoaLink:
         return np.asarray(np.sqrt(variance.sum(axis=1)))
 
 
-def check_receiver_fits(midpoint_m: FloatArray, receiver: TdoaReceiver, room: Room) -> None:
-    """Both photodiodes of a receiver at ``midpoint_m`` (x, y) must lie in the room's floor plan.
-
-    Raises
-    ------
-    InputError
-        Naming the point and the room.
-    """
+def receiver_misfit(midpoint_m: FloatArray, receiver: TdoaReceiver, room: Room) -> str | None:
+    """Why a receiver at ``midpoint_m`` (x, y) does not fit in the room's floor plan (both photodiodes
+    must be inside), or ``None`` when it does."""
     ends = np.stack(receiver_ends(midpoint_m, receiver))[:, :2]
     edge = 1e-9
-    inside = (ends >= -edge) & (ends <= np.array([room.width_m, room.depth_m]) + edge)
-    if not np.all(inside):
-        room_text = f"the {room.width_m:g} x {room.depth_m:g} m room"
-        outside = not (0.0 <= midpoint_m[0] <= room.width_m and 0.0 <= midpoint_m[1] <= room.depth_m)
-        where = f"is outside {room_text}" if outside else f"puts a photodiode through a wall of {room_text}"
-        raise InputError(
-            f"a receiver at ({midpoint_m[0]:g}, {midpoint_m[1]:g}) m {where} (L = {receiver.length_m:g} m)"
-        )
+    if np.all((ends >= -edge) & (ends <= np.array([room.width_m, room.depth_m]) + edge)):
+        return None
+    room_text = f"the {room.width_m:g} x {room.depth_m:g} m room"
+    outside = not (0.0 <= midpoint_m[0] <= room.width_m and 0.0 <= midpoint_m[1] <= room.depth_m)
+    where = f"is outside {room_text}" if outside else f"puts a photodiode through a wall of {room_text}"
+    return f"a receiver at ({midpoint_m[0]:g}, {midpoint_m[1]:g}) m {where} (L = {receiver.length_m:g} m)"
+
+
+def check_receiver_fits(midpoint_m: FloatArray, receiver: TdoaReceiver, room: Room) -> None:
+    """Raise :class:`~optiloc.errors.InputError` with :func:`receiver_misfit`'s reason, if any."""
+    misfit = receiver_misfit(midpoint_m, receiver, room)
+    if misfit is not None:
+        raise InputError(misfit)
 
 
 def _band_half_width(frequencies_hz: FloatArray) -> FloatArray:

@@ -41,6 +41,7 @@ __all__ = [
     "plot_tdoa_error_map",
     "plot_tdoa_hyperbolas",
     "save_figure",
+    "tdoa_floor_figure",
 ]
 
 LAYOUT_COLOURS = {"triangle": "tab:red", "square": "tab:green", "hexagon": "tab:blue"}
@@ -414,6 +415,14 @@ def plot_tdoa_dop_map(scenario: Scenario, ax: Axes | None = None) -> Axes:
     ax.set_title("dilution of precision of TDOA", fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
     return ax
+
+
+def tdoa_floor_figure(scenario: Scenario, result: GridResult) -> Figure:
+    """The floor grid's error map (left) and the TDOA DOP over the floor (right)."""
+    figure, (left, right) = new_figure(2, 6.0, 5.0)
+    plot_tdoa_error_map(result, left)
+    plot_tdoa_dop_map(scenario, right)
+    return figure
 
 
 def plot_room_sweep(rows: Sequence[Mapping[str, float]], ax: Axes | None = None) -> Axes:

@@ -31,7 +31,13 @@ from numpy.typing import NDArray
 from optiloc.channel import SPEED_OF_LIGHT_M_S, Room
 from optiloc.errors import InputError
 from optiloc.evaluate import error_stats
-from optiloc.photodiode import PhaseMethod, TdoaLink, check_receiver_fits, measure_distance_differences
+from optiloc.photodiode import (
+    PhaseMethod,
+    TdoaLink,
+    check_receiver_fits,
+    measure_distance_differences,
+    receiver_misfit,
+)
 from optiloc.solve.tdoa import TdoaFix, TdoaReceiver, distance_differences, solve_tdoa, tdoa_covariance
 
 __all__ = [
@@ -119,11 +125,8 @@ class Scenario:
         check_receiver_fits(point_m, self.receiver, self.room)
 
     def fits(self, point_m: FloatArray) -> bool:
-        try:
-            self.check_point(point_m)
-        except InputError:
-            return False
-        return True
+        """Whether a receiver at ``point_m`` fits in the room."""
+        return receiver_misfit(point_m, self.receiver, self.room) is None
 
 
 def paper_scenario(

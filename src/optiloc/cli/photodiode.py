@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from functools import partial
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
@@ -76,7 +75,7 @@ def tdoa_simulate(
 ) -> None:
     """Paper 002's simulation: 5 x 5 x 3 m room, LEDs at (2, 4, 3) and (4, 2, 3) m at 1 and 2 MHz, a
     12.7 cm receiver on a 0.85 m desk at 30 deg. Noise-free unless --noise is given."""
-    from optiloc.plot import new_figure, plot_room_sweep, plot_tdoa_hyperbolas
+    from optiloc.plot import plot_room_sweep, plot_tdoa_hyperbolas, tdoa_floor_figure
     from optiloc.tdoa_study import error_grid, paper_scenario, parse_noise, room_sweep, simulate_point, with_reflections
 
     if detector not in ("xcorr", "iq"):
@@ -103,7 +102,7 @@ def tdoa_simulate(
                 rng=seed, progress=_counting(advance, 625 * len(sizes)),
             )  # fmt: skip
         document: dict[str, Any] = {"noise": label, "rooms": rows}
-        written = save_plot(plot, lambda: _figure(new_figure()[0], plot_room_sweep, rows))
+        written = save_plot(plot, lambda: _one_panel(lambda ax: plot_room_sweep(rows, ax)))
 
         def render() -> None:
             table = Table(title=f"paper 002 Fig. 5: error over the floor against the room's size ({label})")
@@ -124,7 +123,7 @@ def tdoa_simulate(
         with progress_bar("floor grid", not as_json) as advance:
             result = error_grid(scenario, grid, spec, rng=seed, method=phase_method, progress=_counting(advance, cells))
         document = {"noise": label, "spacing_m": grid, **result.summary()}
-        written = save_plot(plot, lambda: _grid_figure(scenario, result))
+        written = save_plot(plot, lambda: tdoa_floor_figure(scenario, result))
 
         def render() -> None:
             summary = result.summary()
@@ -142,9 +141,7 @@ def tdoa_simulate(
         x, y = parse_floats(point, 2, ",", "--point") if point is not None else (2.5, 2.0)
         outcome = simulate_point(scenario, (x, y), spec, trials=trials, rng=seed, method=phase_method)
         document = {"noise": label, **outcome.as_dict()}
-        written = save_plot(
-            plot, lambda: _figure(new_figure(1, 5.5, 5.0)[0], partial(plot_tdoa_hyperbolas, scenario), outcome)
-        )
+        written = save_plot(plot, lambda: _one_panel(lambda ax: plot_tdoa_hyperbolas(scenario, outcome, ax), 5.5, 5.0))
 
         def render() -> None:
             summary = outcome.as_dict()
@@ -175,17 +172,12 @@ def tdoa_simulate(
         print_written(document)
 
 
-def _grid_figure(scenario: Any, result: Any) -> Any:
-    from optiloc.plot import new_figure, plot_tdoa_dop_map, plot_tdoa_error_map
+def _one_panel(draw: Callable[[Any], Any], width_in: float = 5.0, height_in: float = 4.2) -> Any:
+    """A figure of one Axes, drawn by ``draw(ax)``."""
+    from optiloc.plot import new_figure
 
-    figure, (left, right) = new_figure(2, 6.0, 5.0)
-    plot_tdoa_error_map(result, left)
-    plot_tdoa_dop_map(scenario, right)
-    return figure
-
-
-def _figure(figure: Any, draw: Any, data: Any) -> Any:
-    draw(data, figure.axes[0])
+    figure, (ax,) = new_figure(1, width_in, height_in)
+    draw(ax)
     return figure
 
 
@@ -202,7 +194,7 @@ def photodiode_spectrum(
     from optiloc.beacons import BeaconMap
     from optiloc.geometry import angle_between
     from optiloc.photodiode import CornerCube, corner_cube_measure
-    from optiloc.plot import new_figure
+    from optiloc.plot import plot_photodiode_spectra
     from optiloc.simulate import body_directions
 
     where = np.array(parse_floats(position, 3, ",", "--position"))
@@ -224,7 +216,7 @@ def photodiode_spectrum(
             row["aoa_error_deg"] = float(np.degrees(angle_between(direction, truth[k])))
         rows.append(row)
     document: dict[str, Any] = {"position_m": where.tolist(), "threshold_a": measured.threshold_a, "beacons": rows}
-    written = save_plot(plot, lambda: _spectrum_figure(new_figure(1, 6.0, 4.2)[0], measured, frequencies))
+    written = save_plot(plot, lambda: _one_panel(lambda ax: plot_photodiode_spectra(measured, frequencies, ax), 6.0))
     if written:
         document["plot"] = written
 
@@ -243,13 +235,6 @@ def photodiode_spectrum(
         print_written(document)
 
     emit(as_json, document, render)
-
-
-def _spectrum_figure(figure: Any, measured: Any, frequencies: list[float]) -> Any:
-    from optiloc.plot import plot_photodiode_spectra
-
-    plot_photodiode_spectra(measured, frequencies, figure.axes[0])
-    return figure
 
 
 @photodiode_app.command("compare")
