@@ -40,7 +40,10 @@ unit: $(STAMP)
 test: lint typecheck unit
 
 bench: $(STAMP)
-	$(BIN)/optiloc bench
+	$(BIN)/optiloc bench $(if $(wildcard $(BENCH_RUN)),--compare $(BENCH_RUN)) --save $(BENCH_RUN)
+	$(BIN)/python tools/readme.py --write bench-solve bench-video bench-tdoa
+
+BENCH_RUN = docs/bench/latest.json
 
 readme: $(STAMP)
 	$(BIN)/python tools/readme.py --write

@@ -84,6 +84,9 @@ ENTRY = "import sys; from optiloc.cli import main; main(sys.argv[1:])"
 LIGHT_SPEED = 299_792_458.0  # [m/s]
 
 
+REPO = Path(__file__).resolve().parents[1]
+
+
 class ReadmeError(Exception):
     """A command failed, a marker is malformed, or a document lacks what a formatter needs."""
 
@@ -141,7 +144,7 @@ def optiloc(argv: Sequence[str]) -> Run:
     if "--json" not in key:
         raise ReadmeError(f"optiloc {' '.join(key)}: a block's command must print JSON (--json)")
     folder = _scratch()
-    args = [part.replace("{tmp}", str(folder)) for part in key]
+    args = [part.replace("{tmp}", str(folder)).replace("{repo}", str(REPO)) for part in key]
     env = {**os.environ, "MPLBACKEND": "Agg"}
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     start = time.perf_counter()
@@ -384,7 +387,7 @@ def table(header: Sequence[str], rows: Iterable[Iterable[object]]) -> str:
 def bench_row(runs: Sequence[Run], name: str, baseline: str = "") -> dict[str, Any]:
     """The ``optiloc bench`` row whose name starts with ``name`` (and baseline with ``baseline``)."""
     for run in runs:
-        for entry in run.document:
+        for entry in run.document["rows"]:
             if entry["name"].startswith(name) and entry["baseline_name"].startswith(baseline):
                 found: dict[str, Any] = entry
                 return found
@@ -486,21 +489,57 @@ def _montecarlo(runs: Sequence[Run]) -> str:
     )
 
 
+def saved_stamp(run: Run) -> str:
+    """The stamp of a block from a saved benchmark run: when and on what it was measured."""
+    return f"_Measured by `make bench` on {run.document['date']} ({run.document['machine']}); other machines differ._"
+
+
+def _spread(spread: dict[str, float]) -> str:
+    return f"{spread['median']:.0f} / {spread['p95']:.0f} / {spread['max']:.0f}"
+
+
 def _bench_solve(runs: Sequence[Run]) -> str:
+    rows = runs[0].document["rows"]
+    lines = []
+    for index, entry in enumerate(rows):
+        if " per fix, " not in entry["name"] or entry["spread"] is None:
+            continue
+        method, epochs = entry["name"].split(" per fix, ")
+        accuracy = rows[index + 1]  # each latency row is followed by the accuracy on the same epochs
+        missing = number_in(accuracy["name"], r"no fix: (\d+)%")
+        lines.append((
+            epochs, f"`{method}`", _spread(entry["spread"]), entry["baseline_name"],
+            _spread(entry["baseline_spread"]), f"{entry['ratio']:.2f}",
+            f"{accuracy['value']:.2f} ({missing} %)", f"{accuracy['baseline']:.2f}",
+        ))  # fmt: skip
+    batch = bench_row(runs, "aoa batch, room")
+    cores = bench_row(runs, "aoa batch on")
+    ghosts = {method: bench_row(runs, f"{method} ghosts rejected, room")["value"] for method in ("aoa", "pose", "adoa")}
     single = bench_row(runs, "aoa single fix")
-    batch = bench_row(runs, "aoa batch")
     adoa = bench_row(runs, "adoa single fix")
-    pose = bench_row(runs, "pose single fix")
     error = bench_row(runs, "adoa mean error")
     fixes = number_in(error["name"], r"(\d+) fixes")
-    no_larger = "no larger" if error["value"] <= error["baseline"] else "a little larger"
+    header = (
+        "epochs", "solver", "us per fix: median / p95 / max", "baseline", "its us per fix", "speed ratio",
+        "RMS error / CRB (no fix)", "baseline's",
+    )  # fmt: skip
     return (
-        f"Speed (`optiloc bench --only solve`): `aoa` {single['value']:.0f} us per fix, "
-        f"{sci(batch['value'])} fixes/s in a batch; `pose` {pose['value']:.0f} us and `adoa` "
-        f"{adoa['value']:.0f} us per fix, {round_sig(pose['ratio'])} and {round_sig(adoa['ratio'])} times "
-        f"faster than the paper's 1 cm exhaustive search ({adoa['baseline'] / 1e6:.2g} s per fix), with a mean "
-        f"error {no_larger} ({cm(error['value'], 2)} vs {cm(error['baseline'], 2)} cm on the same {fixes} "
-        f"fixes). {stamp(runs)}"
+        "Speed (`optiloc bench --only solve`): each solver and the tool a user would pick instead, timed "
+        "fix by fix on the same epochs drawn from three rooms (`optiloc.bench.epochs`: a 6 x 4 m room "
+        "under a 24-beacon grid at 2.8 m, paper 000's cell, a sparse ceiling with 4 to 6 in view; yaw free, "
+        "tilt up to 30, 10 and 15 deg; 1 deg noise), then with a reflection ghost (the bearing of a point "
+        "0.5-1 m from its beacon) in 20 % of the epochs. The speed ratio is the baseline's median over "
+        "optiloc's (above 1: optiloc is faster); the error is the RMS over the epochs with a fix, over the "
+        "Cramer-Rao bound at the true poses.\n\n" + table(header, lines) + "\n\n"
+        f"In a batch, `aoa` gives {sci(batch['value'])} fixes/s on the room's epochs, {batch['ratio']:.2f} "
+        f"times numpy's vectorised closed form, and {cores['ratio']:.2f} times its own speed on one core. "
+        f"The blunder search rejects the ghost in {pct(ghosts['aoa'])}, {pct(ghosts['pose'])} and "
+        f"{pct(ghosts['adoa'])} of the room's ghost epochs (`aoa`, `pose`, `adoa`). On paper 000's own "
+        f"geometry `aoa` takes {single['value']:.0f} us per fix, {single['ratio']:.1f} times faster than the "
+        f"paper's Gauss-Newton, and `adoa` {adoa['value']:.0f} us, {round_sig(adoa['ratio'])} times faster "
+        f"than its 1 cm exhaustive search ({adoa['baseline'] / 1e6:.2g} s per fix), with a mean error of "
+        f"{cm(error['value'], 2)} vs {cm(error['baseline'], 2)} cm on the same {fixes} fixes. "
+        f"{saved_stamp(runs[0])}"
     )
 
 
@@ -589,6 +628,8 @@ def cli(command: str) -> tuple[str, ...]:
 
 
 DEMO = cli("demo --out {tmp}/demo --json")
+SAVED_BENCH = cli("bench --from {repo}/docs/bench/latest.json --json")
+"""The benchmark run `make bench` saved: README's speeds come from it, not from a run of their own."""
 IMPERFECT_RENDER = cli("render imperfect -o {tmp}/imperfect.mp4 --codec h264 --truth {tmp}/imperfect.csv --json")
 IMPERFECT_METHODS = ("aoa", "aoa-gauss-newton", "adoa", "pose")
 
@@ -714,7 +755,7 @@ def _bench_video(runs: Sequence[Run]) -> str:
         f"runs at {decode['value']:.0f} frames/s, {decode['ratio']:.2f} of PyAV decoding the same file alone "
         f"({decode['baseline']:.0f} frames/s, measured in the same run) and {real_time['ratio']:.1f} times the "
         f"camera's real time; its peak memory is {memory['value']:.0f} MB on a {long_s} s clip and "
-        f"{memory['baseline']:.0f} MB on a {short_s} s one (streaming: one frame in memory). {stamp(runs)}"
+        f"{memory['baseline']:.0f} MB on a {short_s} s one (streaming: one frame in memory). {saved_stamp(runs[0])}"
     )
 
 
@@ -817,7 +858,7 @@ def _bench_tdoa(runs: Sequence[Run]) -> str:
         "times faster than `scipy.optimize.least_squares` started at the room's centre on the same "
         f"{points} points; and it returns every crossing (the true one among them at {among['value'] * 100:.0f} % "
         f"of the points), where the general solver finds the true one at {among['baseline'] * 100:.0f} %. "
-        f"{stamp(runs)}"
+        f"{saved_stamp(runs[0])}"
     )
 
 
@@ -880,7 +921,7 @@ BLOCKS: dict[str, Block] = _blocks(
         _montecarlo,
         slow=True,
     ),
-    Block("bench-solve", (cli("bench --only solve --json"),), _bench_solve, measured=True, slow=True),
+    Block("bench-solve", (SAVED_BENCH,), _bench_solve),
     Block(
         "ids-plan",
         (cli("ids plan --fps 240 --beacons 9 --colours 3 --json"), cli("ids capacity --json")),
@@ -905,7 +946,7 @@ BLOCKS: dict[str, Block] = _blocks(
         ),
         _rolling_photo,
     ),
-    Block("bench-video", (cli("bench --only video --only memory --json"),), _bench_video, measured=True, slow=True),
+    Block("bench-video", (SAVED_BENCH,), _bench_video),
     Block(
         "tdoa-table",
         (
@@ -935,7 +976,7 @@ BLOCKS: dict[str, Block] = _blocks(
         _tdoa_physical,
         slow=True,
     ),
-    Block("bench-tdoa", (cli("bench --only tdoa --json"),), _bench_tdoa, measured=True),
+    Block("bench-tdoa", (SAVED_BENCH,), _bench_tdoa),
     Block(
         "photodiode-compare",
         (cli("photodiode compare --json"), cli("photodiode compare --reflections 0.2 --json")),

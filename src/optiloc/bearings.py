@@ -11,6 +11,7 @@ import math
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -86,6 +87,13 @@ class Bearings:
 
     def __len__(self) -> int:
         return len(self.ids)
+
+    @cached_property
+    def weights(self) -> NDArray[np.float64]:
+        """``1 / sigma^2`` of each bearing [1/rad^2] (read-only)."""
+        weights = 1.0 / self.sigma_rad**2
+        weights.setflags(write=False)
+        return weights
 
     def __repr__(self) -> str:
         return f"Bearings(t = {self.time_s:g} s, {len(self)} beacons: {', '.join(self.ids)})"

@@ -1,3 +1,5 @@
+import json
+
 import pytest
 
 from optiloc import __version__
@@ -108,15 +110,31 @@ def test_dop_demo_writes_its_files(capsys, tmp_path):
     assert 0.0 < document["room_coverage"] <= 1.0
 
 
-def test_bench_json(capsys):
-    rows = run_json(capsys, "bench", "--repeats", "1", "--only", "dop")
+def test_bench_json_save_and_compare(capsys, tmp_path):
+    saved = tmp_path / "run.json"
+    document = run_json(capsys, "bench", "--repeats", "1", "--only", "dop", "--save", str(saved))
+    rows = document["rows"]
     assert {row["name"].split(",")[0] for row in rows} == {"dop azimuth-polar", "dop isotropic"}
     for row in rows:
-        assert set(row) == {"name", "value", "unit", "baseline", "baseline_name", "ratio"}
+        assert set(row) == {"name", "value", "unit", "baseline", "baseline_name", "ratio", "spread", "baseline_spread"}
         assert row["unit"] == "points/s"
         assert row["ratio"] == pytest.approx(row["value"] / row["baseline"])
+    assert json.loads(saved.read_text())["rows"] == rows
+    # compared with a saved run whose ratios are halved: each change is the ratio of the ratios
+    halved = json.loads(saved.read_text())
+    for row in halved["rows"]:
+        row["ratio"] /= 2.0
+    saved.write_text(json.dumps(halved))
+    compared = run_json(capsys, "bench", "--repeats", "1", "--only", "dop", "--compare", str(saved))
+    assert [change["name"] for change in compared["changes"]] == [row["name"] for row in rows]
+    for change, then in zip(compared["changes"], halved["rows"], strict=True):
+        assert change["earlier_ratio"] == then["ratio"]
+        assert change["change"] == pytest.approx(change["ratio"] / then["ratio"])
     code, _, err = run(capsys, "bench", "--only", "nothing")
     assert code == 2 and "unknown benchmark" in err
+    saved.write_text("{}")
+    code, _, err = run(capsys, "bench", "--only", "dop", "--compare", str(saved))
+    assert code == 2 and "run.json: format" in err and len(err.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -80,6 +81,8 @@ class BeaconMap:
     ids: tuple[str, ...]
     positions: NDArray[np.float64]
     codes: Mapping[str, Mapping[str, Any]]
+    row_of: Mapping[str, int]
+    """The row of each id in :attr:`positions` (read-only)."""
 
     def __init__(
         self,
@@ -98,6 +101,7 @@ class BeaconMap:
         object.__setattr__(self, "ids", id_tuple)
         object.__setattr__(self, "positions", array)
         object.__setattr__(self, "codes", code_map)
+        object.__setattr__(self, "row_of", MappingProxyType({beacon_id: row for row, beacon_id in enumerate(id_tuple)}))
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -124,7 +128,7 @@ class BeaconMap:
         InputError
             Naming every id that is not in the map.
         """
-        lookup = {beacon_id: index for index, beacon_id in enumerate(self.ids)}
+        lookup = self.row_of
         wanted = list(ids)
         # dict.fromkeys: each missing id named once, in the order asked
         missing = list(dict.fromkeys(beacon_id for beacon_id in wanted if beacon_id not in lookup))

@@ -153,34 +153,68 @@ def _dop_demo(out: Path, as_json: bool) -> None:
 def bench(
     repeats: Annotated[int, typer.Option("--repeats", help="Repeats per measurement (median).")] = 5,
     only: Annotated[list[str] | None, typer.Option("--only", help="Run only these benchmarks.")] = None,
+    save: Annotated[Path | None, typer.Option("--save", help="Write the run to this JSON file.")] = None,
+    compare: Annotated[
+        Path | None, typer.Option("--compare", help="Compare with a run saved earlier by --save.")
+    ] = None,
+    saved: Annotated[
+        Path | None, typer.Option("--from", help="Show (or compare) a saved run instead of measuring.")
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Speed of optiloc against baselines measured in the same run."""
-    from optiloc.bench import BENCHMARKS, run_benchmarks
+    from optiloc.bench import BENCHMARKS, compare_runs, load_run, run_benchmarks, save_run
+    from optiloc.bench.history import run_document
 
-    names = only or list(BENCHMARKS)
-    rows = []
-    with progress(not as_json) as step:
-        for name in names:
-            step(f"benchmark {name}")
-            rows += run_benchmarks(repeats, [name])
+    earlier = load_run(compare)[1] if compare is not None else None  # a bad file fails before the work
+    if saved is not None:
+        document, rows = load_run(saved)
+        repeats = int(document.get("repeats", repeats))
+    else:
+        rows = []
+        with progress(not as_json) as step:
+            for name in only or list(BENCHMARKS):
+                step(f"benchmark {name}")
+                rows += run_benchmarks(repeats, [name])
+        document = run_document(rows, repeats)
+    if save is not None:
+        save_run(document, save)
+    changes = compare_runs(rows, earlier) if earlier is not None else None
+    if changes is not None:
+        document["compared_with"] = str(compare)
+        document["changes"] = [change.as_dict() for change in changes]
 
     def render() -> None:
-        table = Table(title=f"optiloc bench (median of {repeats} repeats)")
-        for column in ("benchmark", "value", "baseline", "unit", "ratio", "baseline is"):
+        where = f"{saved}: {document.get('date')}, {document.get('machine')}" if saved is not None else "this run"
+        table = Table(title=f"optiloc bench (median of {repeats} repeats; {where})")
+        for column in ("benchmark", "value", "p95 / max", "baseline", "p95 / max", "unit", "ratio", "baseline is"):
             table.add_column(column, justify="left" if column in ("benchmark", "baseline is") else "right")
         for row in rows:
             table.add_row(
                 row.name,
                 f"{row.value:.4g}",
+                f"{row.spread.p95:.4g} / {row.spread.max:.4g}" if row.spread else "",
                 f"{row.baseline:.4g}",
+                f"{row.baseline_spread.p95:.4g} / {row.baseline_spread.max:.4g}" if row.baseline_spread else "",
                 row.unit,
-                f"{row.ratio:.1f}x",
+                f"{row.ratio:.2f}x",
                 row.baseline_name,
             )
         stdout.print(table)
+        if changes is not None:
+            compared = Table(title=f"against {compare} (change of the ratio: above 1 is better now)")
+            for column in ("benchmark", "baseline is", "then", "now", "unit", "change"):
+                compared.add_column(column, justify="left" if column in ("benchmark", "baseline is") else "right")
+            for change in changes:
+                compared.add_row(
+                    change.name, change.baseline_name, f"{change.earlier_value:.4g}", f"{change.value:.4g}",
+                    change.unit, f"{change.change:.2f}x",
+                )  # fmt: skip
+            stdout.print(compared)
+        if save is not None:
+            stdout.print(f"saved the run to {save}")
 
-    emit(as_json, [row.as_dict() for row in rows], render)
+    emit(as_json, document, render)
 
 
 def main(argv: Sequence[str] | None = None) -> None:

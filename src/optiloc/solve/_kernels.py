@@ -16,6 +16,7 @@ where the papers' azimuth is undefined.
 from __future__ import annotations
 
 import math
+import types
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -30,22 +31,22 @@ _COMPILE = {"cache": True, "error_model": "numpy"}
 
 
 @njit(**_COMPILE)
-def basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """Orthonormal ``e1, e2`` perpendicular to unit ``u`` (helper axis z, or x near the z axis)."""
-    if abs(u[2]) < 0.9:  # a helper axis far from u, so that the cross product below is not tiny
-        h0, h1, h2 = 0.0, 0.0, 1.0
-    else:
-        h0, h1, h2 = 1.0, 0.0, 0.0
-    e1 = np.empty(3)
-    e1[0] = h1 * u[2] - h2 * u[1]
-    e1[1] = h2 * u[0] - h0 * u[2]
-    e1[2] = h0 * u[1] - h1 * u[0]
-    e1 /= math.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
-    e2 = np.empty(3)
-    e2[0] = u[1] * e1[2] - u[2] * e1[1]
-    e2[1] = u[2] * e1[0] - u[0] * e1[2]
-    e2[2] = u[0] * e1[1] - u[1] * e1[0]
-    return e1, e2
+def bases(m: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """Orthonormal ``e1, e2`` perpendicular to each unit ``m_i``, as rows ``[i, 0]`` and ``[i, 1]``
+    of an ``(n, 2, 3)`` array (helper axis z, or x near the z axis)."""
+    out = np.empty((m.shape[0], 2, 3))
+    for i in range(m.shape[0]):
+        u0, u1, u2 = m[i, 0], m[i, 1], m[i, 2]
+        if abs(u2) < 0.9:  # a helper axis far from u, so that the cross product below is not tiny
+            h0, h1, h2 = 0.0, 0.0, 1.0
+        else:
+            h0, h1, h2 = 1.0, 0.0, 0.0
+        a0, a1, a2 = h1 * u2 - h2 * u1, h2 * u0 - h0 * u2, h0 * u1 - h1 * u0
+        norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0, a1, a2 = a0 / norm, a1 / norm, a2 / norm
+        out[i, 0, 0], out[i, 0, 1], out[i, 0, 2] = a0, a1, a2
+        out[i, 1, 0], out[i, 1, 1], out[i, 1, 2] = u1 * a2 - u2 * a1, u2 * a0 - u0 * a2, u0 * a1 - u1 * a0
+    return out
 
 
 @njit(**_COMPILE)
@@ -155,19 +156,35 @@ def _exp_so3(w: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
 
 @njit(**_COMPILE)
 def _lines_of_position(beacons, m, w):  # pragma: no cover - compiled
-    """Least-squares intersection of the lines ``b_i + t m_i`` with weights ``w``."""
-    normal = np.zeros((3, 3))
-    right = np.zeros(3)
+    """Least-squares intersection of the lines ``b_i + t m_i`` with weights ``w``:
+    ``sum_i w_i (I - m_i m_i^T) (p - b_i) = 0``."""
+    n00 = n01 = n02 = n11 = n12 = n22 = 0.0
+    r0 = r1 = r2 = 0.0
     for i in range(beacons.shape[0]):
-        if w[i] <= 0.0:
+        weight = w[i]
+        if weight <= 0.0:
             continue
-        for r in range(3):
-            for s in range(3):
-                projector = (1.0 if r == s else 0.0) - m[i, r] * m[i, s]
-                normal[r, s] += w[i] * projector
-                right[r] += w[i] * projector * beacons[i, s]
+        m0, m1, m2 = m[i, 0], m[i, 1], m[i, 2]
+        b0, b1, b2 = beacons[i, 0], beacons[i, 1], beacons[i, 2]
+        along = m0 * b0 + m1 * b1 + m2 * b2
+        n00 += weight * (1.0 - m0 * m0)
+        n01 -= weight * m0 * m1
+        n02 -= weight * m0 * m2
+        n11 += weight * (1.0 - m1 * m1)
+        n12 -= weight * m1 * m2
+        n22 += weight * (1.0 - m2 * m2)
+        r0 += weight * (b0 - m0 * along)  # (I - m m^T) b
+        r1 += weight * (b1 - m1 * along)
+        r2 += weight * (b2 - m2 * along)
+    normal = np.empty((3, 3))
+    normal[0, 0], normal[0, 1], normal[0, 2] = n00, n01, n02
+    normal[1, 0], normal[1, 1], normal[1, 2] = n01, n11, n12
+    normal[2, 0], normal[2, 1], normal[2, 2] = n02, n12, n22
     inverse, regular = _inverse3(normal)
-    return _matvec3(inverse, right), regular
+    p = np.empty(3)
+    for k in range(3):
+        p[k] = inverse[k, 0] * r0 + inverse[k, 1] * r1 + inverse[k, 2] * r2
+    return p, regular
 
 
 @njit(**_COMPILE)
@@ -192,57 +209,111 @@ def aoa_epoch(beacons, m_global, w, refine, max_iterations, tolerance):  # pragm
         return p, 0, False, False
     if not refine:
         return p, 0, True, True
-    e1s = np.empty((n, 3))
-    e2s = np.empty((n, 3))
-    for i in range(n):
-        e1, e2 = basis(m_global[i])
-        e1s[i] = e1
-        e2s[i] = e2
+    tangents = bases(m_global)
+    p0, p1, p2 = p[0], p[1], p[2]
+    # one pass over the bearings gives the cost and the normal equations at a point: a step is tried
+    # and, when accepted, the same pass has already linearised the next iteration
+    terms = _aoa_terms(beacons, w, tangents, p0, p1, p2)
+    previous = 0.0
     for iteration in range(1, max_iterations + 1):
-        normal = np.zeros((3, 3))
-        gradient = np.zeros(3)
-        for i in range(n):
-            if w[i] <= 0.0:
-                continue
-            d = beacons[i] - p
-            distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            u = d / distance
-            for e in (e1s[i], e2s[i]):
-                residual = e[0] * u[0] + e[1] * u[1] + e[2] * u[2]
-                # d(e.u)/dp = -(e - (e.u) u) / R
-                jacobian = -(e - residual * u) / distance
-                for r in range(3):
-                    gradient[r] += w[i] * jacobian[r] * residual
-                    for s in range(3):
-                        normal[r, s] += w[i] * jacobian[r] * jacobian[s]
-        step, ok = _solve_spd(normal, -gradient)
+        cost, n00, n01, n02, n11, n12, n22, g0, g1, g2 = terms
+        s0, s1, s2, ok = _solve3(n00, n01, n02, n11, n12, n22, -g0, -g1, -g2)
         if not ok:
+            p[0], p[1], p[2] = p0, p1, p2
             return p, iteration, False, False
         # backtracking: a Gauss-Newton step that raises the cost (large residuals, a blunder) is halved
-        cost = _aoa_cost(beacons, w, e1s, e2s, p)
         for _halving in range(30):
-            if _aoa_cost(beacons, w, e1s, e2s, p + step) <= cost:
+            terms = _aoa_terms(beacons, w, tangents, p0 + s0, p1 + s1, p2 + s2)
+            if terms[0] <= cost:
                 break
-            step = step / 2.0
-        p = p + step
-        if math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < tolerance:
+            s0, s1, s2 = s0 / 2.0, s1 / 2.0, s2 / 2.0
+        else:  # no decrease: the (tiny) last step is taken anyway
+            terms = _aoa_terms(beacons, w, tangents, p0 + s0, p1 + s1, p2 + s2)
+        p0, p1, p2 = p0 + s0, p1 + s1, p2 + s2
+        size = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        if _remaining(size, previous) < tolerance:
+            p[0], p[1], p[2] = p0, p1, p2
             return p, iteration, True, True
+        previous = size
+    p[0], p[1], p[2] = p0, p1, p2
     return p, max_iterations, False, True
 
 
 @njit(**_COMPILE)
-def _aoa_cost(beacons, w, e1s, e2s, p):  # pragma: no cover - compiled
-    """Weighted squared tangent residuals of a known-orientation fix (global frame)."""
-    total = 0.0
+def _remaining(size, previous):  # pragma: no cover - compiled
+    """How far a linearly converging iteration still is from its limit after a step of ``size``
+    that followed one of ``previous``: ``size r / (1 - r)`` with the ratio ``r = size / previous``
+    (``size`` itself before a second step, ``inf`` for a ratio of 1 or more)."""
+    if not previous > 0.0:
+        return size
+    ratio = size / previous
+    return size * ratio / (1.0 - ratio) if ratio < 1.0 else math.inf
+
+
+@njit(fastmath={"reassoc", "contract"}, **_COMPILE)
+def _aoa_terms(beacons, w, tangents, p0, p1, p2):  # pragma: no cover - compiled
+    """At ``(p0, p1, p2)``: the weighted squared tangent residuals of a known-orientation fix (global
+    frame), the upper triangle of the Gauss-Newton normal matrix and the gradient, as scalars (a
+    temporary array per bearing would cost more than its arithmetic)."""
+    cost = 0.0
+    n00 = n01 = n02 = n11 = n12 = n22 = 0.0
+    g0 = g1 = g2 = 0.0
     for i in range(beacons.shape[0]):
-        if w[i] <= 0.0:
+        weight = w[i]
+        if weight <= 0.0:
             continue
-        d0, d1, d2 = beacons[i, 0] - p[0], beacons[i, 1] - p[1], beacons[i, 2] - p[2]
-        distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        a = (e1s[i, 0] * d0 + e1s[i, 1] * d1 + e1s[i, 2] * d2) / distance
-        b = (e2s[i, 0] * d0 + e2s[i, 1] * d1 + e2s[i, 2] * d2) / distance
-        total += w[i] * (a * a + b * b)
-    return total
+        d0, d1, d2 = beacons[i, 0] - p0, beacons[i, 1] - p1, beacons[i, 2] - p2
+        inverse = 1.0 / math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        u0, u1, u2 = d0 * inverse, d1 * inverse, d2 * inverse
+        for which in range(2):
+            e0, e1, e2 = tangents[i, which, 0], tangents[i, which, 1], tangents[i, which, 2]
+            residual = e0 * u0 + e1 * u1 + e2 * u2
+            # d(e.u)/dp = -(e - (e.u) u) / R
+            j0 = (residual * u0 - e0) * inverse
+            j1 = (residual * u1 - e1) * inverse
+            j2 = (residual * u2 - e2) * inverse
+            cost += weight * residual * residual
+            g0 += weight * j0 * residual
+            g1 += weight * j1 * residual
+            g2 += weight * j2 * residual
+            n00 += weight * j0 * j0
+            n01 += weight * j0 * j1
+            n02 += weight * j0 * j2
+            n11 += weight * j1 * j1
+            n12 += weight * j1 * j2
+            n22 += weight * j2 * j2
+    return cost, n00, n01, n02, n11, n12, n22, g0, g1, g2
+
+
+@njit(**_COMPILE)
+def _solve3(a00, a01, a02, a11, a12, a22, b0, b1, b2):  # pragma: no cover - compiled
+    """:func:`_solve_spd` for a 3x3 system given by its upper triangle, in scalars: ``(x0, x1, x2,
+    ok)``."""
+    nan = math.nan
+    if not a00 > 1e-300:  # also catches NaN
+        return nan, nan, nan, False
+    l00 = math.sqrt(a00)
+    l10 = a01 / l00
+    l20 = a02 / l00
+    t11 = a11 - l10 * l10
+    if not t11 > 1e-300:
+        return nan, nan, nan, False
+    l11 = math.sqrt(t11)
+    l21 = (a12 - l20 * l10) / l11
+    t22 = a22 - l20 * l20 - l21 * l21
+    if not t22 > 1e-300:
+        return nan, nan, nan, False
+    l22 = math.sqrt(t22)
+    low, high = min(l00, l11, l22), max(l00, l11, l22)
+    if (high / low) ** 2 > _MAX_CONDITION:  # as in _solve_spd: the pivots bound the condition number
+        return nan, nan, nan, False
+    y0 = b0 / l00
+    y1 = (b1 - l10 * y0) / l11
+    y2 = (b2 - l20 * y0 - l21 * y1) / l22
+    x2 = y2 / l22
+    x1 = (y1 - l21 * x2) / l11
+    x0 = (y0 - l10 * x1 - l20 * x2) / l00
+    return x0, x1, x2, True
 
 
 @njit(**_COMPILE)
@@ -342,14 +413,10 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
        *J. Soc. Ind. Appl. Math.*, vol. 11, no. 2, pp. 431-441, 1963. https://doi.org/10.1137/0111030
     """
     n = beacons.shape[0]
-    e1s = np.empty((n, 3))
-    e2s = np.empty((n, 3))
+    tangents = bases(m_body)
     scale = 0.0
     count = 0
     for i in range(n):
-        e1, e2 = basis(m_body[i])
-        e1s[i] = e1
-        e2s[i] = e2
         if w[i] > 0.0:
             scale += math.sqrt(
                 (beacons[i, 0] - p0[0]) ** 2 + (beacons[i, 1] - p0[1]) ** 2 + (beacons[i, 2] - p0[2]) ** 2
@@ -359,7 +426,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
     p = p0.copy()
     rotation = r0.copy()
     damping = 1e-4
-    cost = _pose_cost(beacons, w, e1s, e2s, p, rotation)
+    cost = _pose_cost(beacons, w, tangents, p, rotation)
     normal = np.empty((6, 6))
     gradient = np.empty(6)
     jacobian = np.empty(6)
@@ -378,7 +445,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
             for k in range(3):  # v = R^T u: the predicted bearing in the body frame
                 v[k] = rotation[0, k] * u[0] + rotation[1, k] * u[1] + rotation[2, k] * u[2]
             for which in range(2):
-                e = e1s[i] if which == 0 else e2s[i]
+                e = tangents[i, which]
                 residual = e[0] * v[0] + e[1] * v[1] + e[2] * v[2]
                 for k in range(3):  # e in the global frame
                     g[k] = rotation[k, 0] * e[0] + rotation[k, 1] * e[1] + rotation[k, 2] * e[2]
@@ -407,7 +474,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
                 return p, rotation, iteration, False, False, cost
             trial_p = p + scale * step[:3]  # the position unknowns are p / scale
             trial_r = _matmul3(rotation, _exp_so3(step[3:]))  # on the right, as the Jacobian was taken
-            trial_cost = _pose_cost(beacons, w, e1s, e2s, trial_p, trial_r)
+            trial_cost = _pose_cost(beacons, w, tangents, trial_p, trial_r)
             if trial_cost <= cost:
                 settled = cost - trial_cost <= 1e-14 * cost  # a decrease at round-off level: nothing left to gain
                 p, rotation, cost = trial_p, trial_r, trial_cost
@@ -424,7 +491,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
 
 
 @njit(**_COMPILE)
-def _pose_cost(beacons, w, e1s, e2s, p, rotation):  # pragma: no cover - compiled
+def _pose_cost(beacons, w, tangents, p, rotation):  # pragma: no cover - compiled
     """Weighted squared tangent residuals, plus 4 for a bearing predicted behind its measurement
     (the tangent components vanish at the antipode too)."""
     total = 0.0
@@ -436,12 +503,12 @@ def _pose_cost(beacons, w, e1s, e2s, p, rotation):  # pragma: no cover - compile
         v0 = (rotation[0, 0] * d0 + rotation[1, 0] * d1 + rotation[2, 0] * d2) / distance
         v1 = (rotation[0, 1] * d0 + rotation[1, 1] * d1 + rotation[2, 1] * d2) / distance
         v2 = (rotation[0, 2] * d0 + rotation[1, 2] * d1 + rotation[2, 2] * d2) / distance
-        a = e1s[i, 0] * v0 + e1s[i, 1] * v1 + e1s[i, 2] * v2
-        b = e2s[i, 0] * v0 + e2s[i, 1] * v1 + e2s[i, 2] * v2
+        a = tangents[i, 0, 0] * v0 + tangents[i, 0, 1] * v1 + tangents[i, 0, 2] * v2
+        b = tangents[i, 1, 0] * v0 + tangents[i, 1, 1] * v1 + tangents[i, 1, 2] * v2
         # e1 x e2 of the right-handed basis is the measured bearing itself
-        m0 = e1s[i, 1] * e2s[i, 2] - e1s[i, 2] * e2s[i, 1]
-        m1 = e1s[i, 2] * e2s[i, 0] - e1s[i, 0] * e2s[i, 2]
-        m2 = e1s[i, 0] * e2s[i, 1] - e1s[i, 1] * e2s[i, 0]
+        m0 = tangents[i, 0, 1] * tangents[i, 1, 2] - tangents[i, 0, 2] * tangents[i, 1, 1]
+        m1 = tangents[i, 0, 2] * tangents[i, 1, 0] - tangents[i, 0, 0] * tangents[i, 1, 2]
+        m2 = tangents[i, 0, 0] * tangents[i, 1, 1] - tangents[i, 0, 1] * tangents[i, 1, 0]
         behind = v0 * m0 + v1 * m1 + v2 * m2 < 0.0
         total += w[i] * (a * a + b * b + (4.0 if behind else 0.0))
     return total
@@ -578,6 +645,27 @@ def wahba(beacons, m_body, w, p):  # pragma: no cover - compiled
 
 
 @njit(**_COMPILE)
+def _add_upper(row, start, factor, q00, q01, q02, q11, q12, q22):  # pragma: no cover - compiled
+    """``row[start:start + 6] += factor * (q00, q01, q02, q11, q12, q22)``, an upper triangle."""
+    row[start] += factor * q00
+    row[start + 1] += factor * q01
+    row[start + 2] += factor * q02
+    row[start + 3] += factor * q11
+    row[start + 4] += factor * q12
+    row[start + 5] += factor * q22
+
+
+@njit(**_COMPILE)
+def _symmetric3(upper):  # pragma: no cover - compiled
+    """The symmetric 3x3 matrix of an upper triangle ``(a00, a01, a02, a11, a12, a22)``."""
+    out = np.empty((3, 3))
+    out[0, 0], out[0, 1], out[0, 2] = upper[0], upper[1], upper[2]
+    out[1, 0], out[1, 1], out[1, 2] = upper[1], upper[3], upper[4]
+    out[2, 0], out[2, 1], out[2, 2] = upper[2], upper[4], upper[5]
+    return out
+
+
+@njit(**_COMPILE)
 def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma: no cover - compiled
     """Quality of one solution: angle errors, chi-square statistic, covariance, DOP.
 
@@ -590,36 +678,46 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
     angles = np.zeros(n)
     statistic = 0.0
     count = 0
-    information = np.zeros((2, 3, 3, 3))  # [weighted, unit] x [pp, pw, ww]
+    # per weighting [weighted, unit]: the upper triangles of N_pp (0-5) and N_ww (6-11), and the
+    # vector k of N_pw = [k]x (12-14); the orientation blocks only without a known orientation
+    sums = np.zeros((2, 15))
+    v = np.empty(3)
     for i in range(n):
-        if w[i] <= 0.0:
+        weight = w[i]
+        if weight <= 0.0:
             continue
-        d = beacons[i] - p
-        distance = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-        u = d / distance
-        angles[i] = _angle(m_body[i], _rotate_t(rotation, u))
-        statistic += w[i] * angles[i] * angles[i]
+        d0, d1, d2 = beacons[i, 0] - p[0], beacons[i, 1] - p[1], beacons[i, 2] - p[2]
+        distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        u0, u1, u2 = d0 / distance, d1 / distance, d2 / distance
+        for k in range(3):  # R^T u: the predicted bearing in the body frame
+            v[k] = rotation[0, k] * u0 + rotation[1, k] * u1 + rotation[2, k] * u2
+        angles[i] = _angle(m_body[i], v)
+        statistic += weight * angles[i] * angles[i]
         count += 1
-        for r in range(3):
-            for s in range(3):
-                projector = (1.0 if r == s else 0.0) - u[r] * u[s]
-                for which in range(2):
-                    weight = w[i] if which == 0 else 1.0
-                    information[which, 0, r, s] += weight * projector / (distance * distance)
-                    information[which, 2, r, s] += weight * projector
-        skew = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+        # the projector I - u u^T, upper triangle
+        q00, q01, q02, q11, q12, q22 = 1.0 - u0 * u0, -u0 * u1, -u0 * u2, 1.0 - u1 * u1, -u1 * u2, 1.0 - u2 * u2
+        inverse_square = 1.0 / (distance * distance)
         for which in range(2):
-            weight = w[i] if which == 0 else 1.0
-            information[which, 1] += weight * skew / distance
+            scale = weight if which == 0 else 1.0
+            row = sums[which]
+            ranged = scale * inverse_square
+            _add_upper(row, 0, ranged, q00, q01, q02, q11, q12, q22)
+            if not orientation_known:
+                _add_upper(row, 6, scale, q00, q01, q02, q11, q12, q22)
+                # the coupling of position and rotation is the skew matrix [u]x over the range
+                row[12] += scale * u0 / distance
+                row[13] += scale * u1 / distance
+                row[14] += scale * u2 / distance
     rms = math.sqrt(np.sum(angles * angles) / max(count, 1))
     results = np.empty((2, 3, 3))
     regular = True
     for which in range(2):
-        block = information[which, 0].copy()
+        block = _symmetric3(sums[which, 0:6])
         if not orientation_known:
-            inverse_ww, ok = _inverse3(information[which, 2])
+            inverse_ww, ok = _inverse3(_symmetric3(sums[which, 6:12]))
             regular = regular and ok
-            coupling = information[which, 1]
+            k0, k1, k2 = sums[which, 12], sums[which, 13], sums[which, 14]
+            coupling = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
             block = block - _matmul3(_matmul3(coupling, inverse_ww), coupling.T.copy())
         inverse, ok = _inverse3(block)
         regular = regular and ok
@@ -653,6 +751,19 @@ class Refinement(IntEnum):
     """:func:`adoa_epoch` on the angle differences, then the rotation by :func:`wahba`."""
 
 
+class Assessment(NamedTuple):
+    """The verdict on ``T`` solutions (:func:`assess_many`); NaN where the status has no position."""
+
+    status: np.ndarray
+    """``(T,)`` :data:`Status` codes."""
+    positions: np.ndarray
+    covariance: np.ndarray
+    dop: np.ndarray
+    rms: np.ndarray
+    angles: np.ndarray
+    """``(T, n)`` angle between each measured and predicted bearing [rad]."""
+
+
 class Refined(NamedTuple):
     """What :func:`refine_many` returns for ``T`` epochs."""
 
@@ -666,66 +777,158 @@ class Refined(NamedTuple):
     """``False`` where the first linear system was singular: no solution."""
     costs: np.ndarray
     """Final weighted squared residuals (NaN for the AOA methods, which do not report them)."""
+    assessment: Assessment | None
+    """The verdict on each solution, when it was asked for (neither ambiguous nor out of bounds)."""
 
 
-class Assessment(NamedTuple):
-    """What :func:`assess_many` returns for ``T`` epochs; NaN where the status has no position."""
+# The compiled loops hand their results over packed in three arrays, ``reals (T, REALS)``,
+# ``integers (T, 4)`` and ``angles (T, n)``: each array returned from compiled code costs about half
+# a microsecond to box, more than the arithmetic of a small epoch. Columns of ``reals``:
+_POSITION, _ROTATION, _COST, _COVARIANCE, _DOP, _RMS, _FIXED = 0, 3, 12, 13, 22, 23, 24
+REALS = 27
+# and of ``integers``:
+_ITERATIONS, _CONVERGED, _VALID, _STATUS = 0, 1, 2, 3
 
-    status: np.ndarray
-    """``(T,)`` :data:`Status` codes."""
-    positions: np.ndarray
-    covariance: np.ndarray
-    dop: np.ndarray
-    rms: np.ndarray
-    angles: np.ndarray
-    """``(T, n)`` angle between each measured and predicted bearing [rad]."""
+
+def unpack(reals: np.ndarray, integers: np.ndarray, angles: np.ndarray, refined: bool, assessed: bool):
+    """:class:`Refined` (with its assessment) or, with ``refined`` false, :class:`Assessment` from the
+    packed arrays of :func:`refine_many` or :func:`assess_many`. Positions and rotations are copied
+    (contiguous: they go to other kernels), the rest are views."""
+    count = len(reals)
+    assessment = None
+    if assessed:
+        assessment = Assessment(
+            integers[:, _STATUS],
+            reals[:, _FIXED : _FIXED + 3],
+            reals[:, _COVARIANCE : _COVARIANCE + 9].reshape(count, 3, 3),
+            reals[:, _DOP],
+            reals[:, _RMS],
+            angles,
+        )
+    if not refined:
+        return assessment
+    return Refined(
+        np.ascontiguousarray(reals[:, _POSITION : _POSITION + 3]),
+        np.ascontiguousarray(reals[:, _ROTATION : _ROTATION + 9]).reshape(count, 3, 3),
+        integers[:, _ITERATIONS],
+        integers[:, _CONVERGED].astype(np.bool_),
+        integers[:, _VALID].astype(np.bool_),
+        reals[:, _COST],
+        assessment,
+    )
+
+
+@njit(**_COMPILE)
+def _verdict(
+    beacons, m_body, w, position, rotation, known, converged, valid, ambiguous, outside, limits, reals, integers, angles
+):  # pragma: no cover - compiled
+    """Write one epoch's :data:`Status` and quality into its rows ``reals``, ``integers``, ``angles``
+    of the packed outputs (NaN where nothing is written). See :func:`assess_many` for the order of
+    the tests."""
+    n = m_body.shape[0]
+    needed, unknowns = (2, 3) if known else (3, 6)  # bearings needed, unknowns
+    used = 0
+    for i in range(n):
+        if w[i] > 0.0:
+            used += 1
+    finite = np.all(np.isfinite(position)) and np.all(np.isfinite(rotation))
+    if used < needed:
+        integers[_STATUS] = Status.TOO_FEW_BEACONS
+        return
+    if not (finite and valid):
+        integers[_STATUS] = Status.DEGENERATE_GEOMETRY
+        return
+    a, statistic, rms, covariance, dop, regular = assess_epoch(beacons, m_body, w, position, rotation, known)
+    if not regular:
+        integers[_STATUS] = Status.DEGENERATE_GEOMETRY
+        return
+    behind = False
+    for i in range(n):
+        # a used bearing more than 90 deg off its prediction: the pose is the mirror image
+        if w[i] > 0.0 and a[i] >= np.pi / 2:
+            behind = True
+    dof = 2 * used - unknowns  # two angles per bearing, minus the position (and rotation)
+    limit = limits[dof] if dof > 0 else np.inf
+    if not converged:
+        integers[_STATUS] = Status.NOT_CONVERGED
+    elif behind or statistic > limit:
+        integers[_STATUS] = Status.INCONSISTENT
+    elif outside:
+        integers[_STATUS] = Status.OUT_OF_BOUNDS
+    elif ambiguous:
+        integers[_STATUS] = Status.AMBIGUOUS
+    else:
+        integers[_STATUS] = Status.OK
+    angles[:] = a
+    reals[_RMS] = rms
+    for r in range(3):
+        for c in range(3):
+            reals[_COVARIANCE + 3 * r + c] = covariance[r, c]
+        reals[_FIXED + r] = position[r]
+    reals[_DOP] = dop
 
 
 def refine_many(
-    kind, beacons, m, w, p0, r0, refine, first, second, max_iterations, tolerance, min_polar
+    kind, beacons, m, w, p0, r0, refine, first, second, max_iterations, tolerance, min_polar, assess, limits
 ):  # pragma: no cover - compiled
-    """The local solver ``kind`` (a :class:`Refinement`) on ``T`` epochs, each from its own start.
+    """The local solver ``kind`` (a :class:`Refinement`) on ``T`` epochs, each from its own start, and
+    with ``assess`` the verdict on each (:func:`assess_many`, in the same pass).
 
-    ``m`` are global-frame bearings for the AOA methods and body-frame ones otherwise; ``p0``,
-    ``r0`` the starting positions and rotations ``(T, 3)``, ``(T, 3, 3)`` (AOA: ``r0`` is the known
-    rotation, returned as it is; ``p0`` is only read by ``PAPER``). ``refine`` (AOA: Gauss-Newton
-    after the closed form), ``first``/``second`` (ADOA: the pairs) and ``min_polar`` (PAPER: the
-    zenith rule [rad]) are read only by the method they belong to. Returns :class:`Refined`.
+    ``m`` are body-frame bearings; ``p0``, ``r0`` the starting positions and rotations ``(T, 3)``,
+    ``(T, 3, 3)`` (AOA: ``r0`` is the known rotation, which turns the bearings into the room and is
+    returned as it is; ``p0`` is only read by ``PAPER``). ``refine`` (AOA: Gauss-Newton after the
+    closed form), ``first``/``second`` (ADOA: the pairs) and ``min_polar`` (PAPER: the zenith rule
+    [rad]) are read only by the method they belong to; ``limits`` as in :func:`assess_many`. Returns
+    the packed arrays (:func:`unpack`).
     """
-    count = m.shape[0]
-    positions = np.empty((count, 3))
-    rotations = np.empty((count, 3, 3))
-    iterations = np.empty(count, dtype=np.int64)
-    converged = np.empty(count, dtype=np.bool_)
-    valid = np.empty(count, dtype=np.bool_)
-    costs = np.full(count, np.nan)
+    count, n = m.shape[0], m.shape[1]
+    reals = np.full((count, REALS), np.nan)
+    integers = np.zeros((count, 4), dtype=np.int64)
+    angles = np.full((count, n if assess else 0), np.nan)
+    known = kind == Refinement.AOA or kind == Refinement.PAPER
     for t in prange(count):
+        rotation = r0[t]
+        cost = np.nan
         if kind == Refinement.POSE:
-            p, rotation, iterations[t], converged[t], valid[t], costs[t] = pose_epoch(
+            p, rotation, iterations, converged, valid, cost = pose_epoch(
                 beacons, m[t], w[t], p0[t], r0[t], max_iterations, tolerance
             )
-            rotations[t] = rotation
         elif kind == Refinement.ADOA:
-            p, iterations[t], converged[t], valid[t], costs[t] = adoa_epoch(
+            p, iterations, converged, valid, cost = adoa_epoch(
                 beacons, m[t], w[t], first, second, p0[t], max_iterations, tolerance
             )
-            rotations[t] = wahba(beacons, m[t], w[t], p) if valid[t] else np.full((3, 3), np.nan)
-        elif kind == Refinement.PAPER:
-            p, iterations[t], converged[t], valid[t] = paper_epoch(
-                beacons, m[t], w[t], p0[t], max_iterations, tolerance, min_polar
-            )
-            rotations[t] = r0[t]
+            rotation = wahba(beacons, m[t], w[t], p) if valid else np.full((3, 3), np.nan)
         else:
-            p, iterations[t], converged[t], valid[t] = aoa_epoch(beacons, m[t], w[t], refine, max_iterations, tolerance)
-            rotations[t] = r0[t]
-        positions[t] = p
-    return Refined(positions, rotations, iterations, converged, valid, costs)
+            # the lines of position live in the room: bearings (body) -> global, u_global = R u_body
+            m_global = np.empty((n, 3))
+            for i in range(n):
+                for k in range(3):
+                    m_global[i, k] = r0[t, k, 0] * m[t, i, 0] + r0[t, k, 1] * m[t, i, 1] + r0[t, k, 2] * m[t, i, 2]
+            if kind == Refinement.PAPER:
+                p, iterations, converged, valid = paper_epoch(
+                    beacons, m_global, w[t], p0[t], max_iterations, tolerance, min_polar
+                )
+            else:
+                p, iterations, converged, valid = aoa_epoch(beacons, m_global, w[t], refine, max_iterations, tolerance)
+        for r in range(3):
+            reals[t, _POSITION + r] = p[r]
+            for c in range(3):
+                reals[t, _ROTATION + 3 * r + c] = rotation[r, c]
+        reals[t, _COST] = cost
+        integers[t, _ITERATIONS], integers[t, _CONVERGED], integers[t, _VALID] = iterations, converged, valid
+        if assess:
+            _verdict(
+                beacons, m[t], w[t], p, rotation, known, converged, valid, False, False, limits, reals[t], integers[t],
+                angles[t],
+            )  # fmt: skip
+    return reals, integers, angles
 
 
 def assess_many(
     beacons, m_body, w, positions, rotations, orientation_known, converged, valid, ambiguous, outside, limits
 ):  # pragma: no cover - compiled
-    """:func:`assess_epoch` over ``T`` epochs, and each fix's :data:`Status`; returns :class:`Assessment`.
+    """:func:`assess_epoch` over ``T`` epochs, and each fix's :data:`Status`; returns the packed
+    arrays (:func:`unpack`, an :class:`Assessment`).
 
     ``limits[k]`` is the chi-square limit for ``k`` degrees of freedom (``inf`` for ``k <= 0``).
     The status is decided in this order: too few bearings, no finite solution or a singular
@@ -733,58 +936,32 @@ def assess_many(
     behind the receiver (inconsistent), outside the bounds, ambiguous, ok.
     """
     count, n = m_body.shape[0], m_body.shape[1]
-    needed, unknowns = (2, 3) if orientation_known else (3, 6)  # bearings needed, unknowns
+    reals = np.full((count, REALS), np.nan)
+    integers = np.zeros((count, 4), dtype=np.int64)
     angles = np.full((count, n), np.nan)
-    rms = np.full(count, np.nan)
-    covariance = np.full((count, 3, 3), np.nan)
-    dop = np.full(count, np.nan)
-    out_positions = np.full((count, 3), np.nan)
-    status = np.empty(count, dtype=np.int64)
     for t in prange(count):
-        used = 0
-        for i in range(n):
-            if w[t, i] > 0.0:
-                used += 1
-        finite = np.all(np.isfinite(positions[t])) and np.all(np.isfinite(rotations[t]))
-        if used < needed:
-            status[t] = Status.TOO_FEW_BEACONS
-            continue
-        if not (finite and valid[t]):
-            status[t] = Status.DEGENERATE_GEOMETRY
-            continue
-        a, statistic, r, c, d, regular = assess_epoch(
-            beacons, m_body[t], w[t], positions[t], rotations[t], orientation_known
-        )
-        if not regular:
-            status[t] = Status.DEGENERATE_GEOMETRY
-            continue
-        behind = False
-        for i in range(n):
-            # a used bearing more than 90 deg off its prediction: the pose is the mirror image
-            if w[t, i] > 0.0 and a[i] >= np.pi / 2:
-                behind = True
-        dof = 2 * used - unknowns  # two angles per bearing, minus the position (and rotation)
-        limit = limits[dof] if dof > 0 else np.inf
-        if not converged[t]:
-            status[t] = Status.NOT_CONVERGED
-        elif behind or statistic > limit:
-            status[t] = Status.INCONSISTENT
-        elif outside[t]:
-            status[t] = Status.OUT_OF_BOUNDS
-        elif ambiguous[t]:
-            status[t] = Status.AMBIGUOUS
-        else:
-            status[t] = Status.OK
-        angles[t] = a
-        rms[t] = r
-        covariance[t] = c
-        dop[t] = d
-        out_positions[t] = positions[t]
-    return Assessment(status, out_positions, covariance, dop, rms, angles)
+        _verdict(
+            beacons, m_body[t], w[t], positions[t], rotations[t], orientation_known, converged[t], valid[t],
+            ambiguous[t], outside[t], limits, reals[t], integers[t], angles[t],
+        )  # fmt: skip
+    return reals, integers, angles
+
+
+def _renamed(function, suffix: str):
+    """A copy of ``function`` under another name. numba's disk cache keys a function by its name and
+    signature, not by ``parallel``: compiled twice under one name, the serial and the parallel loop
+    would share one cache entry, and the parallel one would load serial code."""
+    copy = types.FunctionType(function.__code__, function.__globals__, function.__name__ + suffix)
+    copy.__qualname__ = function.__qualname__ + suffix
+    copy.__doc__ = function.__doc__
+    return copy
 
 
 _SERIAL = {function: njit(**_COMPILE)(function) for function in (refine_many, assess_many)}
-_PARALLEL = {function: njit(parallel=True, **_COMPILE)(function) for function in (refine_many, assess_many)}
+_PARALLEL = {
+    function: njit(parallel=True, **_COMPILE)(_renamed(function, "_parallel"))
+    for function in (refine_many, assess_many)
+}
 PARALLEL_FROM = 16
 """Epochs from which a batch runs on the thread pool."""
 

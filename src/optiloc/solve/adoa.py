@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
@@ -22,6 +22,7 @@ from optiloc.solve import _kernels
 from optiloc.solve.core import Problem, Solution, solve_batch, solve_epoch
 from optiloc.solve.fix import Fix, FixBatch
 from optiloc.solve.multistart import (
+    PNP_HYPOTHESIS_SIZE,
     Bounds,
     MultiStartCore,
     check_bounds,
@@ -29,8 +30,11 @@ from optiloc.solve.multistart import (
     grid_costs,
     pair_angles,
     pair_weights,
+    pnp_hypotheses,
     search_grid,
 )
+
+FloatArray = NDArray[np.float64]
 
 __all__ = ["MAX_GRID_POINTS", "GridCore", "adoa", "adoa_batch", "adoa_grid", "adoa_grid_batch"]
 
@@ -136,6 +140,15 @@ class GridCore:
     bounds: Bounds | None
     step_m: float
     needs_orientation: ClassVar[bool] = False
+    minimal_size: ClassVar[int] = PNP_HYPOTHESIS_SIZE
+
+    def first_round(self) -> GridCore:
+        """Itself: the search has one round."""
+        return self
+
+    def hypotheses(self, problem: Problem, subsets: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+        """:func:`~optiloc.solve.multistart.pnp_hypotheses` (the search itself is too slow to fit each)."""
+        return pnp_hypotheses(problem, subsets)
 
     @classmethod
     def checked(cls, bounds: Bounds | None, step_m: float) -> GridCore:

@@ -30,8 +30,8 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class KnownOrientationCore:
-    """The core of both AOA methods: bearings turned into the global frame by the known rotations,
-    then the compiled local solver ``kind`` on every epoch.
+    """The core of both AOA methods: the compiled local solver ``kind`` on every epoch, its bearings
+    turned into the global frame by the known rotations, and the verdict on each fix.
 
     ``start_m`` is the paper's starting position (``PAPER``; default :func:`_default_start`);
     ``refine`` adds the Gauss-Newton after the closed form (``AOA``).
@@ -43,12 +43,29 @@ class KnownOrientationCore:
     refine: bool = True
     start_m: FloatArray | None = None
     needs_orientation: ClassVar[bool] = True
+    minimal_size: ClassVar[int] = 2
+    """Two lines of position fix a point."""
+
+    def first_round(self) -> KnownOrientationCore:
+        """Itself: a known orientation needs no second round of starts."""
+        return self
+
+    def hypotheses(self, problem: Problem, subsets: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+        """The closed-form intersection of each subset's lines of position (no refinement)."""
+        assert problem.rotations is not None
+        masks = np.zeros((len(subsets), problem.weights.shape[1]), dtype=bool)
+        np.put_along_axis(masks, subsets, True, axis=1)
+        guesses = problem.with_weights(np.where(masks, problem.weights[0], 0.0))
+        assert guesses.rotations is not None
+        found = refine_epochs(
+            _kernels.Refinement.AOA, guesses.beacons, guesses.measured, guesses.weights,
+            start_rotations=guesses.rotations, max_iterations=1, tolerance=0.0, refine=False,
+        )  # fmt: skip
+        good = found.valid & np.all(np.isfinite(found.positions), axis=1)
+        return found.positions[good], found.rotations[good]
 
     def __call__(self, problem: Problem) -> Solution:
         assert problem.rotations is not None  # AOA: the orientation is known
-        rotations = np.ascontiguousarray(problem.rotations)
-        # the lines of position live in the room: bearings (body) -> global, u_global = R u_body
-        directions = np.einsum("tij,tnj->tni", rotations, problem.measured)
         start = self.start_m
         # only the paper's method reads a start; AOA starts from its own closed form
         if start is None and self.kind is _kernels.Refinement.PAPER:
@@ -56,16 +73,20 @@ class KnownOrientationCore:
         found = refine_epochs(
             self.kind,
             problem.beacons,
-            directions,
+            problem.measured,
             problem.weights,
             start_positions=start,
-            start_rotations=rotations,
+            start_rotations=problem.rotations,
             max_iterations=self.max_iterations,
             tolerance=self.tolerance_m,
             refine=self.refine,
             min_polar_rad=AZIMUTH_POLAR_MIN_POLAR_RAD,
+            assess=True,  # nothing makes a known-orientation fix ambiguous: judged in the same pass
         )
-        return Solution(found.positions, found.rotations, found.iterations, found.converged, found.valid)
+        return Solution(
+            found.positions, found.rotations, found.iterations, found.converged, found.valid,
+            assessment=found.assessment,
+        )  # fmt: skip
 
 
 def aoa_batch(
@@ -138,7 +159,8 @@ def aoa(
         Search for and drop misidentified bearings and reflections when the residuals fail the
         chi-square test (:func:`optiloc.solve.core.solve_epoch`).
     max_iterations, tolerance_m
-        Refinement stops when a step is shorter than ``tolerance_m`` [m].
+        Refinement stops when the distance still to go, estimated from the last two steps (the
+        iteration converges linearly), is below ``tolerance_m`` [m].
 
     Returns
     -------

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Protocol
@@ -32,6 +33,7 @@ __all__ = [
     "Core",
     "Problem",
     "Solution",
+    "assess_solutions",
     "chi_square_limit",
     "chi_square_table",
     "default_ids",
@@ -46,7 +48,15 @@ __all__ = [
 CONSISTENCY_ALPHA = 1e-3
 """False-alarm probability of the chi-square test on a fix's residuals."""
 MAX_HYPOTHESES = 300
-"""Most subsets a blunder search tries; beyond that a fixed-seed random sample of them."""
+"""Most subsets a blunder search tries."""
+RANSAC_CONFIDENCE = 0.999
+"""Probability that a blunder search tries a subset of inliers only (:func:`required_hypotheses`)."""
+_ENUMERATE_UP_TO = 64
+"""Up to this many subsets a blunder search draws each at most once, in a fixed shuffled order."""
+_CHUNK = 8
+_SUSPECT = (FixStatus.INCONSISTENT, FixStatus.NOT_CONVERGED)
+"""Statuses of a first fit that may come from a blunder."""
+"""Hypotheses fitted and tested at once in a blunder search."""
 
 FloatArray = NDArray[np.float64]
 _LEVEL = Rotation.identity()
@@ -102,6 +112,9 @@ class Solution:
     alternatives: tuple[tuple[FloatArray, ...], ...] | None = None
     outside: NDArray[np.bool_] | None = None
     """Per epoch: the solution is outside the bounds given to the solver."""
+    assessment: _kernels.Assessment | None = None
+    """The verdict, when the core judged its solutions in the same compiled pass (neither ambiguous
+    nor outside); :func:`finish` then uses it."""
 
 
 class Core(Protocol):
@@ -112,7 +125,22 @@ class Core(Protocol):
         """Whether the problems it solves carry known rotations (the AOA methods)."""
         ...
 
+    @property
+    def minimal_size(self) -> int:
+        """Bearings in a hypothesis of the blunder search (:meth:`hypotheses`)."""
+        ...
+
     def __call__(self, problem: Problem) -> Solution: ...
+
+    def first_round(self) -> Core:
+        """The core without any costly second round of starts (itself if it has none): a blunder
+        search is tried before that round, which a blunder defeats anyway."""
+        ...
+
+    def hypotheses(self, problem: Problem, subsets: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+        """Poses ``(H, 3)``, ``(H, 3, 3)`` fitted to the bearings of each subset ``(S, minimal_size)`` of
+        the one epoch of ``problem`` (none, one or several per subset): the blunder search's guesses."""
+        ...
 
 
 _NO_PAIRS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
@@ -120,11 +148,14 @@ _NO_PAIRS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
 
 
 def _contiguous(values: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
-    """``values`` broadcast to ``shape`` as a C-contiguous float array (a copy only where needed)."""
+    """``values`` broadcast to ``shape`` as a C-contiguous, writeable float array (a copy only where
+    needed: numba compiles read-only arrays as another type, hence once more)."""
     array = np.asarray(values, dtype=np.float64)
     if array.shape != shape:
         array = np.broadcast_to(array, shape)
-    return np.ascontiguousarray(array)
+    if not (array.flags.c_contiguous and array.flags.writeable):
+        array = array.copy()
+    return array
 
 
 def refine_epochs(
@@ -140,21 +171,25 @@ def refine_epochs(
     refine: bool = True,
     pairs: tuple[NDArray[np.int64], NDArray[np.int64]] | None = None,
     min_polar_rad: float = 0.0,
+    assess: bool = False,
 ) -> _kernels.Refined:
-    """Run the compiled local solver ``kind`` on ``T`` epochs (:func:`optiloc.solve._kernels.refine_many`).
+    """Run the compiled local solver ``kind`` on ``T`` epochs of body-frame bearings
+    (:func:`optiloc.solve._kernels.refine_many`), and with ``assess`` judge each solution in the same
+    pass (the :class:`~optiloc.solve._kernels.Assessment` of :func:`finish`, never ambiguous or out of
+    bounds).
 
-    Starts default to the origin and the identity; every array is handed over contiguous and in one
-    layout, so the loop compiles once.
+    Starts default to the origin and the identity (the AOA methods: the known rotations); every array
+    is handed over contiguous and in one layout, so the loop compiles once.
     """
     count = len(measured)
     positions = np.zeros((count, 3)) if start_positions is None else _contiguous(start_positions, (count, 3))
     rotations = _contiguous(np.eye(3) if start_rotations is None else start_rotations, (count, 3, 3))
     first, second = pairs if pairs is not None else _NO_PAIRS
-    refined: _kernels.Refined = _kernels.compiled(_kernels.refine_many, count)(
+    found = _kernels.compiled(_kernels.refine_many, count)(
         int(kind),
-        beacons,
-        np.ascontiguousarray(measured),
-        np.ascontiguousarray(weights),
+        _contiguous(beacons, beacons.shape),
+        _contiguous(measured, measured.shape),
+        _contiguous(weights, weights.shape),
         positions,
         rotations,
         refine,
@@ -163,8 +198,33 @@ def refine_epochs(
         max_iterations,
         tolerance,
         min_polar_rad,
+        assess,
+        chi_square_table(2 * measured.shape[1]),
     )
+    refined: _kernels.Refined = _kernels.unpack(found[0], found[1], found[2], refined=True, assessed=assess)
     return refined
+
+
+def assess_solutions(
+    problem: Problem,
+    positions: FloatArray,
+    rotations: FloatArray,
+    *,
+    known: bool,
+    converged: NDArray[np.bool_],
+    valid: NDArray[np.bool_],
+    ambiguous: NDArray[np.bool_],
+    outside: NDArray[np.bool_],
+) -> _kernels.Assessment:
+    """Status, covariance, DOP and angle errors of ``T`` solutions of ``problem``
+    (:func:`optiloc.solve._kernels.assess_many`)."""
+    count = len(problem)
+    packed = _kernels.compiled(_kernels.assess_many, count)(
+        *(_contiguous(a, a.shape) for a in (problem.beacons, problem.measured, problem.weights, positions, rotations)),
+        known, converged, valid, ambiguous, outside, chi_square_table(2 * problem.weights.shape[1]),
+    )  # fmt: skip
+    assessment: _kernels.Assessment = _kernels.unpack(packed[0], packed[1], packed[2], refined=False, assessed=True)
+    return assessment
 
 
 def problem_from_arrays(
@@ -254,24 +314,16 @@ def finish(
     """
     known = problem.rotations is not None
     count = len(problem)
-    n = problem.weights.shape[1]
-    ambiguous = np.zeros(count, dtype=bool)
-    if solution.alternatives is not None:
-        ambiguous = np.array([bool(others) for others in solution.alternatives], dtype=bool)
-    outside = np.zeros(count, dtype=bool) if solution.outside is None else solution.outside
-    assessed = _kernels.compiled(_kernels.assess_many, count)(
-        problem.beacons,
-        problem.measured,
-        problem.weights,
-        solution.positions,
-        solution.rotations,
-        known,
-        solution.converged,
-        solution.valid,
-        ambiguous,
-        outside,
-        chi_square_table(2 * n),
-    )
+    assessed = solution.assessment
+    if assessed is None:
+        ambiguous = np.zeros(count, dtype=bool)
+        if solution.alternatives is not None:
+            ambiguous = np.array([bool(others) for others in solution.alternatives], dtype=bool)
+        outside = np.zeros(count, dtype=bool) if solution.outside is None else solution.outside
+        assessed = assess_solutions(
+            problem, solution.positions, solution.rotations, known=known, converged=solution.converged,
+            valid=solution.valid, ambiguous=ambiguous, outside=outside,
+        )  # fmt: skip
     used = problem.weights > 0.0
     return FixBatch(
         ids=ids,
@@ -308,18 +360,43 @@ def _as_rotations(matrices: FloatArray) -> Rotation:
     return Rotation.from_quat(quaternions[0] if len(quaternions) == 1 else quaternions)
 
 
-def _subsets(n: int, size: int) -> NDArray[np.bool_]:
-    """Masks ``(S, n)`` of the subsets of ``size`` bearings a blunder search tries."""
-    if math.comb(n, size) <= MAX_HYPOTHESES:
-        chosen = list(itertools.combinations(range(n), size))
-    else:
-        # a fixed seed: the same epoch always gets the same verdict
-        rng = np.random.default_rng(0)
-        chosen = [tuple(rng.choice(n, size, replace=False)) for _ in range(MAX_HYPOTHESES)]
-    masks = np.zeros((len(chosen), n), dtype=bool)
-    for row, subset in enumerate(chosen):
-        masks[row, list(subset)] = True
-    return masks
+def _subset_stream(n: int, size: int) -> Iterator[tuple[int, ...]]:
+    """Subsets of ``size`` of ``n`` bearings in the order a blunder search tries them: all of them in a
+    fixed shuffled order when there are few, otherwise fixed-seed random draws (the same epoch always
+    gets the same verdict)."""
+    rng = np.random.default_rng(0)
+    if math.comb(n, size) <= _ENUMERATE_UP_TO:
+        every = list(itertools.combinations(range(n), size))
+        for index in rng.permutation(len(every)):
+            yield every[index]
+        return
+    while True:
+        yield tuple(sorted(rng.choice(n, size, replace=False).tolist()))
+
+
+def required_hypotheses(inliers: int, n: int, size: int, confidence: float = RANSAC_CONFIDENCE) -> float:
+    """Hypotheses a sample consensus must try so that, with probability ``confidence``, one of them
+    has only inliers, when ``inliers`` of ``n`` bearings are (subsets of ``size`` drawn at random).
+
+    Notes
+    -----
+    ``log(1 - confidence) / log(1 - q)`` with ``q`` the probability that a subset holds only inliers
+    (hypergeometric, exact for small ``n``), the adaptive stopping rule of RANSAC [1]_.
+
+    References
+    ----------
+    .. [1] M. A. Fischler and R. C. Bolles, "Random sample consensus: a paradigm for model fitting with
+       applications to image analysis and automated cartography," *Commun. ACM*, vol. 24, no. 6,
+       pp. 381-395, Jun. 1981. https://doi.org/10.1145/358669.358692
+    """
+    clean = 1.0
+    for k in range(size):
+        clean *= max(inliers - k, 0) / (n - k)
+    if clean >= 1.0:
+        return 1.0
+    if clean <= 0.0:
+        return math.inf
+    return math.log(1.0 - confidence) / math.log(1.0 - clean)
 
 
 def _normalised_errors(problem: Problem, positions: FloatArray, rotations: FloatArray) -> FloatArray:
@@ -328,30 +405,55 @@ def _normalised_errors(problem: Problem, positions: FloatArray, rotations: Float
     # skips the 6-DoF Schur complement, which the angles do not need
     everything = problem.with_weights(np.ones(problem.weights.shape))
     count = len(everything)
-    angles = _kernels.compiled(_kernels.assess_many, count)(
-        everything.beacons,
-        everything.measured,
-        everything.weights,
-        positions,
-        rotations,
-        True,
-        np.ones(count, dtype=bool),
-        np.ones(count, dtype=bool),
-        np.zeros(count, dtype=bool),
-        np.zeros(count, dtype=bool),
-        chi_square_table(2 * problem.weights.shape[1]),
+    yes, no = np.ones(count, dtype=bool), np.zeros(count, dtype=bool)
+    angles = assess_solutions(
+        everything, positions, rotations, known=True, converged=yes, valid=yes, ambiguous=no, outside=no
     ).angles
     return np.asarray(angles * np.sqrt(problem.weights))
 
 
+def _consensus(core: Core, problem: Problem) -> NDArray[np.bool_] | None:
+    """The largest set of bearings one hypothesis explains (RANSAC with adaptive stopping); ``None``
+    when no hypothesis could be fitted."""
+    full = problem.weights[0]
+    used = np.flatnonzero(full > 0.0)
+    n, size = len(used), core.minimal_size
+    limit = inlier_threshold()
+    best: NDArray[np.bool_] | None = None
+    best_score = -math.inf
+    tried = 0
+    needed = math.inf
+    stream = _subset_stream(n, size)
+    while tried < min(needed, MAX_HYPOTHESES):
+        chunk = list(itertools.islice(stream, min(_CHUNK, MAX_HYPOTHESES - tried)))
+        if not chunk:
+            break  # every subset tried
+        tried += len(chunk)
+        positions, rotations = core.hypotheses(problem, used[np.array(chunk)])
+        if not len(positions):
+            continue
+        every = problem.with_weights(np.broadcast_to(full, (len(positions), len(full))))
+        errors = _normalised_errors(every, positions, rotations)
+        inliers = (errors < limit) & (full > 0.0)
+        # most inliers first; among equals the smallest sum of squares (the second term stays below 1)
+        score = inliers.sum(axis=1) - np.where(inliers, errors**2, 0.0).sum(axis=1) / (limit**2 * n + 1.0)
+        top = int(np.argmax(score))
+        if score[top] > best_score:
+            best, best_score = inliers[top], float(score[top])
+            needed = required_hypotheses(int(best.sum()), n, size)
+    return best
+
+
 def _search_blunders(core: Core, problem: Problem, ids: tuple[str, ...], method: str) -> FixBatch | None:
-    """RANSAC over subsets: the largest set of bearings one hypothesis explains, refitted until
-    stable; ``None`` when no consistent set is found.
+    """RANSAC: the largest set of bearings one hypothesis explains, refitted until stable; ``None``
+    when no consistent set is found.
 
     Notes
     -----
-    The random sample consensus of Fischler and Bolles [1]_, its hypotheses fitted to every minimal
-    subset (or a fixed-seed random sample of :data:`MAX_HYPOTHESES` of them) rather than random draws.
+    The random sample consensus of Fischler and Bolles [1]_: hypotheses from minimal subsets (the core's
+    :meth:`Core.hypotheses`), each tested on every bearing, drawn until the best consensus so far makes a
+    better one unlikely (:func:`required_hypotheses`, at most :data:`MAX_HYPOTHESES`); then the core
+    itself refits the consensus until its inliers stop changing.
 
     References
     ----------
@@ -359,37 +461,20 @@ def _search_blunders(core: Core, problem: Problem, ids: tuple[str, ...], method:
        applications to image analysis and automated cartography," *Commun. ACM*, vol. 24, no. 6,
        pp. 381-395, Jun. 1981. https://doi.org/10.1145/358669.358692
     """
-    n = problem.weights.shape[1]
-    # minimal sets with one bearing to spare for a check: 2 lines of position fix a point, 3 bearings
-    # leave up to four poses, so a fourth decides
-    size = 2 if problem.rotations is not None else 4
-    if n < size + 1:
-        return None
     full = problem.weights[0]
-    masks = _subsets(n, size)
-    hypotheses = problem.with_weights(np.where(masks, full, 0.0))
-    solution = core(hypotheses)
-    good = solution.valid & solution.converged & np.all(np.isfinite(solution.positions), axis=1)
-    good &= np.all(np.isfinite(solution.rotations), axis=(1, 2))
-    if not good.any():
+    if np.count_nonzero(full) < core.minimal_size + 1:
+        return None
+    keep = _consensus(core, problem)
+    if keep is None:
         return None
     limit = inlier_threshold()
-    errors = _normalised_errors(
-        problem.with_weights(np.broadcast_to(full, masks.shape)),
-        np.where(good[:, None], solution.positions, 0.0),
-        np.where(good[:, None, None], solution.rotations, np.eye(3)),
-    )
-    inliers = (errors < limit) & good[:, None]
-    # most inliers first; among equals the smallest sum of squares (the second term stays below 1)
-    score = inliers.sum(axis=1) - np.where(inliers, errors**2, 0.0).sum(axis=1) / (limit**2 * n + 1.0)
-    keep = inliers[int(np.argmax(score))]
     for _ in range(5):  # refit on the inliers until the inlier set stops changing
         single = problem.with_weights(np.where(keep, full, 0.0)[None])
         refit = finish(single, core(single), ids=ids, method=method)
         if not refit.status[0].has_position:
             return None
         assert refit.rotations is not None
-        updated = _normalised_errors(problem, refit.positions_m, refit.rotations)[0] < limit
+        updated = (_normalised_errors(problem, refit.positions_m, refit.rotations)[0] < limit) & (full > 0.0)
         if np.array_equal(updated, keep):
             break
         keep = updated
@@ -411,10 +496,10 @@ def solve_epoch(
 
     Bearings whose id is not in the map cannot be used and are listed in ``unknown_ids``. With
     ``reject_blunders``, a fix that fails the chi-square test (or does not converge) is searched for
-    the largest subset of bearings one hypothesis explains (RANSAC over all pairs for AOA, all
-    quadruples without the orientation, at most :data:`MAX_HYPOTHESES`); the bearings outside it are
-    rejected when the refit on it passes the test. Finding a blunder needs one bearing more than a
-    hypothesis: 3 for AOA, 5 without the orientation.
+    the largest subset of bearings one hypothesis explains (RANSAC on pairs for AOA, quadruples
+    without the orientation, drawn until a better consensus is unlikely, at most
+    :data:`MAX_HYPOTHESES`); the bearings outside it are rejected when the refit on it passes the test.
+    Finding a blunder needs one bearing more than a hypothesis: 3 for AOA, 5 without the orientation.
 
     Notes
     -----
@@ -427,31 +512,45 @@ def solve_epoch(
        pp. 381-395, Jun. 1981. https://doi.org/10.1145/358669.358692
     """
     orientation_known = core.needs_orientation
-    index = {beacon_id: row for row, beacon_id in enumerate(beacons.ids)}
-    known = [beacon_id in index for beacon_id in bearings.ids]
-    unknown_ids = tuple(beacon_id for beacon_id, ok in zip(bearings.ids, known, strict=True) if not ok)
+    rows = [beacons.row_of.get(beacon_id, -1) for beacon_id in bearings.ids]
+    unknown_ids: tuple[str, ...] = ()
+    if -1 in rows:
+        unknown_ids = tuple(beacon_id for beacon_id, row in zip(bearings.ids, rows, strict=True) if row < 0)
+        rows = [row for row in rows if row >= 0]
     needed = 2 if orientation_known else 3
-    if sum(known) < needed:
+    if len(rows) < needed:
         return no_fix(FixStatus.TOO_FEW_BEACONS, method, time_s=bearings.time_s, unknown_ids=unknown_ids)
-    usable = bearings if not unknown_ids else bearings.subset(np.flatnonzero(known))
+    usable = (
+        bearings.subset([k for k, b in enumerate(bearings.ids) if b in beacons.row_of]) if unknown_ids else bearings
+    )
     rotations = None
     if orientation_known:
         matrix = np.eye(3) if orientation is None else np.asarray(orientation.as_matrix())
         if matrix.ndim != 2:
             raise InputError("one epoch takes one orientation, not a batch")
         rotations = matrix[None]
-    problem = Problem(
-        beacons.positions[[index[beacon_id] for beacon_id in usable.ids]],
-        usable.directions[None],
-        (1.0 / usable.sigma_rad**2)[None],
-        rotations,
-    )
+    problem = Problem(beacons.positions.take(rows, axis=0), usable.directions[None], usable.weights[None], rotations)
     times = np.array([bearings.time_s])
     given = (orientation or _LEVEL) if orientation_known else None
-    result = finish(problem, core(problem), ids=usable.ids, method=method, times_s=times, orientation=given)
-    if reject_blunders and result.status[0] in (FixStatus.INCONSISTENT, FixStatus.NOT_CONVERGED):
-        cleaned = _search_blunders(core, problem, usable.ids, method)
-        if cleaned is not None:
-            result = replace(cleaned, times_s=times, orientations=given or cleaned.orientations)
+
+    def solved(with_core: Core) -> FixBatch:
+        return finish(problem, with_core(problem), ids=usable.ids, method=method, times_s=times, orientation=given)
+
+    def cleaned(with_core: Core, fit: FixBatch) -> FixBatch | None:
+        return _search_blunders(with_core, problem, usable.ids, method) if fit.status[0] in _SUSPECT else None
+
+    if not reject_blunders:
+        result = solved(core)
+    else:
+        # first without the core's costly second round of starts: a blunder defeats that round, and
+        # the search for one is cheaper; the round runs, with a search of its own, if that finds nothing
+        first = core.first_round()
+        result = solved(first)
+        clean = cleaned(first, result)
+        if clean is None and first is not core and result.status[0] not in (FixStatus.OK, FixStatus.AMBIGUOUS):
+            result = solved(core)
+            clean = cleaned(core, result)
+        if clean is not None:
+            result = replace(clean, times_s=times, orientations=given or clean.orientations)
     fix = result.fix(0)
     return replace(fix, unknown_ids=unknown_ids) if unknown_ids else fix

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -211,8 +212,8 @@ class FixBatch:
     def fix(self, index: int) -> Fix:
         """The ``index``-th fix."""
         status = FixStatus(self.status[index])
-        used = tuple(i for i, keep in zip(self.ids, self.used[index], strict=True) if keep)
-        rejected = tuple(i for i, out in zip(self.ids, self.rejected[index], strict=True) if out)
+        used = _chosen(self.ids, self.used[index])
+        rejected = _chosen(self.ids, self.rejected[index])
         if not status.has_position:
             return no_fix(status, self.method, used, float(self.times_s[index]), rejected)
         return Fix(
@@ -229,3 +230,10 @@ class FixBatch:
             time_s=float(self.times_s[index]),
             alternatives=() if self.alternatives is None else self.alternatives[index],
         )
+
+
+def _chosen(ids: tuple[str, ...], mask: NDArray[np.bool_]) -> tuple[str, ...]:
+    """The ids where ``mask`` is true."""
+    if mask.all():
+        return ids
+    return tuple(itertools.compress(ids, mask.tolist())) if mask.any() else ()

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar
 
 import cv2
@@ -23,11 +23,12 @@ from numpy.typing import ArrayLike, NDArray
 from optiloc.errors import InputError
 from optiloc.geometry import angle_between, as_vectors
 from optiloc.solve import _kernels
-from optiloc.solve.core import Problem, Solution, chi_square_table, refine_epochs
+from optiloc.solve.core import Problem, Solution, refine_epochs
 from optiloc.solve.fix import FixStatus
 
 __all__ = [
     "DISTINCT_M",
+    "PNP_HYPOTHESIS_SIZE",
     "Bounds",
     "Choice",
     "MultiStartCore",
@@ -38,6 +39,7 @@ __all__ = [
     "pair_angles",
     "pair_weights",
     "pinhole_starts",
+    "pnp_hypotheses",
     "search_grid",
 ]
 
@@ -144,7 +146,7 @@ def pinhole_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[Floa
     if norm == 0.0:  # bearings that cancel out: no mean direction to point the camera along
         return []
     axis = mean / norm
-    e1, e2 = _kernels.basis(axis)
+    e1, e2 = _kernels.bases(axis[None])[0]
     virtual = np.array([e1, e2, axis])  # rows: takes the mean bearing to +z (e1 x e2 = axis)
     turned = bearings @ virtual.T
     # near or behind the image plane, x/z and y/z blow up or flip sign: no usable image point
@@ -172,6 +174,22 @@ def pinhole_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[Floa
             # body -> virtual camera (``virtual``) -> world (R^T): the body-to-global rotation
             starts.append((position, world_to_camera.T @ virtual))
     return starts
+
+
+PNP_HYPOTHESIS_SIZE = 4
+"""Bearings in a hypothesis of the orientation-free blunder search: three leave up to four poses, so a
+fourth decides."""
+
+
+def pnp_hypotheses(problem: Problem, subsets: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+    """The poses OpenCV's SQPnP fits to each subset of the bearings of ``problem``'s one epoch
+    (:func:`pinhole_starts`): the orientation-free cores' :meth:`~optiloc.solve.core.Core.hypotheses`."""
+    poses = [
+        pose for subset in subsets for pose in pinhole_starts(problem.beacons[subset], problem.measured[0, subset])
+    ]
+    if not poses:
+        return np.zeros((0, 3)), np.zeros((0, 3, 3))
+    return np.array([position for position, _ in poses]), np.array([rotation for _, rotation in poses])
 
 
 def search_grid(bounds: Bounds, step_m: float) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -402,13 +420,9 @@ def _refine(
         max_iterations=max_iterations,
         tolerance=tolerance,
         pairs=pairs,
+        assess=True,  # not ambiguous, not outside: here the status only says converged and consistent
     )
-    # not ambiguous, not outside: here the status only says converged and consistent; bounds come in choose()
-    flags = np.zeros(len(owner), dtype=bool)
-    assessed = _kernels.compiled(_kernels.assess_many, len(owner))(
-        problem.beacons, measured, weights, found.positions, found.rotations, False, found.converged, found.valid,
-        flags, flags, chi_square_table(2 * n),
-    )  # fmt: skip
+    assert found.assessment is not None
     return _Candidates(
         owner,
         found.positions,
@@ -417,7 +431,7 @@ def _refine(
         found.converged,
         found.valid,
         found.costs,
-        assessed.status == FixStatus.OK.code,
+        found.assessment.status == FixStatus.OK.code,
     )
 
 
@@ -449,6 +463,8 @@ class MultiStartCore:
         Where the receiver probably is [m]; chooses among candidates that fit.
     max_iterations, tolerance
         Of the local solver.
+    second_round : bool
+        Whether epochs the PnP starts leave without an acceptable solution get more starts.
 
     Notes
     -----
@@ -470,7 +486,18 @@ class MultiStartCore:
     prior_m: FloatArray | None
     max_iterations: int
     tolerance: float
+    second_round: bool = True
     needs_orientation: ClassVar[bool] = False
+    minimal_size: ClassVar[int] = PNP_HYPOTHESIS_SIZE
+
+    def first_round(self) -> MultiStartCore:
+        """The same core without the second round of starts (:func:`_more_starts`): what a blunder
+        search refits with, since the second round cannot mend a blunder and costs milliseconds."""
+        return replace(self, second_round=False)
+
+    def hypotheses(self, problem: Problem, subsets: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+        """:func:`pnp_hypotheses`."""
+        return pnp_hypotheses(problem, subsets)
 
     @classmethod
     def checked(
@@ -501,7 +528,8 @@ class MultiStartCore:
             # an epoch with an acceptable candidate inside the bounds needs no second round of starts
             inside = _inside(candidates.positions, self.bounds, problem.beacons)
             satisfied[candidates.owner[candidates.acceptable & inside]] = True
-        more = self._refine(problem, self._retry_starts(problem, np.flatnonzero(enough & ~satisfied)))
+        needy = np.flatnonzero(enough & ~satisfied) if self.second_round else np.zeros(0, dtype=np.intp)
+        more = self._refine(problem, self._retry_starts(problem, needy))
         if more is not None:
             candidates = more if candidates is None else _merge(candidates, more)
         return self._choose_per_epoch(problem, candidates, satisfied)
