@@ -5,7 +5,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from optiloc.beacons import BeaconMap
+from optiloc.beacons import BeaconMap, grid_layout
 from optiloc.bearings import Bearings
 from optiloc.errors import InputError
 from optiloc.simulate import body_directions, perturb_directions, simulate_bearings
@@ -169,3 +169,33 @@ def test_fix_as_dict():
         assert key in document
     assert document["status"] == "ok"
     assert len(document["rotation_quat"]) == 4
+
+
+def test_the_blunder_search_stops_when_a_better_consensus_is_unlikely():
+    from optiloc.solve.core import required_hypotheses
+
+    assert required_hypotheses(10, 10, 4) == 1.0  # every subset is clean
+    assert required_hypotheses(3, 10, 4) == math.inf  # no subset of four is
+    # 9 of 10 inliers, pairs: a clean pair with probability 9/10 * 8/9 = 0.8, so log(0.001) / log(0.2)
+    assert required_hypotheses(9, 10, 2) == pytest.approx(math.log(1e-3) / math.log(0.2))
+    assert required_hypotheses(15, 16, 4) < 6 < required_hypotheses(10, 16, 4)
+
+
+@pytest.mark.parametrize("solver", [adoa, pose])
+def test_a_ghost_among_many_bearings_is_rejected_without_the_second_round(solver, monkeypatch):
+    from optiloc.solve import multistart
+
+    beacons = grid_layout(5, 4, 1.0, 2.8, center=(2.0, 1.5))
+    position = np.array([1.7, 1.2, 0.8])
+    bearings = simulate_bearings(position, beacons, orientation=TILT, rng=4)
+    directions = bearings.directions.copy()
+    directions[7] = body_directions(position, beacons.positions[7] + [0.7, 0.3, 0.0], TILT)
+    ghosted = Bearings(bearings.ids, directions, SIGMA)
+
+    def no_second_round(*args, **kwargs):
+        raise AssertionError("the second round of starts ran")
+
+    monkeypatch.setattr(multistart, "_more_starts", no_second_round)
+    fix = solver(ghosted, beacons)
+    assert fix.ok and fix.rejected_ids == (bearings.ids[7],)
+    assert np.linalg.norm(fix.position_m - position) < 5 * math.sqrt(np.trace(fix.covariance_m2))
