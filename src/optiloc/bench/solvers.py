@@ -32,8 +32,12 @@ BLUNDER_SHARE = 0.2
 
 
 def rms_error_m(estimates: list[FloatArray | None], truth: FloatArray) -> tuple[float, float]:
-    """RMS position error [m] over the epochs with an estimate, and the share without one."""
-    errors = [float(np.sum((e - p) ** 2)) for e, p in zip(estimates, truth, strict=True) if e is not None]
+    """RMS position error [m] over the epochs with a (finite) estimate, and the share without one."""
+    errors = [
+        float(np.sum((e - p) ** 2))
+        for e, p in zip(estimates, truth, strict=True)
+        if e is not None and np.isfinite(e).all()
+    ]
     return (math.sqrt(float(np.mean(errors))) if errors else math.nan), 1.0 - len(errors) / len(truth)
 
 
