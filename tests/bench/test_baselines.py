@@ -24,8 +24,9 @@ def test_every_baseline_recovers_an_exact_pose():
     room = TURN.apply(body)
     np.testing.assert_allclose(lines_of_position(BEACONS, room), POSITION, atol=1e-9)
     np.testing.assert_allclose(scipy_aoa(BEACONS, room), POSITION, atol=1e-7)
-    np.testing.assert_allclose(opencv_pose(BEACONS, body), POSITION, atol=1e-6)
-    np.testing.assert_allclose(opencv_ransac_pose(BEACONS, body, math.radians(1.0)), POSITION, atol=1e-6)
+    for found in (opencv_pose(BEACONS, body), opencv_ransac_pose(BEACONS, body, math.radians(1.0))):
+        assert found is not None
+        np.testing.assert_allclose(found, POSITION, atol=1e-6)
     start = (POSITION + 0.05, TURN * Rotation.from_rotvec([0.02, 0.0, -0.03]))
     np.testing.assert_allclose(scipy_pose(BEACONS, body, start), POSITION, atol=1e-6)
 
@@ -33,8 +34,10 @@ def test_every_baseline_recovers_an_exact_pose():
 def test_ransac_ignores_a_wrong_bearing_that_sqpnp_follows():
     body = body_directions(POSITION, BEACONS, TURN)
     body[4] = body_directions(POSITION, BEACONS[4] + [0.8, 0.0, 0.0], TURN)
-    assert np.linalg.norm(opencv_pose(BEACONS, body) - POSITION) > 0.01
-    np.testing.assert_allclose(opencv_ransac_pose(BEACONS, body, math.radians(1.0)), POSITION, atol=1e-6)
+    followed, robust = opencv_pose(BEACONS, body), opencv_ransac_pose(BEACONS, body, math.radians(1.0))
+    assert followed is not None and robust is not None
+    assert np.linalg.norm(followed - POSITION) > 0.01
+    np.testing.assert_allclose(robust, POSITION, atol=1e-6)
 
 
 def test_the_vectorised_closed_form_is_the_closed_form_per_epoch():
