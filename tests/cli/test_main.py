@@ -21,6 +21,7 @@ COMMANDS = [
     ["beacons", "check"],
     ["demo"],
     ["bench"],
+    ["compile"],
     ["solve"],
     ["solve", "experiment"],
     ["montecarlo"],
@@ -194,3 +195,9 @@ def test_demo_runs_the_main_job(capsys, tmp_path):
         assert result["identification"]["rate"] == 1.0
         assert result["static"]["count"] >= 24 and result["static"]["mean_m"] < 3e-3
         assert result["moving"]["count"] >= 6 and result["moving"]["mean_m"] < 3e-3
+
+
+def test_compile_reports_each_step(capsys):
+    document = run_json(capsys, "compile")
+    assert set(document["seconds"]) == {"one epoch", "batches"}
+    assert all(seconds >= 0.0 for seconds in document["seconds"].values())

@@ -149,6 +149,20 @@ def _dop_demo(out: Path, as_json: bool) -> None:
     emit(as_json, document, render)
 
 
+@app.command("compile")
+def compile_kernels(as_json: JsonOption = False) -> None:
+    """Compile the solvers' kernels now, not on their first use (cached on disk; make runs this)."""
+    from optiloc.solve.warm import compile_kernels as compile_all
+
+    with progress(not as_json) as step:
+        seconds = compile_all(step)
+
+    def render() -> None:
+        stdout.print("compiled the solver kernels: " + ", ".join(f"{name} {s:.1f} s" for name, s in seconds.items()))
+
+    emit(as_json, {"seconds": seconds}, render)
+
+
 @app.command("bench")
 def bench(
     repeats: Annotated[int, typer.Option("--repeats", help="Repeats per measurement (median).")] = 5,

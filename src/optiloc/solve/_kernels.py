@@ -427,6 +427,7 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
     rotation = r0.copy()
     damping = 1e-4
     cost = _pose_cost(beacons, w, tangents, p, rotation)
+    previous = 0.0
     normal = np.empty((6, 6))
     gradient = np.empty(6)
     jacobian = np.empty(6)
@@ -482,11 +483,13 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
                 improved = True
                 break
             damping *= 10.0
-        size = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
-        turn = math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2)
-        if not improved or settled or (size < tolerance and turn < tolerance):
+        # the larger of the scaled position step and the turn: both must have settled
+        moved = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
+        size = max(moved, math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2))
+        if not improved or settled or _remaining(size, previous) < tolerance:
             # no decrease even with heavy damping: a minimum to working precision
             return p, rotation, iteration, True, True, cost
+        previous = size
     return p, rotation, max_iterations, False, True, cost
 
 
@@ -553,66 +556,81 @@ def adoa_epoch(beacons, m_body, w, first, second, p0, max_iterations, tolerance)
         a, b = first[k], second[k]
         measured[k] = _angle(m_body[a], m_body[b])
         weights[k] = 1.0 / (1.0 / w[a] + 1.0 / w[b]) if w[a] > 0.0 and w[b] > 0.0 else 0.0
+    units = np.empty((beacons.shape[0], 4))  # per beacon: the unit direction from p, the inverse range
     p = p0.copy()
     damping = 1e-4
-    cost = _adoa_cost(beacons, measured, weights, first, second, p)
+    # one pass gives the cost and the normal equations at a point: an accepted trial has already
+    # linearised the next iteration
+    terms = _adoa_terms(beacons, w, measured, weights, first, second, p[0], p[1], p[2], units)
+    previous = 0.0
     for iteration in range(1, max_iterations + 1):
-        normal = np.zeros((3, 3))
-        gradient = np.zeros(3)
-        for k in range(pairs):
-            if weights[k] <= 0.0:
-                continue
-            da = beacons[first[k]] - p
-            db = beacons[second[k]] - p
-            range_a = math.sqrt(da[0] ** 2 + da[1] ** 2 + da[2] ** 2)
-            range_b = math.sqrt(db[0] ** 2 + db[1] ** 2 + db[2] ** 2)
-            ua = da / range_a
-            ub = db / range_b
-            gamma = _angle(ua, ub)
-            sine = math.sin(gamma)
-            if sine < 1e-9:  # at 0 or pi the angle is not differentiable (1/sin): the pair sits this one out
-                continue
-            cosine = ua[0] * ub[0] + ua[1] * ub[1] + ua[2] * ub[2]
-            # d gamma/dp = -d(cos gamma)/dp / sin gamma, with du/dp = -(I - u u^T) / R
-            jacobian = ((ub - cosine * ua) / range_a + (ua - cosine * ub) / range_b) / sine
-            residual = gamma - measured[k]
-            for r in range(3):
-                gradient[r] += weights[k] * jacobian[r] * residual
-                for s in range(3):
-                    normal[r, s] += weights[k] * jacobian[r] * jacobian[s]
+        cost, n00, n01, n02, n11, n12, n22, g0, g1, g2 = terms
         improved = False
-        step = np.zeros(3)
+        s0 = s1 = s2 = 0.0
         for _attempt in range(10):
-            damped = normal.copy()
-            for a in range(3):
-                damped[a, a] += damping * normal[a, a]
-            step, ok = _solve_spd(damped, -gradient)
+            lift = 1.0 + damping  # Marquardt's damping: the diagonal scaled by 1 + lambda
+            s0, s1, s2, ok = _solve3(n00 * lift, n01, n02, n11 * lift, n12, n22 * lift, -g0, -g1, -g2)
             if not ok:
                 return p, iteration, False, False, cost
-            trial = p + step
-            trial_cost = _adoa_cost(beacons, measured, weights, first, second, trial)
-            if trial_cost <= cost:
-                p, cost = trial, trial_cost
+            trial = _adoa_terms(beacons, w, measured, weights, first, second, p[0] + s0, p[1] + s1, p[2] + s2, units)
+            if trial[0] <= cost:
+                p[0], p[1], p[2] = p[0] + s0, p[1] + s1, p[2] + s2
+                terms = trial
                 damping = max(damping * 0.1, 1e-12)
                 improved = True
                 break
             damping *= 10.0
-        if not improved or math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2) < tolerance:
-            return p, iteration, True, True, cost
-    return p, max_iterations, False, True, cost
+        size = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        if not improved or _remaining(size, previous) < tolerance:
+            return p, iteration, True, True, terms[0]
+        previous = size
+    return p, max_iterations, False, True, terms[0]
 
 
 @njit(**_COMPILE)
-def _adoa_cost(beacons, measured, weights, first, second, p):  # pragma: no cover - compiled
-    total = 0.0
+def _adoa_terms(beacons, w, measured, weights, first, second, p0, p1, p2, units):  # pragma: no cover - compiled
+    """At ``(p0, p1, p2)``: the weighted squared angle-difference residuals, the upper triangle of the
+    Gauss-Newton normal matrix and the gradient, as scalars; ``units`` is scratch space ``(n, 4)`` for
+    each beacon's unit direction and inverse range, computed once for all its pairs."""
+    for i in range(beacons.shape[0]):
+        if w[i] > 0.0:
+            d0, d1, d2 = beacons[i, 0] - p0, beacons[i, 1] - p1, beacons[i, 2] - p2
+            distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            inverse = 1.0 / distance
+            units[i, 0], units[i, 1], units[i, 2], units[i, 3] = d0 * inverse, d1 * inverse, d2 * inverse, inverse
+    cost = 0.0
+    n00 = n01 = n02 = n11 = n12 = n22 = 0.0
+    g0 = g1 = g2 = 0.0
     for k in range(first.shape[0]):
-        if weights[k] <= 0.0:
+        weight = weights[k]
+        if weight <= 0.0:
             continue
-        da = beacons[first[k]] - p
-        db = beacons[second[k]] - p
-        residual = _angle(da, db) - measured[k]
-        total += weights[k] * residual * residual
-    return total
+        a, b = first[k], second[k]
+        a0, a1, a2, near_a = units[a, 0], units[a, 1], units[a, 2], units[a, 3]
+        b0, b1, b2, near_b = units[b, 0], units[b, 1], units[b, 2], units[b, 3]
+        c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        sine = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        cosine = a0 * b0 + a1 * b1 + a2 * b2
+        gamma = math.atan2(sine, cosine)  # accurate near 0 and pi, where acos is not
+        residual = gamma - measured[k]
+        cost += weight * residual * residual
+        if sine < 1e-9:  # at 0 or pi the angle is not differentiable (1/sin): the pair sits this one out
+            continue
+        # d gamma/dp = -d(cos gamma)/dp / sin gamma, with du/dp = -(I - u u^T) / R
+        scale = 1.0 / sine
+        j0 = ((b0 - cosine * a0) * near_a + (a0 - cosine * b0) * near_b) * scale
+        j1 = ((b1 - cosine * a1) * near_a + (a1 - cosine * b1) * near_b) * scale
+        j2 = ((b2 - cosine * a2) * near_a + (a2 - cosine * b2) * near_b) * scale
+        g0 += weight * j0 * residual
+        g1 += weight * j1 * residual
+        g2 += weight * j2 * residual
+        n00 += weight * j0 * j0
+        n01 += weight * j0 * j1
+        n02 += weight * j0 * j2
+        n11 += weight * j1 * j1
+        n12 += weight * j1 * j2
+        n22 += weight * j2 * j2
+    return cost, n00, n01, n02, n11, n12, n22, g0, g1, g2
 
 
 @njit(**_COMPILE)

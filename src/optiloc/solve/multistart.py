@@ -392,6 +392,8 @@ class _Candidates:
     valid: NDArray[np.bool_]
     costs: FloatArray
     acceptable: NDArray[np.bool_]
+    assessment: _kernels.Assessment
+    """Each candidate's verdict, neither ambiguous nor out of bounds."""
 
 
 def _refine(
@@ -432,13 +434,14 @@ def _refine(
         found.valid,
         found.costs,
         found.assessment.status == FixStatus.OK.code,
+        found.assessment,
     )
 
 
 def _merge(a: _Candidates, b: _Candidates) -> _Candidates:
-    return _Candidates(
-        *(np.concatenate([getattr(a, name), getattr(b, name)]) for name in _Candidates.__dataclass_fields__)
-    )
+    fields = [name for name in _Candidates.__dataclass_fields__ if name != "assessment"]
+    verdicts = _kernels.Assessment(*(np.concatenate([x, y]) for x, y in zip(a.assessment, b.assessment, strict=True)))
+    return _Candidates(*(np.concatenate([getattr(a, name), getattr(b, name)]) for name in fields), verdicts)
 
 
 @dataclass(frozen=True)
@@ -573,6 +576,7 @@ class MultiStartCore:
             epochs, first_rows = np.unique(candidates.owner[order], return_index=True)
             # splitting the sorted rows where each epoch begins leaves one group of rows per epoch
             groups = list(zip(epochs.tolist(), np.split(order, first_rows[1:]), strict=True))
+        chosen = np.full(count, -1)
         for epoch, rows in groups:
             if len(rows) == 1 and satisfied[epoch]:  # one start, acceptable and inside: nothing to choose
                 choice = Choice(0, (), False)
@@ -586,4 +590,9 @@ class MultiStartCore:
             iterations[epoch], converged[epoch] = candidates.iterations[row], candidates.converged[row]
             valid[epoch], outside[epoch] = candidates.valid[row], choice.outside
             alternatives[epoch] = choice.alternatives
-        return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives), outside)
+            chosen[epoch] = row
+        verdict = None
+        if np.all(chosen >= 0) and not outside.any() and not any(alternatives):
+            # neither ambiguous nor outside anywhere: the candidates' verdicts are the fixes' own
+            verdict = _kernels.Assessment(*(field[chosen] for field in candidates.assessment))
+        return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives), outside, verdict)
