@@ -439,9 +439,13 @@ def _refine(
 
 
 def _merge(a: _Candidates, b: _Candidates) -> _Candidates:
-    fields = [name for name in _Candidates.__dataclass_fields__ if name != "assessment"]
     verdicts = _kernels.Assessment(*(np.concatenate([x, y]) for x, y in zip(a.assessment, b.assessment, strict=True)))
-    return _Candidates(*(np.concatenate([getattr(a, name), getattr(b, name)]) for name in fields), verdicts)
+    arrays = {
+        name: np.concatenate([getattr(a, name), getattr(b, name)])
+        for name in _Candidates.__dataclass_fields__
+        if name != "assessment"
+    }
+    return _Candidates(**arrays, assessment=verdicts)
 
 
 @dataclass(frozen=True)
