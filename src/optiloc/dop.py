@@ -79,7 +79,9 @@ _CHUNK_POINTS = 16384
 """Points per block of the DOP kernel: keeps the (beacons x block) temporaries in cache."""
 
 FloatArray = NDArray[np.float64]
-_Information = tuple[tuple[FloatArray, ...], NDArray[np.int64], NDArray[np.bool_]]
+_Information = tuple[FloatArray, NDArray[np.int64], NDArray[np.bool_]]
+"""Per point: the upper triangle ``(xx, yy, zz, xy, xz, yz)`` of ``H^T H`` ``(P, 6)``, the beacons used,
+and whether the azimuth-polar DOP is undefined there."""
 """The six entries of ``N = H^T H`` per point, the beacons used per point, where the DOP is undefined."""
 
 BearingWeights = Callable[[FloatArray], tuple[FloatArray, NDArray[np.bool_]]]
@@ -232,61 +234,23 @@ def _information_blocks(
     level). A beacon at the receiver's position gives no bearing and is left out; in the azimuth-polar
     convention a point with a beacon at its zenith is undefined (module notes).
     """
-    # (n, P): beacons along axis 0, so that the sums over beacons below are sum(axis=0)
-    dx = beacons[:, 0, None] - points[None, :, 0]
-    dy = beacons[:, 1, None] - points[None, :, 1]
-    dz = beacons[:, 2, None] - points[None, :, 2]
-    dx2, dy2, dz2 = dx * dx, dy * dy, dz * dz
-    r2 = dx2 + dy2
-    range2 = r2 + dz2
-    used: NDArray[np.bool_] | None = None
-    # a level receiver that sees its hemisphere sees the beacons not below it: no cosines needed
-    if optical_axis is None and fov.max_polar_rad == HEMISPHERE.max_polar_rad and fov.min_polar_rad == 0.0:
-        if not (dz >= 0.0).all():  # the common case, every beacon overhead, needs no mask
-            used = dz >= 0.0
-    else:
-        axis = (0.0, 0.0, 1.0) if optical_axis is None else optical_axis
-        with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 for a beacon at the receiver, left out below
-            cosine = (axis[0] * dx + axis[1] * dy + axis[2] * dz) / np.sqrt(range2)
-        used = fov.contains_cosine(cosine)
-    if not range2.all():  # a beacon at the receiver's position gives no bearing
-        apart = range2 > 0.0
-        used = apart if used is None else used & apart
-    undefined = np.zeros(len(points), dtype=bool)
-    if kind is Convention.AZIMUTH_POLAR:
-        off_axis = r2 > _SIN2_MIN_POLAR * range2
-        at_zenith = ~off_axis if used is None else used & ~off_axis
-        undefined = np.asarray(at_zenith.any(axis=0))
-        used = off_axis if used is None else used & off_axis
-    with np.errstate(divide="ignore"):  # inf only for a beacon at the receiver, which ``used`` leaves out
-        inv_range4 = 1.0 / (range2 * range2)
-    if used is None:
-        n_used = np.full(len(points), len(beacons), dtype=np.int64)
-    else:
-        inv_range4 = np.where(used, inv_range4, 0.0)
-        n_used = used.sum(axis=0, dtype=np.int64)
-    if kind is Convention.ISOTROPIC:  # (I - u u^T) / R^2 with u = d / R is (R^2 I - d d^T) / R^4
-        xx = ((range2 - dx2) * inv_range4).sum(axis=0)
-        yy = ((range2 - dy2) * inv_range4).sum(axis=0)
-        zz = ((range2 - dz2) * inv_range4).sum(axis=0)
-        xy = -(dx * dy * inv_range4).sum(axis=0)
-        xz = -(dx * dz * inv_range4).sum(axis=0)
-        yz = -(dy * dz * inv_range4).sum(axis=0)
-        return (xx, yy, zz, xy, xz, yz), n_used, undefined
-    assert used is not None  # the azimuth-polar convention always sets it above
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # tiny r2 are not used
-        inv_r2 = np.where(used, 1.0 / r2, 0.0)
-    # design_rows' azimuth rows (dy, -dx, 0) / r^2 and polar rows (-dz dx, -dz dy, r^2) / (r R^2), squared
-    azimuth_weight = inv_r2 * inv_r2
-    polar_weight = dz2 * inv_r2 * inv_range4
-    xx = (dy2 * azimuth_weight + dx2 * polar_weight).sum(axis=0)
-    yy = (dx2 * azimuth_weight + dy2 * polar_weight).sum(axis=0)
-    xy = (dx * dy * (polar_weight - azimuth_weight)).sum(axis=0)
-    height_weight = dz * inv_range4  # the azimuth rows have no z entry: these come from the polar rows alone
-    xz = -(dx * height_weight).sum(axis=0)
-    yz = -(dy * height_weight).sum(axis=0)
-    zz = (r2 * inv_range4).sum(axis=0)
-    return (xx, yy, zz, xy, xz, yz), n_used, undefined
+    # the closed forms (compiled in :func:`optiloc._information.information_sums`): with d = b - p,
+    # r^2 = dx^2 + dy^2 and R^2 = r^2 + dz^2, the isotropic (I - u u^T) / R^2 is (R^2 I - d d^T) / R^4;
+    # the azimuth-polar rows (dy, -dx, 0) / r^2 and (-dz dx, -dz dy, r^2) / (r R^2), squared, give
+    # xx = dy^2 / r^4 + dx^2 dz^2 / (r^2 R^4), xy = dx dy (dz^2 / (r^2 R^4) - 1 / r^4), xz = -dx dz / R^4,
+    # zz = r^2 / R^4 (the azimuth rows have no z entry)
+    level_hemisphere = (
+        optical_axis is None and fov.max_polar_rad == HEMISPHERE.max_polar_rad and fov.min_polar_rad == 0.0
+    )  # a level receiver that sees its hemisphere sees the beacons not below it: no cosines needed
+    axis = np.array((0.0, 0.0, 1.0) if optical_axis is None else optical_axis, dtype=np.float64)
+    widest, narrowest = fov.cosine_limits()
+    from optiloc._information import information_sums  # numba: loaded when a DOP is computed, not on import
+
+    sums, n_used, undefined = information_sums(
+        np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(beacons, dtype=np.float64),
+        kind is Convention.AZIMUTH_POLAR, level_hemisphere, axis, widest, narrowest, _SIN2_MIN_POLAR,
+    )  # fmt: skip
+    return sums, n_used, undefined
 
 
 def _weighted_information_blocks(
@@ -314,25 +278,8 @@ def _weighted_information_blocks(
     information = (np.where(used[..., None, None], local, 0.0) / np.where(used, range2, 1.0)[..., None, None]).sum(
         axis=1
     )
-    blocks = tuple(information[:, i, j] for i, j in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)))
-    return blocks, used.sum(axis=1, dtype=np.int64), np.zeros(len(points), dtype=bool)
-
-
-def _trace_of_inverse(blocks: tuple[FloatArray, ...]) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """``tr(N^-1)`` of symmetric 3x3 matrices from their six entries, by cofactors; and a mask of the
-    non-degenerate ones."""
-    xx, yy, zz, xy, xz, yz = blocks
-    c_xx = yy * zz - yz * yz
-    c_yy = xx * zz - xz * xz
-    c_zz = xx * yy - xy * xy
-    c_xy = xz * yz - xy * zz
-    c_xz = xy * yz - yy * xz
-    det = xx * c_xx + xy * c_xy + xz * c_xz
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        trace = (c_xx + c_yy + c_zz) / det  # the inverse's diagonal is the cofactors' over the determinant
-        # det > 0 is False for NaN too; the trace product bounds the condition number (_MAX_CONDITION)
-        regular: NDArray[np.bool_] = (det > 0.0) & (trace * (xx + yy + zz) < _MAX_CONDITION)
-    return np.where(regular, trace, np.nan), regular
+    upper = np.ascontiguousarray(information[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
+    return upper, used.sum(axis=1, dtype=np.int64), np.zeros(len(points), dtype=bool)
 
 
 def information_matrix(
@@ -363,10 +310,10 @@ def information_matrix(
     """
     kind = as_convention(convention)
     p = as_vectors(receiver, "receiver positions")
-    blocks, _, undefined = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), kind, EVERYWHERE, None)
+    sums, _, undefined = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), kind, EVERYWHERE, None)
     if undefined.any():
         raise InputError(_ZENITH_MESSAGE)
-    xx, yy, zz, xy, xz, yz = blocks
+    xx, yy, zz, xy, xz, yz = sums.T
     matrix = np.stack([xx, xy, xz, xy, yy, yz, xz, yz, zz], axis=-1).reshape(*p.shape[:-1], 3, 3)
     return np.asarray(matrix)
 
@@ -424,16 +371,13 @@ def _dop_of_information(
     information: _Information, min_beacons: int
 ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_]]:
     """DOP, availability, beacons used and undefined points from the information of a block of points
-    (:func:`_information_blocks` or :func:`_weighted_information_blocks`)."""
-    blocks, n_visible, undefined = information
-    trace, regular = _trace_of_inverse(blocks)
-    available = regular & (n_visible >= min_beacons) & ~undefined
-    return (
-        np.where(available, np.sqrt(np.where(available, trace, 1.0)), np.nan),  # no sqrt of the NaNs: no warning
-        available,
-        n_visible,
-        undefined,
-    )
+    (:func:`_information_blocks` or :func:`_weighted_information_blocks`), by
+    :func:`optiloc._information.dop_from_sums`."""
+    sums, n_visible, undefined = information
+    from optiloc._information import dop_from_sums  # numba: loaded when a DOP is computed, not on import
+
+    values, available = dop_from_sums(sums, n_visible, undefined, min_beacons, _MAX_CONDITION)
+    return values, available, n_visible, undefined
 
 
 def dop(
@@ -526,15 +470,13 @@ def dop(
     starts = range(0, len(flat), _CHUNK_POINTS)
 
     def block(start: int) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_]]:
+        assert weights is not None  # blocks are for the weighted sums; the unweighted run in one pass
         points = flat[start : start + _CHUNK_POINTS]
-        information = (
-            _information_blocks(points, b, kind, view, optical_axis)
-            if weights is None
-            else _weighted_information_blocks(points, b, weights, orientation)
-        )
-        return _dop_of_information(information, int(min_beacons))
+        return _dop_of_information(_weighted_information_blocks(points, b, weights, orientation), int(min_beacons))
 
-    if len(starts) > 1:  # numpy releases the GIL in the block's array arithmetic: threads run in parallel
+    if weights is None:  # one compiled pass over every position, on all cores
+        parts = [_dop_of_information(_information_blocks(flat, b, kind, view, optical_axis), int(min_beacons))]
+    elif len(starts) > 1:  # numpy releases the GIL in the block's array arithmetic: threads run in parallel
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
             parts = list(pool.map(block, starts))
     else:

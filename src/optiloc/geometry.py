@@ -291,15 +291,20 @@ class FieldOfView:
         """``True`` for polar angles [rad] inside the field of view (edges included, to 1e-12 rad)."""
         return self.contains_cosine(np.cos(np.asarray(polar_rad, dtype=np.float64)))
 
+    def cosine_limits(self) -> tuple[float, float]:
+        """The cosines of the polar angle inside the field of view: ``[widest, narrowest]`` (edges
+        included to 1e-12 rad; ``narrowest`` is ``inf`` without a blind centre)."""
+        widest = math.cos(min(self.max_polar_rad + _FOV_EDGE_TOLERANCE_RAD, math.pi))
+        narrowest = (
+            math.cos(max(self.min_polar_rad - _FOV_EDGE_TOLERANCE_RAD, 0.0)) if self.min_polar_rad > 0.0 else math.inf
+        )
+        return widest, narrowest
+
     def contains_cosine(self, cos_polar: ArrayLike) -> NDArray[np.bool_]:
         """``True`` for cosines of the polar angle inside the field of view (the cheap test)."""
         cosine = np.asarray(cos_polar, dtype=np.float64)
-        widest = math.cos(min(self.max_polar_rad + _FOV_EDGE_TOLERANCE_RAD, math.pi))
-        narrowest = math.cos(max(self.min_polar_rad - _FOV_EDGE_TOLERANCE_RAD, 0.0))
-        inside = cosine >= widest
-        if self.min_polar_rad > 0.0:
-            inside &= cosine <= narrowest
-        return np.asarray(inside)
+        widest, narrowest = self.cosine_limits()
+        return np.asarray((cosine >= widest) & (cosine <= narrowest))
 
 
 HEMISPHERE = FieldOfView(math.pi / 2.0)

@@ -1,5 +1,6 @@
 import json
 
+import numba
 import pytest
 
 from optiloc import __version__
@@ -115,7 +116,8 @@ def test_bench_json_save_and_compare(capsys, tmp_path):
     saved = tmp_path / "run.json"
     document = run_json(capsys, "bench", "--repeats", "1", "--only", "dop", "--save", str(saved))
     rows = document["rows"]
-    assert {row["name"].split(",")[0] for row in rows} == {"dop azimuth-polar", "dop isotropic"}
+    cores = f"dop isotropic on {numba.get_num_threads()} cores"
+    assert [row["name"].split(",")[0] for row in rows] == ["dop azimuth-polar", "dop isotropic", cores]
     for row in rows:
         assert set(row) == {"name", "value", "unit", "baseline", "baseline_name", "ratio", "spread", "baseline_spread"}
         assert row["unit"] == "points/s"

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from optiloc.beacons import cell_layout, cell_vertices
-from optiloc.bench.registry import BenchRow, benchmark, median_seconds
+from optiloc.bench.registry import BenchRow, benchmark, median_seconds, one_core_seconds
 from optiloc.dop import Convention, dop, dop_per_point_loop
 
 __all__: list[str] = []
@@ -45,6 +45,12 @@ def _bench_dop(repeats: int) -> list[BenchRow]:
                 "per-point loop, numpy.linalg.inv",
             )
         )
+    isotropic = next(row.value for row in rows if row.name.startswith("dop isotropic"))
+    one, threads = one_core_seconds(lambda: dop(points, beacons, convention=Convention.ISOTROPIC), repeats)
+    rows.append(
+        BenchRow.rate(f"dop isotropic on {threads} cores, 1e6 points x 6 beacons", isotropic, "points/s",
+                      n_points / one, "1 core")
+    )  # fmt: skip
     return rows
 
 

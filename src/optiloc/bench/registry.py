@@ -18,6 +18,7 @@ __all__ = [
     "Spread",
     "benchmark",
     "median_seconds",
+    "one_core_seconds",
     "per_call_seconds",
     "run_benchmarks",
 ]
@@ -110,6 +111,19 @@ def median_seconds(function: Callable[[], object], repeats: int) -> float:
         function()
         times.append(time.perf_counter() - start)
     return float(np.median(times))
+
+
+def one_core_seconds(function: Callable[[], object], repeats: int) -> tuple[float, int]:
+    """:func:`median_seconds` of ``function`` with numba's thread pool cut to one thread, and the
+    number of threads it had (the cores the parallel loops use)."""
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return median_seconds(function, repeats), threads
+    finally:
+        numba.set_num_threads(threads)
 
 
 def per_call_seconds(

@@ -18,7 +18,7 @@ from optiloc.bench.baselines import (
     scipy_aoa,
 )
 from optiloc.bench.epochs import DISTRIBUTIONS, EpochSet, draw_epochs
-from optiloc.bench.registry import BenchRow, Spread, benchmark, median_seconds, per_call_seconds
+from optiloc.bench.registry import BenchRow, Spread, benchmark, median_seconds, one_core_seconds, per_call_seconds
 from optiloc.solve import Fix, adoa, aoa, aoa_batch, pose
 from optiloc.solve.core import Problem, assess_solutions
 
@@ -173,8 +173,6 @@ def _set_rows(epochs: EpochSet, repeats: int) -> list[BenchRow]:
 def _batch_rows(label: str, epochs: EpochSet, repeats: int) -> list[BenchRow]:
     """``aoa_batch`` against numpy's vectorised closed form on the same epochs (repeated to 20,000),
     and on both cores against one."""
-    import numba
-
     directions, sigma = epochs.padded()
     copies = math.ceil(20_000 / len(epochs))
     body = np.tile(directions, (copies, 1, 1))
@@ -196,12 +194,7 @@ def _batch_rows(label: str, epochs: EpochSet, repeats: int) -> list[BenchRow]:
 
     both = median_seconds(optiloc_batch, repeats)
     baseline = median_seconds(numpy_batch, repeats)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        one = median_seconds(optiloc_batch, repeats)
-    finally:
-        numba.set_num_threads(threads)
+    one, threads = one_core_seconds(optiloc_batch, repeats)
     vectorised = "numpy closed form, vectorised"
     return [
         BenchRow.rate(f"aoa batch, {label}", count / both, "fixes/s", count / baseline, vectorised),

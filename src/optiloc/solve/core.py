@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
-from scipy.stats import chi2
+from scipy.special import chdtri
 
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
@@ -259,7 +259,8 @@ def problem_from_arrays(
 @lru_cache(maxsize=256)
 def chi_square_limit(dof: int, alpha: float = CONSISTENCY_ALPHA) -> float:
     """Upper ``1 - alpha`` quantile of the chi-square distribution (``inf`` without redundancy)."""
-    return math.inf if dof <= 0 else float(chi2.ppf(1.0 - alpha, dof))
+    # chdtri is the inverse survival function of the chi-square distribution: scipy.stats' chi2.ppf(1 - alpha)
+    return math.inf if dof <= 0 else float(chdtri(dof, alpha))
 
 
 def inlier_threshold(alpha: float = CONSISTENCY_ALPHA) -> float:
