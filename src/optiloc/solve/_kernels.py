@@ -700,6 +700,12 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
     # vector k of N_pw = [k]x (12-14); the orientation blocks only without a known orientation
     sums = np.zeros((2, 15))
     v = np.empty(3)
+    # with equal weights the unit-weight information is the weighted one over that weight: one sum serves
+    common = 0.0
+    for i in range(n):
+        if w[i] > 0.0:
+            common = w[i] if common == 0.0 or common == w[i] else -1.0
+    weightings = 1 if common > 0.0 else 2
     for i in range(n):
         weight = w[i]
         if weight <= 0.0:
@@ -715,7 +721,7 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
         # the projector I - u u^T, upper triangle
         q00, q01, q02, q11, q12, q22 = 1.0 - u0 * u0, -u0 * u1, -u0 * u2, 1.0 - u1 * u1, -u1 * u2, 1.0 - u2 * u2
         inverse_square = 1.0 / (distance * distance)
-        for which in range(2):
+        for which in range(weightings):
             scale = weight if which == 0 else 1.0
             row = sums[which]
             ranged = scale * inverse_square
@@ -729,7 +735,7 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
     rms = math.sqrt(np.sum(angles * angles) / max(count, 1))
     results = np.empty((2, 3, 3))
     regular = True
-    for which in range(2):
+    for which in range(weightings):
         block = _symmetric3(sums[which, 0:6])
         if not orientation_known:
             inverse_ww, ok = _inverse3(_symmetric3(sums[which, 6:12]))
@@ -740,6 +746,8 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
         inverse, ok = _inverse3(block)
         regular = regular and ok
         results[which] = inverse
+    if weightings == 1:  # unit weights: the weighted covariance times the common weight
+        results[1] = results[0] * common
     dop = math.sqrt(results[1, 0, 0] + results[1, 1, 1] + results[1, 2, 2]) if regular else np.nan
     return angles, statistic, rms, results[0], dop, regular
 

@@ -236,9 +236,13 @@ def problem_from_arrays(
     bearings = as_vectors(directions, "bearings")
     if positions.ndim != 2 or bearings.ndim != 3 or bearings.shape[1] != len(positions):
         raise InputError(f"bearings: expected shape (T, {len(positions)}, 3), got {bearings.shape}")
-    norms = np.linalg.norm(bearings, axis=-1)
-    if np.any(norms == 0.0):
-        raise InputError("bearings: zero-length direction")
+    # unit bearings (the usual input) are kept as they are: normalising them would change nothing
+    unit = bearings
+    if not (bearings.size == 0 or np.abs(np.einsum("tni,tni->tn", bearings, bearings) - 1.0).max() < 1e-12):
+        norms = np.linalg.norm(bearings, axis=-1)  # overflow- and underflow-safe, unlike the sum of squares
+        if np.any(norms == 0.0):
+            raise InputError("bearings: zero-length direction")
+        unit = bearings / norms[..., None]
     sigma = np.asarray(sigma_rad, dtype=np.float64)
     if np.any(~(sigma > 0.0)):  # written so that NaN fails too
         raise InputError("bearings: angular sigma must be positive [rad] (inf leaves a bearing out)")
@@ -253,7 +257,7 @@ def problem_from_arrays(
             if matrices.ndim == 3 and len(matrices) != count:
                 raise InputError(f"{len(matrices)} orientations for {count} epochs")
             rotations = np.broadcast_to(matrices, (count, 3, 3))
-    return Problem(positions, bearings / norms[..., None], weights, rotations)
+    return Problem(positions, unit, weights, rotations)
 
 
 @lru_cache(maxsize=256)
@@ -287,7 +291,8 @@ def solve_batch(
     (ids ``B1``... when none are given). No blunder rejection."""
     problem = problem_from_arrays(beacons, directions, sigma_rad, orientation, known=core.needs_orientation)
     names = ids if ids is not None else default_ids(len(problem.beacons))
-    return finish(problem, core(problem), ids=names, method=method)
+    given = (orientation or _LEVEL) if core.needs_orientation else None  # the fixes keep it as given
+    return finish(problem, core(problem), ids=names, method=method, orientation=given)
 
 
 def finish(
