@@ -50,6 +50,36 @@ def bases(m: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
 
 
 @njit(**_COMPILE)
+def virtual_camera(bearings, min_cosine):  # pragma: no cover - compiled
+    """A virtual pinhole camera looking along the mean of unit ``bearings`` ``(k, 3)``: its rows
+    ``(e1, e2, axis)`` (body -> camera), the bearings' normalised image points ``(k, 2)``, and whether
+    every bearing is at least ``min_cosine`` in front of it (the mean does not vanish)."""
+    k = bearings.shape[0]
+    mean = np.zeros((1, 3))
+    for i in range(k):
+        for c in range(3):
+            mean[0, c] += bearings[i, c]
+    norm = math.sqrt(mean[0, 0] ** 2 + mean[0, 1] ** 2 + mean[0, 2] ** 2)
+    virtual = np.empty((3, 3))
+    image = np.empty((k, 2))
+    if norm == 0.0:  # bearings that cancel out: no mean direction to point the camera along
+        return virtual, image, False
+    mean /= norm
+    tangents = bases(mean)
+    for c in range(3):
+        virtual[0, c], virtual[1, c], virtual[2, c] = tangents[0, 0, c], tangents[0, 1, c], mean[0, c]
+    for i in range(k):
+        x = virtual[0, 0] * bearings[i, 0] + virtual[0, 1] * bearings[i, 1] + virtual[0, 2] * bearings[i, 2]
+        y = virtual[1, 0] * bearings[i, 0] + virtual[1, 1] * bearings[i, 1] + virtual[1, 2] * bearings[i, 2]
+        z = virtual[2, 0] * bearings[i, 0] + virtual[2, 1] * bearings[i, 1] + virtual[2, 2] * bearings[i, 2]
+        # near or behind the image plane, x/z and y/z blow up or flip sign: no usable image point
+        if not z >= min_cosine:
+            return virtual, image, False
+        image[i, 0], image[i, 1] = x / z, y / z
+    return virtual, image, True
+
+
+@njit(**_COMPILE)
 def _inverse3(a: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - compiled
     """Inverse of a symmetric positive semi-definite 3x3 matrix by cofactors, and whether it is
     regular (``tr(A) tr(A^-1) < 1e12``, which bounds the condition number)."""

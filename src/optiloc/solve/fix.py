@@ -40,12 +40,15 @@ class FixStatus(StrEnum):
     def code(self) -> int:
         """The status as the compiled kernels write it (``optiloc.solve._kernels.Status``): its
         position in this enum."""
-        return list(FixStatus).index(self)
+        return _CODES[self]
 
     @property
     def has_position(self) -> bool:
         """Whether a fix with this status carries a position (possibly a doubtful one)."""
         return self not in (FixStatus.TOO_FEW_BEACONS, FixStatus.DEGENERATE_GEOMETRY)
+
+
+_CODES = {status: position for position, status in enumerate(FixStatus)}
 
 
 # eq=False: a generated __eq__ would compare the array fields and fail on their ambiguous truth value

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
+from functools import cached_property
 from typing import ClassVar
 
 import cv2
@@ -49,6 +50,7 @@ Bounds = tuple[float, float, float, float, float, float]
 
 _MIN_PINHOLE_COSINE = 0.05
 """Bearings must be within ``acos(0.05)`` (87 deg) of their mean direction for the pinhole starts."""
+_IDENTITY = np.eye(3)
 _MAX_TRIPLES = 20
 """Most triples of bearings whose AP3P solutions are tried when the first starts fail."""
 DISTINCT_M = 1e-3
@@ -141,21 +143,13 @@ def pinhole_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[Floa
        problem," in *Proc. IEEE Conf. Comput. Vis. Pattern Recognit. (CVPR)*, 2017, pp. 4618-4626.
        https://doi.org/10.1109/CVPR.2017.491
     """
-    mean = bearings.sum(axis=0)
-    norm = math.sqrt(float(mean @ mean))
-    if norm == 0.0:  # bearings that cancel out: no mean direction to point the camera along
+    # rows of ``virtual`` take the mean bearing to +z; image points are normalised (x/z, y/z) of a
+    # camera with focal length 1, so the intrinsics are I
+    virtual, image, usable = _kernels.virtual_camera(np.ascontiguousarray(bearings), _MIN_PINHOLE_COSINE)
+    if not usable:
         return []
-    axis = mean / norm
-    e1, e2 = _kernels.bases(axis[None])[0]
-    virtual = np.array([e1, e2, axis])  # rows: takes the mean bearing to +z (e1 x e2 = axis)
-    turned = bearings @ virtual.T
-    # near or behind the image plane, x/z and y/z blow up or flip sign: no usable image point
-    if turned[:, 2].min() < _MIN_PINHOLE_COSINE:
-        return []
-    # normalised image coordinates (x/z, y/z) of a camera with focal length 1: the intrinsics are I
-    image = np.ascontiguousarray(turned[:, :2] / turned[:, 2:3])
     world = np.ascontiguousarray(beacons)
-    camera = np.eye(3)
+    camera = _IDENTITY
     try:
         if len(beacons) >= 4:
             ok, rvec, tvec = cv2.solvePnP(world, image, camera, None, flags=cv2.SOLVEPNP_SQPNP)
@@ -500,7 +494,14 @@ class MultiStartCore:
     def first_round(self) -> MultiStartCore:
         """The same core without the second round of starts (:func:`_more_starts`): what a blunder
         search refits with, since the second round cannot mend a blunder and costs milliseconds."""
-        return replace(self, second_round=False)
+        return self._first_round
+
+    @cached_property
+    def _first_round(self) -> MultiStartCore:
+        if not self.second_round:
+            return self
+        # the constructor, not dataclasses.replace, which costs more than a fix
+        return MultiStartCore(self.kind, self.bounds, self.prior_m, self.max_iterations, self.tolerance, False)
 
     def hypotheses(self, problem: Problem, subsets: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
         """:func:`pnp_hypotheses`."""
@@ -572,6 +573,11 @@ class MultiStartCore:
         alternatives: list[tuple[FloatArray, ...]] = [() for _ in range(count)]
         if candidates is None:
             return Solution(positions, rotations, iterations, converged, valid, tuple(alternatives), outside)
+        if count == 1 and len(candidates.owner) == 1 and satisfied[0]:  # one epoch, one good start: it is the fix
+            return Solution(
+                candidates.positions, candidates.rotations, candidates.iterations, candidates.converged,
+                candidates.valid, ((),), outside, candidates.assessment,
+            )  # fmt: skip
         if len(candidates.owner) == 1:
             groups = [(int(candidates.owner[0]), np.zeros(1, dtype=np.intp))]
         else:
