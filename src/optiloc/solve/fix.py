@@ -237,6 +237,7 @@ class FixBatch:
 
 def _chosen(ids: tuple[str, ...], mask: NDArray[np.bool_]) -> tuple[str, ...]:
     """The ids where ``mask`` is true."""
-    if mask.all():
+    flags = mask.tolist()  # a list: a few bearings are faster in Python than in numpy reductions
+    if all(flags):
         return ids
-    return tuple(itertools.compress(ids, mask.tolist())) if mask.any() else ()
+    return tuple(itertools.compress(ids, flags)) if any(flags) else ()

@@ -14,7 +14,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import ClassVar
 
 import cv2
@@ -404,8 +404,7 @@ def _refine(
     weights = np.ascontiguousarray(problem.weights[owner])
     pairs = None
     if kind is _kernels.Refinement.ADOA:  # the angle differences of every pair of bearings
-        first, second = np.triu_indices(n, k=1)
-        pairs = (first.astype(np.int64), second.astype(np.int64))
+        pairs = _pairs(n)
     found = refine_epochs(
         kind,
         problem.beacons,
@@ -430,6 +429,14 @@ def _refine(
         found.assessment.status == FixStatus.OK.code,
         found.assessment,
     )
+
+
+@lru_cache(maxsize=64)
+def _pairs(n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Each unordered pair of ``n`` bearings once, as two index arrays (shared: not to be written; left
+    writeable all the same, since numba compiles read-only arrays as another type)."""
+    first, second = (np.ascontiguousarray(rows, dtype=np.int64) for rows in np.triu_indices(n, k=1))
+    return first, second
 
 
 def _merge(a: _Candidates, b: _Candidates) -> _Candidates:
