@@ -11,6 +11,7 @@ from optiloc.bench.baselines import (
     opencv_ransac_pose,
     scipy_aoa,
     scipy_pose,
+    sqpnp_then_scipy,
 )
 from optiloc.simulate import body_directions
 
@@ -24,7 +25,9 @@ def test_every_baseline_recovers_an_exact_pose():
     room = TURN.apply(body)
     np.testing.assert_allclose(lines_of_position(BEACONS, room), POSITION, atol=1e-9)
     np.testing.assert_allclose(scipy_aoa(BEACONS, room), POSITION, atol=1e-7)
-    for found in (opencv_pose(BEACONS, body), opencv_ransac_pose(BEACONS, body, math.radians(1.0))):
+    candidates = (opencv_pose(BEACONS, body), opencv_ransac_pose(BEACONS, body, math.radians(1.0)),
+                  sqpnp_then_scipy(BEACONS, body))  # fmt: skip
+    for found in candidates:
         assert found is not None
         np.testing.assert_allclose(found, POSITION, atol=1e-6)
     start = (POSITION + 0.05, TURN * Rotation.from_rotvec([0.02, 0.0, -0.03]))

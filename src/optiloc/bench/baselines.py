@@ -25,6 +25,7 @@ __all__ = [
     "opencv_ransac_pose",
     "scipy_aoa",
     "scipy_pose",
+    "sqpnp_then_scipy",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -41,14 +42,32 @@ def _camera_centre(rvec: Any, tvec: Any) -> FloatArray:
     return np.asarray(-cv2.Rodrigues(rvec)[0].T @ np.asarray(tvec, dtype=np.float64).reshape(3))
 
 
-def opencv_pose(beacons: FloatArray, bearings: FloatArray) -> FloatArray | None:
-    """Position [m] from OpenCV ``solvePnP(SQPNP)`` then ``solvePnPRefineLM``; ``None`` on failure."""
+def _sqpnp(beacons: FloatArray, bearings: FloatArray) -> tuple[Any, Any, FloatArray, FloatArray] | None:
+    """OpenCV ``solvePnP(SQPNP)``: its rotation and translation vectors and its inputs, or ``None``."""
     world, image = np.ascontiguousarray(beacons), _image_points(bearings)
     ok, rvec, tvec = cv2.solvePnP(world, image, _CAMERA, None, flags=cv2.SOLVEPNP_SQPNP)
-    if not ok:
+    return (rvec, tvec, world, image) if ok else None
+
+
+def opencv_pose(beacons: FloatArray, bearings: FloatArray) -> FloatArray | None:
+    """Position [m] from OpenCV ``solvePnP(SQPNP)`` then ``solvePnPRefineLM``; ``None`` on failure."""
+    found = _sqpnp(beacons, bearings)
+    if found is None:
         return None
+    rvec, tvec, world, image = found
     rvec, tvec = cv2.solvePnPRefineLM(world, image, _CAMERA, None, rvec, tvec)
     return _camera_centre(rvec, tvec)
+
+
+def sqpnp_then_scipy(beacons: FloatArray, bearings: FloatArray) -> FloatArray | None:
+    """Position [m] from OpenCV ``solvePnP(SQPNP)`` refined by :func:`scipy_pose`; ``None`` on failure."""
+    found = _sqpnp(beacons, bearings)
+    if found is None:
+        return None
+    rvec, tvec = found[0], found[1]
+    world_to_camera = cv2.Rodrigues(rvec)[0]
+    start = (_camera_centre(rvec, tvec), Rotation.from_matrix(world_to_camera.T))  # body = camera frame
+    return scipy_pose(beacons, bearings, start)
 
 
 def opencv_ransac_pose(beacons: FloatArray, bearings: FloatArray, sigma_rad: float) -> FloatArray | None:

@@ -16,6 +16,7 @@ from optiloc.bench.baselines import (
     opencv_pose,
     opencv_ransac_pose,
     scipy_aoa,
+    sqpnp_then_scipy,
 )
 from optiloc.bench.epochs import DISTRIBUTIONS, EpochSet, draw_epochs
 from optiloc.bench.registry import BenchRow, Spread, benchmark, median_seconds, one_core_seconds, per_call_seconds
@@ -146,6 +147,9 @@ def _set_rows(epochs: EpochSet, repeats: int) -> list[BenchRow]:
     def ransac(t: int) -> FloatArray | None:
         return opencv_ransac_pose(world[t], body[t], sigma)
 
+    def least_squares_pose(t: int) -> FloatArray | None:
+        return sqpnp_then_scipy(world[t], body[t])
+
     known_crb, free_crb = crb_rms_m(epochs, known=True), crb_rms_m(epochs, known=False)
     free = (("pose", pose_fix), ("adoa", adoa_fix))
     rows: list[BenchRow] = []
@@ -155,8 +159,9 @@ def _set_rows(epochs: EpochSet, repeats: int) -> list[BenchRow]:
             "scipy least_squares (LM)": least_squares_aoa,
         }
         rows += _latency_rows(label, "aoa", aoa_fix, closed_forms, epochs, clean, repeats, known_crb)
+        pnp = {"OpenCV SQPnP + LM": sqpnp, "OpenCV SQPnP + scipy least_squares": least_squares_pose}
         for method, solver in free:
-            rows += _latency_rows(label, method, solver, {"OpenCV SQPnP + LM": sqpnp}, epochs, clean, repeats, free_crb)
+            rows += _latency_rows(label, method, solver, pnp, epochs, clean, repeats, free_crb)
         return rows + _batch_rows(label, epochs, repeats)
     ghost_label, spared = f"{label}, 1 ghost", f"{label}, clean epochs beside ghosts"
     numpy_only = {"numpy closed form": numpy_aoa}
