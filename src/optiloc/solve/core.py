@@ -29,6 +29,7 @@ from optiloc.solve.fix import Fix, FixBatch, FixStatus, no_fix
 
 __all__ = [
     "CONSISTENCY_ALPHA",
+    "ENUMERATE_UP_TO",
     "MAX_HYPOTHESES",
     "Core",
     "Problem",
@@ -51,7 +52,7 @@ MAX_HYPOTHESES = 300
 """Most subsets a blunder search tries."""
 RANSAC_CONFIDENCE = 0.999
 """Probability that a blunder search tries a subset of inliers only (:func:`required_hypotheses`)."""
-_ENUMERATE_UP_TO = 64
+ENUMERATE_UP_TO = 64
 """Up to this many subsets a blunder search draws each at most once, in a fixed shuffled order."""
 _CHUNK = 8
 _SUSPECT = (FixStatus.INCONSISTENT, FixStatus.NOT_CONVERGED)
@@ -371,7 +372,7 @@ def _subset_stream(n: int, size: int) -> Iterator[tuple[int, ...]]:
     fixed shuffled order when there are few, otherwise fixed-seed random draws (the same epoch always
     gets the same verdict)."""
     rng = np.random.default_rng(0)
-    if math.comb(n, size) <= _ENUMERATE_UP_TO:
+    if math.comb(n, size) <= ENUMERATE_UP_TO:
         every = list(itertools.combinations(range(n), size))
         for index in rng.permutation(len(every)):
             yield every[index]
