@@ -12,7 +12,7 @@ from optiloc.simulate import body_directions
 def test_epochs_are_drawn_as_their_room_says(name):
     room = DISTRIBUTIONS[name]
     epochs = draw_epochs(name, 60, seed=3)
-    assert len(epochs) == 60 and np.all(epochs.ghost == -1)
+    assert len(epochs) == 60 and np.all(epochs.ghost == -1) and not epochs.haunted.any()
     assert np.all((epochs.in_view >= room.in_view[0]) & (epochs.in_view <= room.in_view[1]))
     assert np.all((epochs.positions_m >= room.low_m) & (epochs.positions_m <= room.high_m))
     optical_axes = epochs.orientations.apply([0.0, 0.0, 1.0])
@@ -33,19 +33,23 @@ def test_the_room_sees_what_the_issue_measured():
     assert 16 <= np.median(draw_epochs("room", 300).in_view) <= 20
 
 
-def test_ghosts_replace_one_bearing_by_a_point_half_a_metre_to_a_metre_away():
-    epochs = draw_epochs("room", 400, blunder_share=0.2, seed=5)
-    ghosts = np.flatnonzero(epochs.ghost >= 0)
-    assert 0.15 < len(ghosts) / len(epochs) < 0.25
+@pytest.mark.parametrize("ghosts", [1, 2])
+def test_ghosts_replace_bearings_by_points_half_a_metre_to_a_metre_away(ghosts):
+    epochs = draw_epochs("room", 400, blunder_share=0.2, ghosts=ghosts, seed=5)
+    haunted = np.flatnonzero(epochs.haunted)
+    assert 0.15 < len(haunted) / len(epochs) < 0.25 and epochs.ghost.shape == (400, ghosts)
+    assert np.all(epochs.ghost[~epochs.haunted] == -1) and np.all(epochs.ghost[haunted] >= 0)
     beacons = epochs.room.beacons
-    for t in ghosts[:30]:
-        row = epochs.rows(t)[epochs.ghost[t]]
-        true = body_directions(epochs.positions_m[t], beacons.positions[row], epochs.orientations[t]).reshape(3)
-        measured = epochs.bearings[t].directions[epochs.ghost[t]]
-        distance = np.linalg.norm(beacons.positions[row] - epochs.positions_m[t])
-        off = math.degrees(math.acos(min(1.0, float(true @ measured))))
-        # 0.5-1 m at the beacon's range (less where it is foreshortened), plus the noise
-        assert off < math.degrees(1.0 / distance) + 5.0
+    for t in haunted[:30]:
+        assert len(set(epochs.ghost[t])) == ghosts
+        for ghost in epochs.ghost[t]:
+            row = epochs.rows(t)[ghost]
+            true = body_directions(epochs.positions_m[t], beacons.positions[row], epochs.orientations[t]).reshape(3)
+            measured = epochs.bearings[t].directions[ghost]
+            distance = np.linalg.norm(beacons.positions[row] - epochs.positions_m[t])
+            off = math.degrees(math.acos(min(1.0, float(true @ measured))))
+            # 0.5-1 m at the beacon's range (less where it is foreshortened), plus the noise
+            assert off < math.degrees(1.0 / distance) + 5.0
 
 
 def test_padded_epochs_leave_out_the_beacons_out_of_view():

@@ -70,7 +70,8 @@ DISTRIBUTIONS: dict[str, Room] = {
 class EpochSet:
     """Epochs drawn from one room: bearings and the truth behind them.
 
-    ``ghost[t]`` is the row (in ``bearings[t]``) of the bearing replaced by a reflection, or -1.
+    ``ghost[t]`` holds the rows (in ``bearings[t]``) of the bearings replaced by reflections, ``(T, g)``;
+    -1 in the epochs without.
     """
 
     name: str
@@ -82,6 +83,11 @@ class EpochSet:
 
     def __len__(self) -> int:
         return len(self.bearings)
+
+    @property
+    def haunted(self) -> NDArray[np.bool_]:
+        """Epochs with ghosts."""
+        return np.asarray((self.ghost >= 0).any(axis=1))
 
     @property
     def in_view(self) -> NDArray[np.int64]:
@@ -116,10 +122,11 @@ def _tilted_orientations(count: int, max_tilt_rad: float, rng: np.random.Generat
     return Rotation.from_rotvec(axis * tilt[:, None]) * Rotation.from_euler("z", yaw[:, None])
 
 
-def draw_epochs(name: str, count: int, *, blunder_share: float = 0.0, seed: int = 0) -> EpochSet:
-    """``count`` epochs of the room ``name`` (:data:`DISTRIBUTIONS`), a share of them with one ghost.
+def draw_epochs(name: str, count: int, *, blunder_share: float = 0.0, ghosts: int = 1, seed: int = 0) -> EpochSet:
+    """``count`` epochs of the room ``name`` (:data:`DISTRIBUTIONS`), a share of them with ``ghosts``
+    reflections each.
 
-    The ghost replaces a random bearing by the direction to a point 0.5-1 m from its beacon, in a
+    A ghost replaces a random bearing by the direction to a point 0.5-1 m from its beacon, in a
     random horizontal direction (a reflection in a glossy ceiling or fitting), with its stated sigma.
     """
     room = DISTRIBUTIONS[name]
@@ -129,7 +136,7 @@ def draw_epochs(name: str, count: int, *, blunder_share: float = 0.0, seed: int 
     bearings: list[Bearings] = []
     positions: list[FloatArray] = []
     rotations: list[Rotation] = []
-    ghosts: list[int] = []
+    replaced: list[NDArray[np.int64]] = []
     low, high = np.array(room.low_m), np.array(room.high_m)
     while len(bearings) < count:
         # draw in blocks, keep the epochs with a count in view in range
@@ -143,15 +150,18 @@ def draw_epochs(name: str, count: int, *, blunder_share: float = 0.0, seed: int 
                 break
             rows = np.flatnonzero(seen[t])
             directions = perturb_directions(exact[t, rows], sigma, rng)
-            ghost = -1
+            haunted = np.full(ghosts, -1, dtype=np.int64)
             if rng.uniform() < blunder_share:
-                ghost = int(rng.integers(len(rows)))
-                heading = rng.uniform(0.0, 2.0 * math.pi)
-                offset = rng.uniform(0.5, 1.0) * np.array([math.cos(heading), math.sin(heading), 0.0])
-                mirror = room.beacons.positions[rows[ghost]] + offset
-                directions[ghost] = perturb_directions(body_directions(points[t], mirror, turns[t]), sigma, rng)
+                haunted = np.sort(rng.choice(len(rows), ghosts, replace=False)).astype(np.int64)
+                for ghost in haunted:
+                    heading = rng.uniform(0.0, 2.0 * math.pi)
+                    offset = rng.uniform(0.5, 1.0) * np.array([math.cos(heading), math.sin(heading), 0.0])
+                    mirror = room.beacons.positions[rows[ghost]] + offset
+                    directions[ghost] = perturb_directions(body_directions(points[t], mirror, turns[t]), sigma, rng)
             bearings.append(Bearings([room.beacons.ids[k] for k in rows], directions, sigma, float(len(bearings))))
             positions.append(points[t])
             rotations.append(turns[t])
-            ghosts.append(ghost)
-    return EpochSet(name, room, tuple(bearings), np.array(positions), Rotation.concatenate(rotations), np.array(ghosts))
+            replaced.append(haunted)
+    return EpochSet(
+        name, room, tuple(bearings), np.array(positions), Rotation.concatenate(rotations), np.array(replaced)
+    )

@@ -29,7 +29,9 @@ FloatArray = NDArray[np.float64]
 EPOCHS = 200
 """Epochs drawn per distribution."""
 BLUNDER_SHARE = 0.2
-"""Share of the epochs with one reflection ghost in the blunder distributions."""
+"""Share of the epochs with reflection ghosts in the blunder distributions."""
+TWO_GHOSTS = ("room",)
+"""Rooms also benchmarked with two ghosts in an epoch (enough beacons in view to reject both)."""
 
 
 def rms_error_m(estimates: list[FloatArray | None], truth: FloatArray) -> tuple[float, float]:
@@ -96,24 +98,24 @@ def _latency_rows(
 
 
 def _ghost_rows(optiloc_name: str, solver: Callable[[int], Fix], epochs: EpochSet, label: str) -> list[BenchRow]:
-    """How often the ghost is rejected, and the fixes' statuses on the ghost epochs."""
-    ghosts = np.flatnonzero(epochs.ghost >= 0)
+    """How often every ghost of an epoch is rejected."""
+    haunted = np.flatnonzero(epochs.haunted)
     caught = 0
-    for t in ghosts:
-        ghost_id = epochs.bearings[t].ids[epochs.ghost[t]]
-        caught += ghost_id in solver(int(t)).rejected_ids
-    return [
-        BenchRow.rate(
-            f"{optiloc_name} ghosts rejected, {label}", caught / max(len(ghosts), 1), "share", 1.0, "every ghost"
-        )
-    ]
+    for t in haunted:
+        rejected = solver(int(t)).rejected_ids
+        caught += all(epochs.bearings[t].ids[row] in rejected for row in epochs.ghost[t])
+    share = caught / max(len(haunted), 1)
+    return [BenchRow.rate(f"{optiloc_name} ghosts rejected, {label}", share, "share", 1.0, "every ghost")]
 
 
 def _distribution_rows(name: str, repeats: int) -> list[BenchRow]:
-    """Every solver on the room ``name``: clean epochs, then epochs of which some carry a ghost."""
-    return _set_rows(draw_epochs(name, EPOCHS, seed=7), repeats) + _set_rows(
-        draw_epochs(name, EPOCHS, blunder_share=BLUNDER_SHARE, seed=11), repeats
-    )
+    """Every solver on the room ``name``: clean epochs, then epochs of which some carry a ghost (two in
+    the rooms of :data:`TWO_GHOSTS`)."""
+    rows = _set_rows(draw_epochs(name, EPOCHS, seed=7), repeats)
+    rows += _set_rows(draw_epochs(name, EPOCHS, blunder_share=BLUNDER_SHARE, seed=11), repeats)
+    if name in TWO_GHOSTS:
+        rows += _set_rows(draw_epochs(name, EPOCHS, blunder_share=BLUNDER_SHARE, ghosts=2, seed=13), repeats)
+    return rows
 
 
 def _set_rows(epochs: EpochSet, repeats: int) -> list[BenchRow]:
@@ -123,7 +125,7 @@ def _set_rows(epochs: EpochSet, repeats: int) -> list[BenchRow]:
     world = [beacons.positions[epochs.rows(t)] for t in range(len(epochs))]
     body = [b.directions for b in epochs.bearings]
     room_frame = [np.ascontiguousarray(d @ r.as_matrix().T) for r, d in zip(rotations, body, strict=True)]
-    ghosts, clean = np.flatnonzero(epochs.ghost >= 0), np.flatnonzero(epochs.ghost < 0)
+    ghosts, clean = np.flatnonzero(epochs.haunted), np.flatnonzero(~epochs.haunted)
     label = f"{epochs.name} ({int(np.median(epochs.in_view))} in view)"
 
     def aoa_fix(t: int) -> Fix:
@@ -163,7 +165,9 @@ def _set_rows(epochs: EpochSet, repeats: int) -> list[BenchRow]:
         for method, solver in free:
             rows += _latency_rows(label, method, solver, pnp, epochs, clean, repeats, free_crb)
         return rows + _batch_rows(label, epochs, repeats)
-    ghost_label, spared = f"{label}, 1 ghost", f"{label}, clean epochs beside ghosts"
+    count = epochs.ghost.shape[1]
+    ghost_label = f"{label}, {count} ghost{'s' if count > 1 else ''}"
+    spared = f"{label}, clean epochs beside {count} ghost{'s' if count > 1 else ''}"
     numpy_only = {"numpy closed form": numpy_aoa}
     rows += _latency_rows(ghost_label, "aoa", aoa_fix, numpy_only, epochs, ghosts, repeats, known_crb)
     rows += _ghost_rows("aoa", aoa_fix, epochs, ghost_label)
