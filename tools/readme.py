@@ -505,12 +505,13 @@ def _bench_solve(runs: Sequence[Run]) -> str:
         if " per fix, " not in entry["name"] or entry["spread"] is None:
             continue
         method, epochs = entry["name"].split(" per fix, ")
-        accuracy = rows[index + 1]  # each latency row is followed by the accuracy on the same epochs
-        missing = number_in(accuracy["name"], r"no fix: (\d+)%")
+        # each latency row is followed by the accuracy and the share with a fix on the same epochs
+        accuracy, fixed = rows[index + 1], rows[index + 2]
         lines.append((
             epochs, f"`{method}`", _spread(entry["spread"]), entry["baseline_name"],
             _spread(entry["baseline_spread"]), f"{entry['ratio']:.2f}",
-            f"{accuracy['value']:.2f} ({missing} %)", f"{accuracy['baseline']:.2f}",
+            f"{accuracy['value']:.2f} ({100 * (1 - fixed['value']):.0f} %)",
+            f"{accuracy['baseline']:.2f} ({100 * (1 - fixed['baseline']):.0f} %)",
         ))  # fmt: skip
     batch = bench_row(runs, "aoa batch, room")
     cores = bench_row(runs, "aoa batch on")
@@ -521,7 +522,7 @@ def _bench_solve(runs: Sequence[Run]) -> str:
     fixes = number_in(error["name"], r"(\d+) fixes")
     header = (
         "epochs", "solver", "us per fix: median / p95 / max", "baseline", "its us per fix", "speed ratio",
-        "RMS error / CRB (no fix)", "baseline's",
+        "RMS error / CRB (no fix)", "baseline's (no fix)",
     )  # fmt: skip
     return (
         "Speed (`optiloc bench --only solve`): each solver and the tool a user would pick instead, timed "
@@ -530,7 +531,7 @@ def _bench_solve(runs: Sequence[Run]) -> str:
         "tilt up to 30, 10 and 15 deg; 1 deg noise), then with a reflection ghost (the bearing of a point "
         "0.5-1 m from its beacon) in 20 % of the epochs. The speed ratio is the baseline's median over "
         "optiloc's (above 1: optiloc is faster); the error is the RMS over the epochs with a fix, over the "
-        "Cramer-Rao bound at the true poses.\n\n" + table(header, lines) + "\n\n"
+        "Cramer-Rao bound at the true poses with the ghosts left out.\n\n" + table(header, lines) + "\n\n"
         f"In a batch, `aoa` gives {sci(batch['value'])} fixes/s on the room's epochs, {batch['ratio']:.2f} "
         f"times numpy's vectorised closed form, and {cores['ratio']:.2f} times its own speed on one core. "
         f"The blunder search rejects the ghost in {pct(ghosts['aoa'])} %, {pct(ghosts['pose'])} % and "

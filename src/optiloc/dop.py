@@ -76,13 +76,12 @@ _MAX_CONDITION = 1e12
 between the condition number of ``N`` and nine times it."""
 
 _CHUNK_POINTS = 16384
-"""Points per block of the DOP kernel: keeps the (beacons x block) temporaries in cache."""
+"""Points per block of the weighted DOP's numpy sums: keeps the (block x beacons) temporaries in cache."""
 
 FloatArray = NDArray[np.float64]
 _Information = tuple[FloatArray, NDArray[np.int64], NDArray[np.bool_]]
 """Per point: the upper triangle ``(xx, yy, zz, xy, xz, yz)`` of ``H^T H`` ``(P, 6)``, the beacons used,
 and whether the azimuth-polar DOP is undefined there."""
-"""The six entries of ``N = H^T H`` per point, the beacons used per point, where the DOP is undefined."""
 
 BearingWeights = Callable[[FloatArray], tuple[FloatArray, NDArray[np.bool_]]]
 """A receiver's per-bearing weights for :func:`dop`.
@@ -469,18 +468,20 @@ def dop(
     flat = p.reshape(-1, 3)
     starts = range(0, len(flat), _CHUNK_POINTS)
 
-    def block(start: int) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.int64], NDArray[np.bool_]]:
+    def block(start: int) -> _Information:
         assert weights is not None  # blocks are for the weighted sums; the unweighted run in one pass
-        points = flat[start : start + _CHUNK_POINTS]
-        return _dop_of_information(_weighted_information_blocks(points, b, weights, orientation), int(min_beacons))
+        return _weighted_information_blocks(flat[start : start + _CHUNK_POINTS], b, weights, orientation)
 
     if weights is None:  # one compiled pass over every position, on all cores
-        parts = [_dop_of_information(_information_blocks(flat, b, kind, view, optical_axis), int(min_beacons))]
+        information = _information_blocks(flat, b, kind, view, optical_axis)
     elif len(starts) > 1:  # numpy releases the GIL in the block's array arithmetic: threads run in parallel
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-            parts = list(pool.map(block, starts))
+            blocks = list(pool.map(block, starts))
+        # the compiled DOP runs once, here: numba's parallel loops must not be entered from several threads
+        information = tuple(np.concatenate(column) for column in zip(*blocks, strict=True))  # type: ignore[assignment]
     else:
-        parts = [block(0)] if len(flat) else []
+        information = block(0)
+    parts = [_dop_of_information(information, int(min_beacons))] if len(flat) else []
     shape = p.shape[:-1]
     if not parts:
         empty = np.empty(shape, bool)

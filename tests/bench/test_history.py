@@ -33,6 +33,14 @@ def test_a_comparison_divides_the_ratios():
         ("not json", "not a JSON document"),
         ("[]", "format"),
         ('{"format": "optiloc-bench/1", "rows": [{"x": 1}]}', "rows[0]"),
+        ('{"format": "optiloc-bench/1", "rows": 5}', "rows"),
+        ('{"format": "optiloc-bench/1", "rows": [], "repeats": null}', "repeats"),
+        (
+            '{"format": "optiloc-bench/1", "rows": [{"name": "a", "value": "fast", "unit": "x", "baseline": 1, '
+            '"baseline_name": "b", "ratio": 1}]}',
+            "rows[0]",
+        ),
+        ('{"format": "optiloc-bench/1", "x": ' + "9" * 5000 + "}", "not a JSON document"),
     ],
 )
 def test_a_bad_run_file_is_refused_naming_what_is_wrong(tmp_path, text, where):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import os
 import platform
 from dataclasses import dataclass
@@ -41,22 +42,42 @@ def save_run(document: dict[str, Any], path: str | Path) -> None:
 
 
 def load_run(path: str | Path) -> tuple[dict[str, Any], list[BenchRow]]:
-    """A saved run: its document and its rows."""
+    """A saved run: its document and its rows (:class:`~optiloc.errors.FileFormatError` for a file that
+    is not one, naming the field)."""
     try:
         document = json.loads(Path(path).read_text())
     except OSError as error:
         raise FileFormatError(path, "", f"cannot read: {error.strerror or error}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as error:
+    except (ValueError, UnicodeDecodeError, RecursionError) as error:  # JSONDecodeError is a ValueError
         raise FileFormatError(path, "", f"not a JSON document ({type(error).__name__})") from None
     if not isinstance(document, dict) or document.get("format") != FORMAT:
         raise FileFormatError(path, "format", f"expected {FORMAT!r}: a file saved by optiloc bench --save")
+    entries = document.get("rows", [])
+    if not isinstance(entries, list):
+        raise FileFormatError(path, "rows", "expected a list of benchmark rows")
+    repeats = document.get("repeats", 1)
+    if not isinstance(repeats, int) or isinstance(repeats, bool) or repeats < 1:
+        raise FileFormatError(path, "repeats", f"expected a positive integer, got {repeats!r}")
     rows = []
-    for index, entry in enumerate(document.get("rows", [])):
+    for index, entry in enumerate(entries):
         try:
-            rows.append(BenchRow.from_dict(entry))
-        except (TypeError, ValueError) as error:
+            rows.append(_checked_row(BenchRow.from_dict(entry)))
+        except (TypeError, ValueError, AttributeError) as error:
             raise FileFormatError(path, f"rows[{index}]", f"not a benchmark row ({error})") from None
     return document, rows
+
+
+def _checked_row(row: BenchRow) -> BenchRow:
+    """``row`` if its fields have the types a run writes (ValueError otherwise)."""
+    if not all(isinstance(text, str) for text in (row.name, row.unit, row.baseline_name)):
+        raise ValueError("name, unit and baseline_name must be strings")
+    numbers = [row.value, row.baseline, row.ratio]
+    for spread in (row.spread, row.baseline_spread):
+        if spread is not None:
+            numbers += [spread.median, spread.p95, spread.max]
+    if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in numbers):
+        raise ValueError("value, baseline, ratio and the spreads must be numbers")
+    return row
 
 
 @dataclass(frozen=True)
@@ -74,7 +95,7 @@ class Change:
 
     @property
     def change(self) -> float:
-        return self.ratio / self.earlier_ratio
+        return self.ratio / self.earlier_ratio if self.earlier_ratio else math.nan
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict (JSON-ready), with ``change``."""

@@ -44,17 +44,22 @@ def rms_error_m(estimates: list[FloatArray | None], truth: FloatArray) -> tuple[
     return (math.sqrt(float(np.mean(errors))) if errors else math.nan), 1.0 - len(errors) / len(truth)
 
 
-def crb_rms_m(epochs: EpochSet, known: bool) -> float:
-    """RMS of the Cramer-Rao bound of the position at the true poses [m]: the best any unbiased
-    solver can do on these epochs (known orientation or not)."""
+def crb_rms_m(epochs: EpochSet, known: bool, subset: NDArray[np.intp]) -> float:
+    """RMS of the Cramer-Rao bound of the position at the true poses [m] over the epochs ``subset``,
+    their ghosts left out: the best any unbiased solver can do with the true bearings (known
+    orientation or not)."""
     directions, sigma = epochs.padded()
-    count = len(epochs)
-    rotations = np.ascontiguousarray(epochs.orientations.as_matrix())
+    for t in np.flatnonzero(epochs.haunted):
+        sigma[t, epochs.rows(int(t))[epochs.ghost[t]]] = np.inf
+    directions, sigma = directions[subset], sigma[subset]
+    count = len(subset)
+    rotations = np.ascontiguousarray(epochs.orientations.as_matrix()[subset])
     problem = Problem(epochs.room.beacons.positions, directions, 1.0 / sigma**2, rotations if known else None)
     yes, no = np.ones(count, dtype=bool), np.zeros(count, dtype=bool)
     assessed = assess_solutions(
-        problem, epochs.positions_m, rotations, known=known, converged=yes, valid=yes, ambiguous=no, outside=no
-    )
+        problem, epochs.positions_m[subset], rotations, known=known, converged=yes, valid=yes, ambiguous=no,
+        outside=no,
+    )  # fmt: skip
     return math.sqrt(float(np.nanmean(np.trace(assessed.covariance, axis1=1, axis2=2))))
 
 
@@ -86,14 +91,12 @@ def _latency_rows(
         rows.append(BenchRow.latency(f"{optiloc_name} per fix, {label}", mine, Spread.of(spent, 1e6), name))
         theirs, their_missing = rms_error_m([baseline(int(t)) for t in subset], truth)
         rows.append(
-            BenchRow.better_when_lower(
-                f"{optiloc_name} RMS error / CRB, {label} (no fix: {100 * missing:.0f}%)",
-                error / crb_m,
-                "x CRB",
-                theirs / crb_m,
-                f"{name} (no fix: {100 * their_missing:.0f}%)",
-            )
-        )
+            BenchRow.better_when_lower(f"{optiloc_name} RMS error / CRB, {label}", error / crb_m, "x CRB",
+                                       theirs / crb_m, name)
+        )  # fmt: skip
+        # shares with a fix, not without: a share of 0 would make the ratio infinite
+        rows.append(BenchRow(f"{optiloc_name} fixes, {label}", 1.0 - missing, "share", 1.0 - their_missing, name,
+                             (1.0 - missing) / max(1.0 - their_missing, 1e-9)))  # fmt: skip
     return rows
 
 
@@ -152,29 +155,33 @@ def _set_rows(epochs: EpochSet, repeats: int) -> list[BenchRow]:
     def least_squares_pose(t: int) -> FloatArray | None:
         return sqpnp_then_scipy(world[t], body[t])
 
-    known_crb, free_crb = crb_rms_m(epochs, known=True), crb_rms_m(epochs, known=False)
+    def crbs(subset: NDArray[np.intp]) -> tuple[float, float]:
+        return crb_rms_m(epochs, True, subset), crb_rms_m(epochs, False, subset)
+
     free = (("pose", pose_fix), ("adoa", adoa_fix))
     rows: list[BenchRow] = []
+    clean_known, clean_free = crbs(clean)
     if not len(ghosts):
         closed_forms = {
             "numpy closed form (lines of position)": numpy_aoa,
             "scipy least_squares (LM)": least_squares_aoa,
         }
-        rows += _latency_rows(label, "aoa", aoa_fix, closed_forms, epochs, clean, repeats, known_crb)
+        rows += _latency_rows(label, "aoa", aoa_fix, closed_forms, epochs, clean, repeats, clean_known)
         pnp = {"OpenCV SQPnP + LM": sqpnp, "OpenCV SQPnP + scipy least_squares": least_squares_pose}
         for method, solver in free:
-            rows += _latency_rows(label, method, solver, pnp, epochs, clean, repeats, free_crb)
+            rows += _latency_rows(label, method, solver, pnp, epochs, clean, repeats, clean_free)
         return rows + _batch_rows(label, epochs, repeats)
     count = epochs.ghost.shape[1]
     ghost_label = f"{label}, {count} ghost{'s' if count > 1 else ''}"
     spared = f"{label}, clean epochs beside {count} ghost{'s' if count > 1 else ''}"
+    ghost_known, ghost_free = crbs(ghosts)
     numpy_only = {"numpy closed form": numpy_aoa}
-    rows += _latency_rows(ghost_label, "aoa", aoa_fix, numpy_only, epochs, ghosts, repeats, known_crb)
+    rows += _latency_rows(ghost_label, "aoa", aoa_fix, numpy_only, epochs, ghosts, repeats, ghost_known)
     rows += _ghost_rows("aoa", aoa_fix, epochs, ghost_label)
     for method, solver in free:
         ransacs = {"OpenCV solvePnPRansac": ransac}
-        rows += _latency_rows(ghost_label, method, solver, ransacs, epochs, ghosts, repeats, free_crb)
-        rows += _latency_rows(spared, method, solver, {"OpenCV SQPnP + LM": sqpnp}, epochs, clean, 1, free_crb)
+        rows += _latency_rows(ghost_label, method, solver, ransacs, epochs, ghosts, repeats, ghost_free)
+        rows += _latency_rows(spared, method, solver, {"OpenCV SQPnP + LM": sqpnp}, epochs, clean, 1, clean_free)
         rows += _ghost_rows(method, solver, epochs, ghost_label)
     return rows
 

@@ -183,7 +183,7 @@ def bench(
     earlier = load_run(compare)[1] if compare is not None else None  # a bad file fails before the work
     if saved is not None:
         document, rows = load_run(saved)
-        repeats = int(document.get("repeats", repeats))
+        repeats = document.get("repeats", repeats)  # load_run checked it
     else:
         rows = []
         with progress(not as_json) as step:

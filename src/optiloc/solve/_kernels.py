@@ -252,19 +252,22 @@ def aoa_epoch(beacons, m_global, w, refine, max_iterations, tolerance):  # pragm
             p[0], p[1], p[2] = p0, p1, p2
             return p, iteration, False, False
         # backtracking: a Gauss-Newton step that raises the cost (large residuals, a blunder) is halved
+        full = True
         for _halving in range(30):
             terms = _aoa_terms(beacons, w, tangents, p0 + s0, p1 + s1, p2 + s2)
             if terms[0] <= cost:
                 break
             s0, s1, s2 = s0 / 2.0, s1 / 2.0, s2 / 2.0
+            full = False
         else:  # no decrease: the (tiny) last step is taken anyway
             terms = _aoa_terms(beacons, w, tangents, p0 + s0, p1 + s1, p2 + s2)
         p0, p1, p2 = p0 + s0, p1 + s1, p2 + s2
         size = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-        if _remaining(size, previous) < tolerance:
+        # a halved step says nothing of the rate of convergence: judged on its own length
+        if (_remaining(size, previous) if full else size) < tolerance:
             p[0], p[1], p[2] = p0, p1, p2
             return p, iteration, True, True
-        previous = size
+        previous = size if full else 0.0
     p[0], p[1], p[2] = p0, p1, p2
     return p, max_iterations, False, True
 
@@ -496,7 +499,9 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
                 normal[a, b] = normal[b, a]
         improved = False
         settled = False
+        attempts = 0
         for _attempt in range(10):
+            attempts += 1
             damped = normal.copy()
             for a in range(6):
                 damped[a, a] += damping * normal[a, a]
@@ -516,10 +521,12 @@ def pose_epoch(beacons, m_body, w, p0, r0, max_iterations, tolerance):  # pragma
         # the larger of the scaled position step and the turn: both must have settled
         moved = math.sqrt(step[0] ** 2 + step[1] ** 2 + step[2] ** 2)
         size = max(moved, math.sqrt(step[3] ** 2 + step[4] ** 2 + step[5] ** 2))
-        if not improved or settled or _remaining(size, previous) < tolerance:
+        # a step shortened by raised damping says nothing of the rate of convergence: judged on its own
+        full = attempts == 1
+        if not improved or settled or (_remaining(size, previous) if full else size) < tolerance:
             # no decrease even with heavy damping: a minimum to working precision
             return p, rotation, iteration, True, True, cost
-        previous = size
+        previous = size if full else 0.0
     return p, rotation, max_iterations, False, True, cost
 
 
@@ -597,7 +604,9 @@ def adoa_epoch(beacons, m_body, w, first, second, p0, max_iterations, tolerance)
         cost, n00, n01, n02, n11, n12, n22, g0, g1, g2 = terms
         improved = False
         s0 = s1 = s2 = 0.0
+        attempts = 0
         for _attempt in range(10):
+            attempts += 1
             lift = 1.0 + damping  # Marquardt's damping: the diagonal scaled by 1 + lambda
             s0, s1, s2, ok = _solve3(n00 * lift, n01, n02, n11 * lift, n12, n22 * lift, -g0, -g1, -g2)
             if not ok:
@@ -611,9 +620,10 @@ def adoa_epoch(beacons, m_body, w, first, second, p0, max_iterations, tolerance)
                 break
             damping *= 10.0
         size = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-        if not improved or _remaining(size, previous) < tolerance:
+        full = attempts == 1  # as in pose_epoch: only an undamped-again step tells the rate
+        if not improved or (_remaining(size, previous) if full else size) < tolerance:
             return p, iteration, True, True, terms[0]
-        previous = size
+        previous = size if full else 0.0
     return p, max_iterations, False, True, terms[0]
 
 

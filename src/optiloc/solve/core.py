@@ -55,9 +55,9 @@ RANSAC_CONFIDENCE = 0.999
 ENUMERATE_UP_TO = 64
 """Up to this many subsets a blunder search draws each at most once, in a fixed shuffled order."""
 _CHUNK = 8
+"""Hypotheses fitted and tested at once in a blunder search."""
 _SUSPECT = (FixStatus.INCONSISTENT, FixStatus.NOT_CONVERGED)
 """Statuses of a first fit that may come from a blunder."""
-"""Hypotheses fitted and tested at once in a blunder search."""
 
 FloatArray = NDArray[np.float64]
 _LEVEL = Rotation.identity()
