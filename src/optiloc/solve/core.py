@@ -12,7 +12,7 @@ import itertools
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -451,9 +451,11 @@ def _consensus(core: Core, problem: Problem) -> NDArray[np.bool_] | None:
     return best
 
 
-def _search_blunders(core: Core, problem: Problem, ids: tuple[str, ...], method: str) -> FixBatch | None:
-    """RANSAC: the largest set of bearings one hypothesis explains, refitted until stable; ``None``
-    when no consistent set is found.
+def _search_blunders(
+    core: Core, problem: Problem, keep: NDArray[np.bool_] | None, ids: tuple[str, ...], method: str
+) -> FixBatch | None:
+    """RANSAC: ``keep``, the largest set of bearings one hypothesis explains (:func:`_consensus`),
+    refitted by ``core`` until stable; ``None`` when there is none or no consistent fit.
 
     Notes
     -----
@@ -468,12 +470,9 @@ def _search_blunders(core: Core, problem: Problem, ids: tuple[str, ...], method:
        applications to image analysis and automated cartography," *Commun. ACM*, vol. 24, no. 6,
        pp. 381-395, Jun. 1981. https://doi.org/10.1145/358669.358692
     """
-    full = problem.weights[0]
-    if np.count_nonzero(full) < core.minimal_size + 1:
-        return None
-    keep = _consensus(core, problem)
     if keep is None:
         return None
+    full = problem.weights[0]
     limit = inlier_threshold()
     for _ in range(5):  # refit on the inliers until the inlier set stops changing
         single = problem.with_weights(np.where(keep, full, 0.0)[None])
@@ -543,8 +542,15 @@ def solve_epoch(
     def solved(with_core: Core) -> FixBatch:
         return finish(problem, with_core(problem), ids=usable.ids, method=method, times_s=times, orientation=given)
 
+    @cache  # the hypotheses do not depend on the core's rounds: one consensus serves both searches
+    def consensus() -> NDArray[np.bool_] | None:
+        enough = np.count_nonzero(problem.weights[0]) >= core.minimal_size + 1
+        return _consensus(core.first_round(), problem) if enough else None
+
     def cleaned(with_core: Core, fit: FixBatch) -> FixBatch | None:
-        return _search_blunders(with_core, problem, usable.ids, method) if fit.status[0] in _SUSPECT else None
+        if fit.status[0] not in _SUSPECT:
+            return None
+        return _search_blunders(with_core, problem, consensus(), usable.ids, method)
 
     if not reject_blunders:
         result = solved(core)
