@@ -140,7 +140,7 @@ def test_too_few_beacons_degenerate_geometry_and_unknown_ids():
 
 
 def test_registry_and_bad_batch_input():
-    assert set(METHODS) == {"aoa", "aoa-gauss-newton", "adoa", "adoa-grid", "pose"}
+    assert set(METHODS) == {"aoa", "aoa-gauss-newton", "adoa", "adoa-grid", "pose", "rss"}
     assert method("pose").min_beacons == 3 and method("aoa").needs_orientation
     with pytest.raises(InputError, match="unknown method 'nope'"):
         method("nope")

@@ -89,7 +89,7 @@ def cell_vertices(layout: str, a_m: float) -> NDArray[np.float64]:
     angles = start + 2.0 * math.pi * np.arange(count) / count
     vertices = circumradius * np.column_stack([np.cos(angles), np.sin(angles)])
     vertices[np.abs(vertices) < 1e-15 * circumradius] = 0.0  # cos(pi / 2) = 6e-17: a symmetric cell, exactly
-    return vertices
+    return np.asarray(vertices, dtype=np.float64)
 
 
 def _with_height(xy: NDArray[np.float64], height_m: float) -> NDArray[np.float64]:

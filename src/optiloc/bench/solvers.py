@@ -80,7 +80,7 @@ def _latency_rows(
     """Per-fix time of ``solver`` and each baseline over the epochs ``subset`` (medians, p95, max), and
     their RMS errors against the CRB."""
     functions: list[Callable[[int], object]] = [lambda k: solver(int(subset[k]))]
-    functions += [lambda k, b=b: b(int(subset[k])) for b in baselines.values()]  # type: ignore[misc]
+    functions += [lambda k, b=b: b(int(subset[k])) for b in baselines.values()]
     times = per_call_seconds(functions, len(subset), repeats)
     mine = Spread.of(times[0], 1e6)
     fixes = [solver(int(t)) for t in subset]

@@ -21,6 +21,7 @@ from optiloc.cli.camera import camera_app
 from optiloc.cli.dop import dop_app, table_i_table
 from optiloc.cli.ids import ids_app
 from optiloc.cli.photodiode import photodiode_app, tdoa_app
+from optiloc.cli.rss import rss_app
 from optiloc.cli.solve import montecarlo, solve_app
 from optiloc.cli.video import evaluate, locate, locate_image, render, scene_app
 from optiloc.errors import OptilocError
@@ -49,6 +50,7 @@ app.command("locate-image")(locate_image)
 app.command("evaluate")(evaluate)
 app.add_typer(tdoa_app, name="tdoa")
 app.add_typer(photodiode_app, name="photodiode")
+app.add_typer(rss_app, name="rss")
 
 
 def _version(value: bool) -> None:

@@ -130,6 +130,14 @@ def parse_floats(text: str, count: int, separator: str, option: str) -> list[flo
     return values
 
 
+def parse_bounds(text: str | None) -> tuple[float, float, float, float, float, float] | None:
+    """``--bounds x0,y0,z0,x1,y1,z1`` [m] as a box, or ``None`` when not given."""
+    if text is None:
+        return None
+    values = parse_floats(text, 6, ",", "--bounds")
+    return values[0], values[1], values[2], values[3], values[4], values[5]
+
+
 def parse_area(text: str | None) -> tuple[float, float, float, float] | None:
     if text is None:
         return None

@@ -20,6 +20,7 @@ from optiloc.cli._common import (
     SigmaOption,
     cm,
     emit,
+    parse_bounds,
     parse_floats,
     print_written,
     progress,
@@ -29,11 +30,11 @@ from optiloc.cli._common import (
 )
 from optiloc.errors import InputError, OptilocError
 from optiloc.records import load_bearings
-from optiloc.solve import METHODS, Bounds, Fix
+from optiloc.solve import BEARING_METHODS, Fix
 
 __all__ = ["montecarlo", "solve_app"]
 
-MethodName = StrEnum("MethodName", {name.replace("-", "_").upper(): name for name in METHODS})  # type: ignore[misc]
+MethodName = StrEnum("MethodName", {name.replace("-", "_").upper(): name for name in BEARING_METHODS})  # type: ignore[misc]
 
 solve_app = typer.Typer(
     rich_markup_mode=None,
@@ -48,13 +49,6 @@ def _orientation(text: str) -> Rotation | None:
     if x * x + y * y + z * z + w * w == 0.0:
         raise InputError("--orientation: the quaternion x,y,z,w is zero")
     return Rotation.from_quat([x, y, z, w])
-
-
-def _bounds(text: str | None) -> Bounds | None:
-    if text is None:
-        return None
-    values = parse_floats(text, 6, ",", "--bounds")
-    return values[0], values[1], values[2], values[3], values[4], values[5]
 
 
 @solve_app.callback(invoke_without_command=True)
@@ -94,7 +88,7 @@ def solve(
         return
     if beacons is None or bearings is None:
         raise InputError("solve needs --beacons and --bearings (or a subcommand: experiment)")
-    entry = METHODS[method_name.value]
+    entry = BEARING_METHODS[method_name.value]
     beacon_map = load_beacons(beacons)
     epochs = load_bearings(bearings, None if sigma_deg is None else sigma_option(sigma_deg))
     options: dict[str, Any] = {"reject_blunders": not keep_blunders}
@@ -105,7 +99,7 @@ def solve(
     else:
         if orientation != "level":
             raise InputError(f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods")
-        options["bounds"] = _bounds(bounds)
+        options["bounds"] = parse_bounds(bounds)
         if entry.name == "adoa-grid":
             options["step_m"] = grid_step_m
         else:
@@ -242,7 +236,7 @@ def montecarlo(
     from optiloc.montecarlo import cell_monte_carlo
 
     names = [name.value for name in method_names] if method_names else ["aoa"]
-    box = _bounds(bounds)
+    box = parse_bounds(bounds)
     results = []
     with progress(not as_json) as step:
         for name in names:

@@ -2,8 +2,10 @@
 
 :data:`METHODS` maps each method's name to its :class:`Method`: the single-epoch function
 ``(bearings, beacons, **options) -> Fix``, its batch form over a leading axis of epochs
-``(beacon_positions, directions, sigma_rad, **options) -> FixBatch``, and whether it needs the
-receiver orientation.
+``(beacon_positions, directions, sigma_rad, **options) -> FixBatch``, whether it needs the
+receiver orientation, and what it measures: ``bearings`` (a :class:`~optiloc.bearings.Bearings`
+epoch) or ``rss`` (an :class:`~optiloc.rss.RssEpoch`, whose batch form takes readings in place of
+directions).
 
 Defined behaviour, never a silent wrong answer:
 
@@ -41,8 +43,10 @@ from optiloc.solve.aoa import aoa, aoa_batch, aoa_gauss_newton, aoa_gauss_newton
 from optiloc.solve.fix import Fix, FixBatch, FixStatus
 from optiloc.solve.multistart import Bounds
 from optiloc.solve.pose import pose, pose_batch
+from optiloc.solve.rss import rss, rss_batch
 
 __all__ = [
+    "BEARING_METHODS",
     "METHODS",
     "Bounds",
     "Fix",
@@ -60,6 +64,8 @@ __all__ = [
     "method",
     "pose",
     "pose_batch",
+    "rss",
+    "rss_batch",
 ]
 
 
@@ -73,6 +79,8 @@ class Method:
     needs_orientation: bool
     min_beacons: int
     summary: str
+    measures: str = "bearings"
+    """``bearings`` or ``rss``: what the single-epoch form takes."""
 
 
 METHODS: dict[str, Method] = {
@@ -86,14 +94,19 @@ METHODS: dict[str, Method] = {
         Method("adoa", adoa, adoa_batch, False, 3, "angle differences, PnP start + Levenberg-Marquardt"),
         Method("adoa-grid", adoa_grid, adoa_grid_batch, False, 3, "paper 000: exhaustive search, 1 cm step"),
         Method("pose", pose, pose_batch, False, 3, "6-DoF pose, PnP start + Levenberg-Marquardt"),
+        Method("rss", rss, rss_batch, False, 3, "RSS: Lambertian maximum likelihood, trilateration starts", "rss"),
     )
 }  # fmt: skip
 
 
+BEARING_METHODS: dict[str, Method] = {name: entry for name, entry in METHODS.items() if entry.measures == "bearings"}
+"""The solvers that take bearings (every one but ``rss``)."""
+
+
 def method(name: str) -> Method:
-    """The registry entry called ``name``, or :class:`~optiloc.errors.InputError` listing them."""
+    """The bearing solver called ``name``, or :class:`~optiloc.errors.InputError` listing them."""
     from optiloc.errors import InputError
 
-    if name not in METHODS:
-        raise InputError(f"unknown method {name!r}; expected one of {', '.join(METHODS)}")
-    return METHODS[name]
+    if name not in BEARING_METHODS:
+        raise InputError(f"unknown method {name!r}; expected one of {', '.join(BEARING_METHODS)}")
+    return BEARING_METHODS[name]

@@ -84,6 +84,9 @@ class Fix:
         Epoch time [s].
     alternatives : tuple of ndarray
         Other positions that explain the bearings as well (status ``AMBIGUOUS``).
+    residual_rms_sigma : float
+        RMS of the residuals over their standard deviations, for methods that measure something other
+        than angles (RSS; about 1 when the noise model holds); NaN for the angle methods.
     """
 
     position_m: NDArray[np.float64]
@@ -99,6 +102,7 @@ class Fix:
     orientation: Rotation | None = None
     time_s: float = 0.0
     alternatives: tuple[NDArray[np.float64], ...] = field(default=())
+    residual_rms_sigma: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -108,7 +112,8 @@ class Fix:
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict: ``position_m``, ``status``, ``dop``, ``covariance_m2``, ``residual_rms_rad``,
         ``used_ids``, ``rejected_ids``, ``unknown_ids``, ``iterations``, ``time_s``, ``method`` and, with an
-        orientation, ``rotation_quat`` (scalar-last x, y, z, w)."""
+        orientation, ``rotation_quat`` (scalar-last x, y, z, w); ``residual_rms_sigma`` where it is
+        finite (RSS)."""
         document: dict[str, Any] = {
             "time_s": self.time_s,
             "method": self.method,
@@ -124,6 +129,8 @@ class Fix:
         }
         if self.orientation is not None:
             document["rotation_quat"] = self.orientation.as_quat().tolist()
+        if math.isfinite(self.residual_rms_sigma):
+            document["residual_rms_sigma"] = self.residual_rms_sigma
         if self.alternatives:
             document["alternatives_m"] = [alternative.tolist() for alternative in self.alternatives]
         return document

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.polynomial import Polynomial
 from numpy.polynomial import polynomial as poly
 from numpy.typing import ArrayLike, NDArray
 
@@ -259,9 +260,9 @@ def intersect_conics(first: ArrayLike, second: ArrayLike) -> FloatArray:
     # the resultant of the two quadratics in y, (a1 g2 - a2 g1)^2 - (a1 b2 - a2 b1)(b1 g2 - b2 g1)
     p = a1 * g2 - a2 * g1
     q = a1 * b2 - a2 * b1
-    resultant = poly.polysub(
-        poly.polymul(p, p), poly.polymul(q, poly.polysub(poly.polymul(b1, g2), poly.polymul(b2, g1)))
-    )
+    resultant = (
+        Polynomial(p) ** 2 - Polynomial(q) * (Polynomial(b1) * Polynomial(g2) - Polynomial(b2) * Polynomial(g1))
+    ).coef
     scale = float(np.max(np.abs(resultant)))
     if scale == 0.0:
         return np.empty((0, 2))

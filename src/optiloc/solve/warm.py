@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from optiloc.beacons import grid_layout
 from optiloc.simulate import body_directions, simulate_bearings
-from optiloc.solve import METHODS
+from optiloc.solve import BEARING_METHODS
 from optiloc.solve._kernels import PARALLEL_FROM
 
 __all__ = ["compile_kernels"]
@@ -34,8 +34,8 @@ def compile_kernels(progress: Callable[[str], None] | None = None) -> dict[str, 
     sigma = np.full(batch.shape[:2], math.radians(1.0))
     steps: list[tuple[str, Callable[[], object]]] = [
         ("one epoch", lambda: [m.single(epoch, beacons, **({"orientation": turn} if m.needs_orientation else {}))
-                               for name, m in METHODS.items() if name != "adoa-grid"]),
-        ("batches", lambda: [m.batch(beacons.positions, batch, sigma) for name, m in METHODS.items()
+                               for name, m in BEARING_METHODS.items() if name != "adoa-grid"]),
+        ("batches", lambda: [m.batch(beacons.positions, batch, sigma) for name, m in BEARING_METHODS.items()
                              if name != "adoa-grid"]),
     ]  # fmt: skip
     seconds = {}
