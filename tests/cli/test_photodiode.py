@@ -18,6 +18,10 @@ def test_tdoa_simulate(capsys, tmp_path):
     assert longer["rooms"][1]["median_dop"] < rooms["rooms"][1]["median_dop"] / 2  # a longer baseline helps
     code, out, _ = run(capsys, "tdoa", "simulate")
     assert code == 0 and "estimate (2.500000, 2.000000) m, status ok" in out
+    aided = run_json(capsys, "tdoa", "simulate", "--point", "3.3,1.1", "--amplitudes")
+    assert aided["status"] == "ok" and aided["estimate_m"][:2] == pytest.approx([3.3, 1.1], abs=1e-9)
+    grid_aided = run_json(capsys, "tdoa", "simulate", "--grid", "0.5", "--amplitudes")
+    assert grid_aided["amplitude_choices"]["wrong"] == 0 and grid_aided["amplitude_choices"]["right"] > 0
     for args, message in [
         (["--point", "7,2"], "outside the 5 x 5 m room"),
         (["--noise", "loud"], "KIND:SIGMA"),
@@ -29,6 +33,7 @@ def test_tdoa_simulate(capsys, tmp_path):
         (["--noise", "signal:1e300"], "beyond any receiver"),
         (["--grid", "0.5", "--trials", "5"], "--trials is for --point"),
         (["--point", "0.02,2.5"], "through a wall"),
+        (["--rooms", "1,2", "--amplitudes"], "--amplitudes is for --point and --grid"),
     ]:
         code, _, err = run(capsys, "tdoa", "simulate", *args)
         assert code == 2 and message in err and err.count("\n") == 1, (args, err)

@@ -96,3 +96,30 @@ def test_bad_scenarios_points_and_noise_are_refused():
         parse_noise("distance")
     with pytest.raises(InputError, match="beyond any receiver"):
         NoiseSpec("signal", 1e300)
+
+
+def test_amplitudes_tell_the_crossings_apart():
+    """RSS-aided TDOA on paper 002's floor grid, noise-free: of the 152 points where two crossings lie
+    in the room, the tones' amplitudes choose the true one at every point where they can tell them
+    apart (151, measured), exactly; the one left ambiguous the amplitudes cannot tell apart."""
+    from optiloc.solve.tdoa import ToneAmplitudes
+
+    scenario = paper_scenario()
+    result = error_grid(scenario, amplitudes=True)
+    summary = result.summary()
+    assert summary["amplitude_choices"] == {"right": 151, "wrong": 0, "undecided": 1}
+    assert summary["statuses"] == {"ok": 624, "ambiguous": 1} and summary["max_error_m"] < 1e-6
+    link = scenario.link
+    iy, ix = np.argwhere(result.choice == "undecided")[0]
+    point = np.array([result.xs_m[ix], result.ys_m[iy]])
+    fix = simulate_point(scenario, point, amplitudes=True).fixes[0]
+    assert fix.status.value == "ambiguous" and "not the 2 that fit them as well" in fix.note
+    exact = ToneAmplitudes(
+        link.amplitudes_a(point), np.repeat(link.amplitude_sigma_a(link.noise_a(point))[:, None], 2, axis=1),
+        link.line_of_sight_gains(), np.full(2, link.order),
+    )  # fmt: skip
+    other = fix.alternatives[0][:2] if np.linalg.norm(fix.position_m[:2] - point) < 1e-6 else fix.position_m[:2]
+    assert exact.misfit(other, link.leds_m, link.receiver) < 10.83  # below the chi-square(1) quantile at 1e-3
+    # with 0.1 mm distance-difference noise (amplitudes at the modelled photodiode noise): 139 right, 1 wrong
+    noisy = error_grid(scenario, noise=NoiseSpec("distance", 1e-4), amplitudes=True).summary()
+    assert noisy["amplitude_choices"]["wrong"] <= 3 and noisy["amplitude_choices"]["right"] >= 130

@@ -110,3 +110,30 @@ def test_a_receiver_too_short_to_tell_the_hyperbolas_apart_is_singular():
     tiny = TdoaReceiver(1e-7, 0.5, 0.85)
     fix = solve_tdoa(distance_differences([2.5, 2.0], LEDS, tiny), LEDS, tiny, room_m=ROOM)
     assert fix.status is FixStatus.DEGENERATE_GEOMETRY and fix.dop > 1e7
+
+
+def test_amplitudes_choose_the_crossing():
+    """At (3.3, 1.1) two crossings fit the phases; the first was 23 cm off. The amplitudes choose."""
+    from optiloc.photodiode import paper_scenario
+    from optiloc.solve.tdoa import ToneAmplitudes
+
+    link = paper_scenario().link
+    point = np.array([3.3, 1.1])
+    measured = distance_differences(point, link.leds_m, link.receiver)
+    plain = solve_tdoa(measured, link.leds_m, link.receiver, room_m=(0, 0, 5, 5))
+    assert plain.status.value == "ambiguous" and np.linalg.norm(plain.position_m[:2] - point) > 0.2
+    sigma = np.full((2, 2), 1e-9)
+    for gains in (link.line_of_sight_gains(), None):  # known gains, or one common scale fitted
+        tones = ToneAmplitudes(link.amplitudes_a(point), sigma, gains, np.ones(2))
+        fix = solve_tdoa(measured, link.leds_m, link.receiver, room_m=(0, 0, 5, 5), amplitudes=tones)
+        assert fix.status.value == "ok" and np.linalg.norm(fix.position_m[:2] - point) < 1e-9
+        assert "amplitudes chose" in fix.note and fix.amplitude_misfits[0] < 1e-6 < fix.amplitude_misfits[1]
+        assert np.linalg.norm(fix.alternatives[0][:2] - plain.position_m[:2]) < 1e-9
+    vague = ToneAmplitudes(link.amplitudes_a(point), np.full((2, 2), 1.0), None, np.ones(2))
+    unsure = solve_tdoa(measured, link.leds_m, link.receiver, room_m=(0, 0, 5, 5), amplitudes=vague, prior_m=point)
+    assert unsure.status.value == "ambiguous" and np.linalg.norm(unsure.position_m[:2] - point) < 1e-9
+    with pytest.raises(InputError, match=r"expected \(2, 2\)"):
+        solve_tdoa(measured, link.leds_m, link.receiver, room_m=(0, 0, 5, 5),
+                   amplitudes=ToneAmplitudes(np.ones((3, 2)), np.ones((3, 2)), None, np.ones(3)))  # fmt: skip
+    with pytest.raises(InputError, match="finite and >= 0"):
+        ToneAmplitudes(-np.ones((2, 2)), np.ones((2, 2)), None, np.ones(2))

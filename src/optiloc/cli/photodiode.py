@@ -58,6 +58,10 @@ def tdoa_simulate(
         str, typer.Option("--detector", help="Phase detector (signal noise, reflections): xcorr or iq.")
     ] = "xcorr",
     seed: Annotated[int, typer.Option("--seed", help="Noise seed.")] = 0,
+    amplitudes: Annotated[
+        bool,
+        typer.Option("--amplitudes", help="RSS-aided: the tones' amplitudes choose between crossings that both fit."),
+    ] = False,
     plot: PlotOption = None,
     as_json: JsonOption = False,
 ) -> None:
@@ -75,6 +79,8 @@ def tdoa_simulate(
         raise InputError("--trials is for --point: --grid and --rooms make one fix per point")
     if trials < 1:
         raise InputError(f"--trials must be at least 1, got {trials}")
+    if amplitudes and rooms is not None:
+        raise InputError("--amplitudes is for --point and --grid, not --rooms")
     if grid is not None and not (math.isfinite(grid) and 0.0 < grid <= 5.0):
         raise InputError(f"--grid must be a cell size in (0, 5] m, got {grid:g}")
     spec = parse_noise(noise) if noise is not None else None
@@ -108,7 +114,9 @@ def tdoa_simulate(
             console.print("errors of the intersection nearest the truth (a prior picks it where two fit)")
     elif grid is not None:
         with progress_bar("floor grid", not as_json) as advance:
-            result = error_grid(scenario, grid, spec, rng=seed, method=phase_method, progress=advance)
+            result = error_grid(
+                scenario, grid, spec, rng=seed, method=phase_method, progress=advance, amplitudes=amplitudes
+            )
         document = {"noise": label, "spacing_m": grid, **result.summary()}
         written = save_plot(plot, lambda: tdoa_floor_figure(scenario, result))
 
@@ -123,9 +131,17 @@ def tdoa_simulate(
                 f"  the fix as chosen: mean {_mm(document['mean_error_m'])} mm, max {_mm(document['max_error_m'])} mm"
             )
             console.print(f"  DOP (m per m of D): median {document['median_dop']:.0f}, max {document['max_dop']:.3g}")
+            choices = document["amplitude_choices"]
+            if choices is not None:
+                console.print(
+                    f"  where two crossings lay in the room the amplitudes chose right {choices['right']}, "
+                    f"wrong {choices['wrong']}, left {choices['undecided']} undecided"
+                )
     else:
         x, y = parse_floats(point, 2, ",", "--point") if point is not None else (2.5, 2.0)
-        outcome = simulate_point(scenario, (x, y), spec, trials=trials, rng=seed, method=phase_method)
+        outcome = simulate_point(
+            scenario, (x, y), spec, trials=trials, rng=seed, method=phase_method, amplitudes=amplitudes
+        )
         document = {"noise": label, **outcome.as_dict()}
         written = save_plot(plot, lambda: tdoa_hyperbolas_figure(scenario, outcome))
 

@@ -36,6 +36,7 @@ __all__ = [
     "band_pass",
     "check_receiver_fits",
     "measure_distance_differences",
+    "measure_tone_amplitudes",
     "phase_difference",
     "receiver_ends",
     "receiver_misfit",
@@ -320,10 +321,26 @@ class TdoaLink:
         turns = np.exp(-2j * math.pi * self.frequencies_hz[:, None, None] * delays)
         return np.asarray(np.sum(gains * turns, axis=-1))
 
+    def amplitudes_a(self, midpoint_m: ArrayLike) -> FloatArray:
+        """Each tone's amplitude ``(n, 2)`` [A] at each photodiode: ``P0`` times its phasor's modulus."""
+        return np.asarray(self.power_w * np.abs(self.phasors(midpoint_m)))
+
+    def amplitude_sigma_a(self, noise_a: float) -> FloatArray:
+        """Standard deviation ``(n,)`` [A] of each tone's amplitude measured by
+        :func:`measure_tone_amplitudes` under white noise ``noise_a`` [A] per sample:
+        ``noise_a sqrt(2 / N)``, ``N`` the samples summed."""
+        length = len(self.times_s)
+        counts = np.array([_iq_count(length, self.sample_rate_hz, float(f)) for f in self.frequencies_hz])
+        return np.asarray(noise_a * np.sqrt(2.0 / counts))
+
+    def line_of_sight_gains(self) -> FloatArray:
+        """Each LED's gain ``G_i`` [A m^2] in the Lambertian amplitude model: ``P0 A_R R_p``."""
+        return np.full(len(self.leds_m), self.power_w * self.area_m2 * self.responsivity_a_per_w)
+
     def snr_db(self, midpoint_m: ArrayLike, noise_a: float) -> FloatArray:
         """Each tone's SNR ``(n, 2)`` [dB] at each photodiode: tone power ``A^2 / 2`` over the noise
         variance per sample ``noise_a^2`` (``noise_a`` [A])."""
-        amplitude = self.power_w * np.abs(self.phasors(midpoint_m))
+        amplitude = self.amplitudes_a(midpoint_m)
         return np.asarray(10.0 * np.log10(amplitude**2 / 2.0 / noise_a**2))
 
     def signals(
@@ -373,7 +390,7 @@ class TdoaLink:
         """Cramer-Rao bound ``(n,)`` [rad] of each tone's phase difference for white noise ``noise_a``
         [A] per sample: each photodiode's phase ``sigma^2 = 2 noise^2 / (A^2 N)`` (``A`` the tone's
         amplitude, the phasor sum of its paths), summed over the two."""
-        amplitude = self.power_w * np.abs(self.phasors(midpoint_m))  # (n, 2)
+        amplitude = self.amplitudes_a(midpoint_m)  # (n, 2)
         count = len(self.times_s)
         variance = 2.0 * noise_a**2 / (amplitude**2 * count)
         # the two photodiodes' noises are independent: the variances of the two phases add
@@ -467,13 +484,75 @@ def phase_difference(
         # z2 z1* turns by phi_2 - phi_1: the sign of eq. (5), second minus first
         return float(np.angle(np.sum(taper * zb * np.conj(za))))
     if method == "iq":
-        t = np.arange(len(a)) / sample_rate_hz
-        cycles = int(((len(a) - 2 * edge) / sample_rate_hz) * frequency_hz)  # whole cycles only
-        # over whole cycles the tone's negative-frequency image averages to zero and leaves no bias
-        stop = edge + max(1, round(cycles * sample_rate_hz / frequency_hz))
-        carrier = np.exp(-2j * math.pi * frequency_hz * t[edge:stop])
-        return float(np.angle(np.sum(b[edge:stop] * carrier) * np.conj(np.sum(a[edge:stop] * carrier))))
+        return float(np.angle(_iq(b, sample_rate_hz, frequency_hz) * np.conj(_iq(a, sample_rate_hz, frequency_hz))))
     raise InputError(f"unknown phase detector {method!r}; expected xcorr or iq")
+
+
+def _iq(record: FloatArray, sample_rate_hz: float, frequency_hz: float) -> complex:
+    """The tone's I/Q sum ``sum x exp(-j 2 pi f t)`` over whole cycles, a tenth of the record left out
+    at each end (the band-pass filter's transients); its angle is the tone's phase, twice its modulus
+    over the samples summed the tone's amplitude."""
+    edge = len(record) // 10
+    cycles = int(((len(record) - 2 * edge) / sample_rate_hz) * frequency_hz)  # whole cycles only
+    # over whole cycles the tone's negative-frequency image averages to zero and leaves no bias
+    stop = edge + max(1, round(cycles * sample_rate_hz / frequency_hz))
+    t = np.arange(edge, stop) / sample_rate_hz
+    return complex(np.sum(record[edge:stop] * np.exp(-2j * math.pi * frequency_hz * t)))
+
+
+def _iq_count(length: int, sample_rate_hz: float, frequency_hz: float) -> int:
+    """How many samples :func:`_iq` sums for a record of ``length``."""
+    edge = length // 10
+    cycles = int(((length - 2 * edge) / sample_rate_hz) * frequency_hz)
+    return max(1, round(cycles * sample_rate_hz / frequency_hz))
+
+
+def measure_tone_amplitudes(samples: ArrayLike, sample_rate_hz: float, frequencies_hz: ArrayLike) -> FloatArray:
+    """Each tone's amplitude at each photodiode ``(n, 2)`` [A]: band-pass per tone, then I/Q over whole
+    cycles (the RSS that :class:`optiloc.solve.tdoa.ToneAmplitudes` compares with the model).
+
+    Parameters
+    ----------
+    samples : array_like, shape (2, N)
+        Photocurrents [A], one row per photodiode.
+    sample_rate_hz : float
+        Sampling rate [Hz].
+    frequencies_hz : array_like, shape (n,)
+        The LEDs' tones [Hz].
+
+    Notes
+    -----
+    The amplitude of each tone of paper 002's [1]_ eq. (3) after its band-pass filter (eq. (4)):
+    ``2 |sum x exp(-j 2 pi f t)| / N``; its standard deviation under white noise ``sigma`` per sample is
+    ``sigma sqrt(2 / N)`` (:meth:`TdoaLink.amplitude_sigma_a`).
+
+    References
+    ----------
+    .. [1] X. Zhao and J. Lin, "An algorithm for indoor photo diode-based visible light positioning" (venue,
+       year and DOI not verified).
+    """
+    x, freqs = _records(samples, frequencies_hz)
+    out = np.empty((len(freqs), 2))
+    for i, filtered in enumerate(_tones(x, sample_rate_hz, freqs)):
+        count = _iq_count(x.shape[1], sample_rate_hz, float(freqs[i]))
+        out[i] = [2.0 * abs(_iq(row, sample_rate_hz, float(freqs[i]))) / count for row in filtered]
+    return out
+
+
+def _records(samples: ArrayLike, frequencies_hz: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """The two photodiodes' records ``(2, N)`` and the tones ``(n,)``, checked."""
+    x = np.asarray(samples, dtype=np.float64)
+    if x.ndim != 2 or x.shape[0] != 2:
+        raise InputError(f"samples must be (2, N): one row per photodiode, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise InputError("the photodiode samples hold NaN or infinite values")
+    return x, np.asarray(frequencies_hz, dtype=np.float64).reshape(-1)
+
+
+def _tones(x: FloatArray, sample_rate_hz: float, freqs: FloatArray) -> list[FloatArray]:
+    """Each tone's band-passed records ``(2, N)`` (eq. (4))."""
+    half = _band_half_width(freqs)
+    return [band_pass(x, sample_rate_hz, float(f), float(w)) for f, w in zip(freqs, half, strict=True)]
 
 
 def measure_distance_differences(
@@ -506,16 +585,9 @@ def measure_distance_differences(
     .. [1] X. Zhao and J. Lin, "An algorithm for indoor photo diode-based visible light positioning" (venue,
        year and DOI not verified).
     """
-    x = np.asarray(samples, dtype=np.float64)
-    if x.ndim != 2 or x.shape[0] != 2:
-        raise InputError(f"samples must be (2, N): one row per photodiode, got shape {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise InputError("the photodiode samples hold NaN or infinite values")
-    freqs = np.asarray(frequencies_hz, dtype=np.float64).reshape(-1)
-    half = _band_half_width(freqs)
+    x, freqs = _records(samples, frequencies_hz)
     out = np.empty(len(freqs))
-    for i, (f, width) in enumerate(zip(freqs, half, strict=True)):
-        filtered = band_pass(x, sample_rate_hz, float(f), float(width))
-        phi = phase_difference(filtered[0], filtered[1], sample_rate_hz, float(f), method)
-        out[i] = phi * SPEED_OF_LIGHT_M_S / (2.0 * math.pi * f)  # eq. (6)
+    for i, filtered in enumerate(_tones(x, sample_rate_hz, freqs)):
+        phi = phase_difference(filtered[0], filtered[1], sample_rate_hz, float(freqs[i]), method)
+        out[i] = phi * SPEED_OF_LIGHT_M_S / (2.0 * math.pi * freqs[i])  # eq. (6)
     return out

@@ -37,9 +37,11 @@ from optiloc.photodiode.tdoa_link import (
     TdoaReceiver,
     check_receiver_fits,
     measure_distance_differences,
+    measure_tone_amplitudes,
     receiver_misfit,
 )
-from optiloc.solve.tdoa import TdoaFix, distance_differences, solve_tdoa, tdoa_covariance
+from optiloc.solve.fix import FixStatus
+from optiloc.solve.tdoa import TdoaFix, ToneAmplitudes, distance_differences, solve_tdoa, tdoa_covariance
 
 __all__ = [
     "NOISE_KINDS",
@@ -221,23 +223,38 @@ def distance_sigma_m(noise: NoiseSpec, scenario: Scenario, point_m: FloatArray) 
 
 def _measure(
     scenario: Scenario, point_m: FloatArray, noise: NoiseSpec | None, rng: np.random.Generator, method: PhaseMethod
-) -> FloatArray:
-    """Measured distance differences at ``point_m``: exact plus noise, or through the signal chain."""
+) -> tuple[FloatArray, FloatArray]:
+    """Measured distance differences ``(n,)`` and tone amplitudes ``(n, 2)`` at ``point_m``: exact plus
+    noise, or through the signal chain (the amplitudes' noise, off the chain, at the modelled photodiode
+    noise)."""
     on_samples = noise is not None and noise.kind in ("signal", "photodiode")
     # reflections exist only in the signals: with walls even distance-kind noise starts from the chain's D
     if on_samples or scenario.link.room is not None:
         sigma_a = noise.sample_noise_a(scenario, point_m) if noise is not None else 0.0
         samples = scenario.link.signals(point_m, noise_a=sigma_a, rng=rng)
-        measured = measure_distance_differences(
-            samples, scenario.link.sample_rate_hz, scenario.link.frequencies_hz, method
-        )
+        rate, tones = scenario.link.sample_rate_hz, scenario.link.frequencies_hz
+        measured = measure_distance_differences(samples, rate, tones, method)
+        amplitudes = measure_tone_amplitudes(samples, rate, tones)
         if noise is None or on_samples:
-            return measured
+            return measured, amplitudes
     else:
         measured = distance_differences(point_m, scenario.leds_m, scenario.receiver)
+        amplitudes = scenario.link.amplitudes_a(point_m)
     if noise is None or noise.sigma == 0.0:
-        return measured
-    return np.asarray(measured + rng.normal(0.0, 1.0, measured.shape) * distance_sigma_m(noise, scenario, point_m))
+        return measured, amplitudes
+    amplitudes = amplitudes + rng.normal(0.0, 1.0, amplitudes.shape) * _amplitude_sigma_a(scenario, point_m, noise)
+    noisy = measured + rng.normal(0.0, 1.0, measured.shape) * distance_sigma_m(noise, scenario, point_m)
+    return np.asarray(noisy), np.asarray(np.clip(amplitudes, 0.0, None))
+
+
+def _amplitude_sigma_a(scenario: Scenario, point_m: FloatArray, noise: NoiseSpec | None) -> FloatArray:
+    """Each tone's amplitude sigma ``(n, 2)`` [A]: from the samples' noise, or (other kinds, noise-free)
+    the modelled photodiode noise."""
+    if noise is not None and noise.kind in ("signal", "photodiode") and noise.sigma > 0.0:
+        noise_a = noise.sample_noise_a(scenario, point_m)
+    else:
+        noise_a = scenario.link.noise_a(point_m)
+    return np.repeat(scenario.link.amplitude_sigma_a(noise_a)[:, None], 2, axis=1)
 
 
 def _fix(
@@ -247,14 +264,24 @@ def _fix(
     rng: np.random.Generator,
     method: PhaseMethod,
     prior: FloatArray | None = None,
+    amplitudes: bool = False,
 ) -> TdoaFix:
-    """One measurement at ``point_m`` and its fix (the solver weighted by the noise's sigma, 1 mm if none)."""
+    """One measurement at ``point_m`` and its fix (the solver weighted by the noise's sigma, 1 mm if none;
+    with ``amplitudes`` the tones' amplitudes choose among crossings)."""
     # noise-free the weights only scale the fit and the covariance: the solver's own default, 1 mm
     sigma = distance_sigma_m(noise, scenario, point_m) if noise is not None and noise.sigma > 0.0 else np.full(2, 1e-3)
-    measured = _measure(scenario, point_m, noise, rng, method)
+    measured, measured_a = _measure(scenario, point_m, noise, rng, method)
+    tones = None
+    if amplitudes:
+        link = scenario.link
+        tones = ToneAmplitudes(
+            measured_a, _amplitude_sigma_a(scenario, point_m, noise), link.line_of_sight_gains(),
+            np.full(len(link.leds_m), link.order), half_fov_rad=link.half_fov_rad,
+        )  # fmt: skip
     return solve_tdoa(
-        measured, scenario.leds_m, scenario.receiver, room_m=scenario.bounds, sigma_m=sigma, prior_m=prior
-    )
+        measured, scenario.leds_m, scenario.receiver, room_m=scenario.bounds, sigma_m=sigma, prior_m=prior,
+        amplitudes=tones,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -314,6 +341,7 @@ def simulate_point(
     rng: int | np.random.Generator = 0,
     method: PhaseMethod = "xcorr",
     prior: bool = False,
+    amplitudes: bool = False,
 ) -> PointResult:
     """Fixes of a receiver at one point over noise draws (paper 002 Figs. 3, 4).
 
@@ -333,6 +361,8 @@ def simulate_point(
     prior : bool
         Of several intersections in the room take the one nearest the true point (as a tracker's
         previous fix would).
+    amplitudes : bool
+        Measure the tones' amplitudes too, and let them choose among the intersections (RSS-aided TDOA).
 
     Returns
     -------
@@ -353,7 +383,9 @@ def simulate_point(
     if trials < 1:
         raise InputError(f"trials must be >= 1, got {trials}")
     generator = np.random.default_rng(rng)
-    fixes = tuple(_fix(scenario, point, noise, generator, method, point if prior else None) for _ in range(trials))
+    fixes = tuple(
+        _fix(scenario, point, noise, generator, method, point if prior else None, amplitudes) for _ in range(trials)
+    )
     crb = math.nan
     if noise is not None and noise.sigma > 0:
         sigma = distance_sigma_m(noise, scenario, point)
@@ -377,6 +409,9 @@ class GridResult:
     """``(ny, nx)`` each fix's status (:class:`~optiloc.solve.FixStatus` values, or ``does_not_fit``)."""
     dop: FloatArray
     """``(ny, nx)`` metres of position per metre of distance-difference error at the true point."""
+    choice: NDArray[np.str_] | None = None
+    """``(ny, nx)`` with amplitudes, where several crossings lay in the room: ``right`` (they chose the one
+    nearest the truth), ``wrong``, or ``undecided`` (still ambiguous); empty elsewhere."""
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready: point and status counts, mean and maximum errors [m] of the fix as chosen and of
@@ -384,6 +419,9 @@ class GridResult:
         finite = self.errors_m[np.isfinite(self.errors_m)]
         nearest = self.nearest_errors_m[np.isfinite(self.nearest_errors_m)]
         values, counts = np.unique(self.status, return_counts=True)
+        choices: dict[str, int] | None = None
+        if self.choice is not None:
+            choices = {kind: int(np.sum(self.choice == kind)) for kind in ("right", "wrong", "undecided")}
         return {
             "points": int(self.errors_m.size),
             "statuses": {str(v): int(c) for v, c in zip(values, counts, strict=True)},
@@ -393,6 +431,7 @@ class GridResult:
             "mean_error_nearest_m": float(nearest.mean()) if nearest.size else math.nan,
             "median_dop": float(np.median(self.dop)),
             "max_dop": float(np.max(self.dop)),
+            "amplitude_choices": choices,
         }
 
 
@@ -404,6 +443,7 @@ def error_grid(
     rng: int | np.random.Generator = 0,
     method: PhaseMethod = "xcorr",
     progress: Callable[[int, int], None] | None = None,
+    amplitudes: bool = False,
 ) -> GridResult:
     """One fix at the centre of every cell of the floor (paper 002 Fig. 6).
 
@@ -420,6 +460,8 @@ def error_grid(
         The phase detector, where the signal chain runs.
     progress : callable, optional
         Called as ``progress(done, total)`` with the points done so far after each row of cells.
+    amplitudes : bool
+        Let the tones' amplitudes choose among crossings (RSS-aided TDOA), and say how they chose.
 
     Returns
     -------
@@ -443,6 +485,7 @@ def error_grid(
     errors = np.full((len(ys), len(xs)), math.nan)
     nearest = np.full_like(errors, math.nan)
     status = np.empty(errors.shape, dtype="<U20")  # room for the longest status, "degenerate_geometry"
+    choice = np.full(errors.shape, "", dtype="<U9")
     points = np.stack(np.meshgrid(xs, ys, indexing="xy"), axis=-1)
     unit = tdoa_covariance(points, scenario.leds_m, scenario.receiver, 1.0)
     dop = np.sqrt(np.clip(unit[..., 0, 0] + unit[..., 1, 1], 0.0, None))
@@ -452,16 +495,22 @@ def error_grid(
             if not scenario.fits(point):  # a photodiode would be through the wall
                 status[iy, ix] = "does_not_fit"
                 continue
-            fix = _fix(scenario, point, noise, generator, method)
+            fix = _fix(scenario, point, noise, generator, method, amplitudes=amplitudes)
             status[iy, ix] = fix.status.value
             if fix.status.has_position:
                 errors[iy, ix] = np.linalg.norm(fix.position_m[:2] - point)
                 # what a prior would pick: the intersection nearest the truth, chosen or not
                 candidates = [fix.position_m, *fix.alternatives]
-                nearest[iy, ix] = min(float(np.linalg.norm(c[:2] - point)) for c in candidates)
+                distances = [float(np.linalg.norm(c[:2] - point)) for c in candidates]
+                nearest[iy, ix] = min(distances)
+                if len(fix.amplitude_misfits) > 1:  # several crossings in the room: the amplitudes chose
+                    right = distances[0] == min(distances[: len(fix.amplitude_misfits)])
+                    choice[iy, ix] = (
+                        "undecided" if fix.status is FixStatus.AMBIGUOUS else ("right" if right else "wrong")
+                    )
         if progress is not None:
             progress((iy + 1) * len(xs), errors.size)
-    return GridResult(xs, ys, errors, nearest, status, dop)
+    return GridResult(xs, ys, errors, nearest, status, dop, choice if amplitudes else None)
 
 
 def room_sweep(

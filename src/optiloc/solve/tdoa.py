@@ -20,7 +20,10 @@ case                                                   result
 ``|D^i| >= L`` (no hyperbola: a triangle's sides)       status ``inconsistent``, no position
 the conics do not meet (noise moved them apart)        status ``inconsistent``, no position
 several intersections inside the room                  status ``ambiguous``, the others in
-                                                       ``alternatives``
+                                                       ``alternatives``; with the tones' amplitudes
+                                                       (:class:`ToneAmplitudes`) the one they fit
+                                                       best, ``ok``, when a likelihood-ratio test
+                                                       tells them apart
 intersections only outside the room                    status ``out_of_bounds``, the nearest kept
 singular geometry (the two gradients parallel)         status ``degenerate_geometry``
 NaN distance differences, ``L <= 0``, ``H <= 0``        :class:`~optiloc.errors.InputError`
@@ -39,6 +42,8 @@ from numpy.polynomial import polynomial as poly
 from numpy.typing import ArrayLike, NDArray
 
 from optiloc.errors import InputError
+from optiloc.rss.model import rss_prediction
+from optiloc.solve.core import CONSISTENCY_ALPHA, chi_square_limit
 from optiloc.solve.fix import FixStatus
 
 if TYPE_CHECKING:
@@ -48,6 +53,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "TdoaFix",
+    "ToneAmplitudes",
     "distance_differences",
     "intersect_conics",
     "solve_tdoa",
@@ -83,7 +89,9 @@ class TdoaFix:
     alternatives : tuple of ndarray
         Other intersections that fit (``ambiguous``) or lie outside the room.
     note : str
-        Why a fix without status ``ok`` is what it is.
+        Why a fix without status ``ok`` is what it is, and how amplitudes chose among crossings.
+    amplitude_misfits : tuple of float
+        With amplitudes, each in-room crossing's chi-square misfit to them, the position's first.
     """
 
     position_m: FloatArray
@@ -93,6 +101,7 @@ class TdoaFix:
     residual_m: float
     alternatives: tuple[FloatArray, ...] = field(default=())
     note: str = ""
+    amplitude_misfits: tuple[float, ...] = field(default=())
 
     @property
     def ok(self) -> bool:
@@ -110,7 +119,76 @@ class TdoaFix:
             "residual_m": self.residual_m,
             "alternatives_m": [a.tolist() for a in self.alternatives],
             "note": self.note,
+            "amplitude_misfits": list(self.amplitude_misfits),
         }
+
+
+@dataclass(frozen=True, eq=False)
+class ToneAmplitudes:
+    """Each LED's tone amplitude at the two photodiodes, with the Lambertian model that predicts them:
+    what RSS adds to phase TDOA.
+
+    Attributes
+    ----------
+    measured_a : ndarray, shape (n, 2)
+        Amplitude of each LED's tone at ``R1`` and ``R2`` [A] (or any linear unit).
+    sigma_a : ndarray, shape (n, 2)
+        Their standard deviations [same unit].
+    gains : ndarray, shape (n,), or None
+        Each LED's gain ``G_i`` [unit x m^2] (power x area x responsivity); ``None``: one common scale,
+        fitted at each crossing (then only the amplitudes' ratios tell).
+    orders : ndarray, shape (n,)
+        The LEDs' Lambertian orders.
+    detector_order : float
+        The photodiodes' order (1: bare, level).
+    half_fov_rad : float
+        The photodiodes' field of view [rad].
+    """
+
+    measured_a: FloatArray
+    sigma_a: FloatArray
+    gains: FloatArray | None
+    orders: FloatArray
+    detector_order: float = 1.0
+    half_fov_rad: float = math.pi / 2
+
+    def __post_init__(self) -> None:
+        measured = np.asarray(self.measured_a, dtype=np.float64)
+        sigma = np.broadcast_to(np.asarray(self.sigma_a, dtype=np.float64), measured.shape)
+        if measured.ndim != 2 or measured.shape[1] != 2:
+            raise InputError(f"tone amplitudes must be (n, 2): one row per LED, got shape {measured.shape}")
+        if not (np.all(np.isfinite(measured) & (measured >= 0.0)) and np.all(np.isfinite(sigma) & (sigma > 0.0))):
+            raise InputError("tone amplitudes must be finite and >= 0, their sigmas finite and > 0")
+        object.__setattr__(self, "measured_a", measured)
+        object.__setattr__(self, "sigma_a", np.array(sigma))
+
+    def misfit(self, midpoint_m: FloatArray, leds_m: FloatArray, receiver: TdoaReceiver) -> float:
+        """``sum ((A - A_predicted) / sigma)^2`` for a receiver at ``midpoint_m`` ``(x, y)`` [m], the common
+        scale fitted where the gains are unknown.
+
+        Notes
+        -----
+        The amplitudes are paper 002's [1]_ eq. (2) gains of each LED to each photodiode
+        (:func:`optiloc.rss.rss_prediction`); using them to choose a crossing is optiloc's.
+
+        References
+        ----------
+        .. [1] X. Zhao and J. Lin, "An algorithm for indoor photo diode-based visible light positioning"
+           (venue, year and DOI not verified).
+        """
+        half = 0.5 * receiver.length_m * receiver.axis
+        ends = np.array([[*(midpoint_m - half), receiver.height_m], [*(midpoint_m + half), receiver.height_m]])
+        unit_gains = np.ones(len(leds_m)) if self.gains is None else self.gains
+        predicted = rss_prediction(
+            leds_m, ends, unit_gains, self.orders, detector_order=self.detector_order, half_fov_rad=self.half_fov_rad
+        ).T  # (n, 2): LEDs down, photodiodes across
+        weight = 1.0 / self.sigma_a**2
+        if self.gains is None:  # the least-squares scale of the predictions, in closed form
+            denominator = float(np.sum(weight * predicted**2))
+            predicted = predicted * (
+                float(np.sum(weight * predicted * self.measured_a)) / denominator if denominator else 0.0
+            )
+        return float(np.sum(weight * (self.measured_a - predicted) ** 2))
 
 
 def _leds(leds_m: ArrayLike) -> FloatArray:
@@ -341,6 +419,7 @@ def solve_tdoa(
     room_m: tuple[float, float, float, float] | None = None,
     sigma_m: float | ArrayLike = 1e-3,
     prior_m: ArrayLike | None = None,
+    amplitudes: ToneAmplitudes | None = None,
 ) -> TdoaFix:
     """The receiver's midpoint from the distance differences of two (or more) LEDs.
 
@@ -359,6 +438,11 @@ def solve_tdoa(
     prior_m : array_like, shape (2,), optional
         Where the receiver probably is (the previous fix): of several intersections inside the room
         the nearest is the position (the status stays ``ambiguous``).
+    amplitudes : ToneAmplitudes, optional
+        The tones' amplitudes at the two photodiodes: of several intersections inside the room the
+        one they fit best is the position, ``ok`` when every other fits worse by more than the
+        chi-square quantile of one degree of freedom (``1 - CONSISTENCY_ALPHA``), else still
+        ``ambiguous`` (and ``prior_m`` chooses among those that fit as well).
 
     Returns
     -------
@@ -433,6 +517,7 @@ def solve_tdoa(
 
     kept = [p for p, _ in found if inside(p)]
     status, note = FixStatus.OK, ""
+    misfits: list[float] = []
     if not kept:
         x_min, y_min, x_max, y_max = room_m or (0.0, 0.0, 0.0, 0.0)
         centre = np.array([(x_min + x_max) / 2.0, (y_min + y_max) / 2.0])
@@ -440,11 +525,35 @@ def solve_tdoa(
         status, note = FixStatus.OUT_OF_BOUNDS, "every intersection lies outside the room"
     elif len(kept) > 1:
         status, note = FixStatus.AMBIGUOUS, f"{len(kept)} intersections inside the room fit"
-        if prior_m is not None:
+        if amplitudes is not None:
+            if amplitudes.measured_a.shape != (len(leds), 2):
+                raise InputError(f"tone amplitudes: expected ({len(leds)}, 2), got {amplitudes.measured_a.shape}")
+            order = sorted(range(len(kept)), key=lambda k: amplitudes.misfit(kept[k], leds, receiver))
+            kept = [kept[k] for k in order]
+            misfits = [amplitudes.misfit(p, leds, receiver) for p in kept]
+            # crossings the amplitudes cannot tell from the best: a likelihood ratio below the quantile
+            level = misfits[0] + chi_square_limit(1, CONSISTENCY_ALPHA)
+            tied = sum(m <= level for m in misfits)
+            if tied == 1:
+                status = FixStatus.OK
+                note = (
+                    f"of {len(kept)} crossings the amplitudes chose this one "
+                    f"(misfit {misfits[0]:.3g} vs {misfits[1]:.3g})"
+                )
+            else:
+                note += f"; the amplitudes tell {len(kept) - tied} apart, not the {tied} that fit them as well"
+        if status is FixStatus.AMBIGUOUS and prior_m is not None:
             prior = np.asarray(prior_m, dtype=np.float64).reshape(-1)[:2]
-            kept.sort(key=lambda p: float(np.linalg.norm(p - prior)))
+            level = misfits[0] + chi_square_limit(1, CONSISTENCY_ALPHA) if misfits else math.inf
+            candidates = [k for k in range(len(kept)) if not misfits or misfits[k] <= level]
+            best = min(candidates, key=lambda k: float(np.linalg.norm(kept[k] - prior)))
+            kept.insert(0, kept.pop(best))
+            if misfits:
+                misfits.insert(0, misfits.pop(best))
     chosen = kept[0]
-    others = tuple(np.array([*p, receiver.height_m]) for p in [p for p, _ in found if p is not chosen])
+    # the other crossings in the room first (in the order of amplitude_misfits), then those outside
+    rest = [*kept[1:], *(p for p, _ in found if not any(p is k for k in kept))]
+    others = tuple(np.array([*p, receiver.height_m]) for p in rest)
     covariance = tdoa_covariance(chosen, leds, receiver, sigma)
     unit = tdoa_covariance(chosen, leds, receiver, 1.0)
     dop = float(math.sqrt(np.trace(unit))) if np.all(np.isfinite(unit)) else math.inf
@@ -460,4 +569,5 @@ def solve_tdoa(
         float(np.sqrt(np.mean(residual**2))),
         others,
         note,
+        tuple(misfits),
     )
