@@ -56,6 +56,7 @@ def _figure_cases():
     from optiloc.ids.roc import rolling_rates, temporal_rates
     from optiloc.montecarlo import cell_monte_carlo
     from optiloc.photodiode import (
+        compare_methods,
         error_grid,
         paper_scenario,
         parse_noise,
@@ -93,6 +94,7 @@ def _figure_cases():
     grid = error_grid(scenario, 1.0)
     rooms = room_sweep([1.0, 2.0], parse_noise("distance:1e-3"), points_per_side=4)
     spectrum = two_beacon_spectrum((0.45, 0.6, 0.2))
+    methods = compare_methods(scenario, 1.25)
 
     def figure_of(axes):
         first = axes[0] if isinstance(axes, list) else axes
@@ -128,6 +130,8 @@ def _figure_cases():
         "photodiode_spectra_figure": lambda: plot.photodiode_spectra_figure(
             spectrum.measurement, spectrum.frequencies_hz
         ),
+        "plot_method_map": lambda: figure_of(plot.plot_method_map(methods, 2)),
+        "method_comparison_figure": lambda: plot.method_comparison_figure(methods),
     }
 
 

@@ -20,7 +20,7 @@ from optiloc.errors import OutputError
 from optiloc.evaluate import Evaluation
 from optiloc.ids.roc import RateRow
 from optiloc.montecarlo import MonteCarloResult
-from optiloc.photodiode import CornerCubeMeasurement, GridResult, PointResult, Scenario
+from optiloc.photodiode import CornerCubeMeasurement, GridResult, MethodComparison, PointResult, Scenario
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
 from optiloc.solve.tdoa import distance_differences, tdoa_covariance
 
@@ -28,12 +28,14 @@ __all__ = [
     "LAYOUT_COLOURS",
     "evaluation_figure",
     "height_ratio_sweep_figure",
+    "method_comparison_figure",
     "new_figure",
     "photodiode_spectra_figure",
     "plot_angular_sigma",
     "plot_error_cdf",
     "plot_height_ratio_sweep",
     "plot_identification_rates",
+    "plot_method_map",
     "plot_monte_carlo",
     "plot_photodiode_spectra",
     "plot_positions",
@@ -479,6 +481,55 @@ def tdoa_floor_figure(scenario: Scenario, result: GridResult) -> Figure:
     figure, (left, right) = new_figure(2, 6.0, 5.0)
     plot_tdoa_error_map(result, left)
     plot_tdoa_dop_map(scenario, right)
+    return figure
+
+
+def plot_method_map(
+    comparison: MethodComparison, index: int, quantity: str = "error", ax: Axes | None = None, *, vmax_cm: float = 300.0
+) -> Axes:
+    """One method's horizontal error (``quantity="error"``; ambiguous fixes ringed) or Cramer-Rao bound
+    (``"crb"``) over the floor, in centimetres on a log scale from 0.1 cm to ``vmax_cm``."""
+    ax = _axes(ax)
+    method = comparison.methods[index]
+    xs, ys = comparison.xs_m, comparison.ys_m
+    step = float(xs[1] - xs[0]) if len(xs) > 1 else 1.0
+    extent = (xs[0] - step / 2, xs[-1] + step / 2, ys[0] - step / 2, ys[-1] + step / 2)
+    values = method.errors_m if quantity == "error" else method.crb_m
+    shown = np.where(np.isfinite(values), np.clip(values * 100.0, 0.1, vmax_cm), np.nan)
+    image = ax.imshow(
+        shown, origin="lower", extent=extent, cmap="viridis", aspect="equal",
+        norm=mpl.colors.LogNorm(vmin=0.1, vmax=vmax_cm),
+    )  # fmt: skip
+    ax.figure.colorbar(image, ax=ax, label="cm", shrink=0.8)
+    if quantity == "error":
+        grid_x, grid_y = np.meshgrid(xs, ys, indexing="xy")
+        ambiguous = method.status == "ambiguous"
+        ax.plot(grid_x[ambiguous], grid_y[ambiguous], "o", mfc="none", mec="w", markersize=3, label="ambiguous")
+        lost = ~np.isin(method.status, ("ok", "ambiguous", "does_not_fit"))
+        ax.plot(grid_x[lost], grid_y[lost], "x", color="0.5", markersize=3, label="no fix / not ok")
+        ax.legend(fontsize=6, loc="upper right")
+    summary = method.summary()
+    label = (
+        f"{method.name}: error, {100 * summary['coverage_ok']:.0f} % ok"
+        if quantity == "error"
+        else (f"{method.name}: CRB")
+    )
+    ax.set_title(label, fontsize=9)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    return ax
+
+
+def method_comparison_figure(comparison: MethodComparison) -> Figure:
+    """Each method's bound (top row) and errors (bottom row) over paper 002's floor, one colour scale."""
+    count = len(comparison.methods)
+    figure = Figure(figsize=(3.4 * count, 6.4), layout="constrained")
+    axes = figure.subplots(2, count)
+    for k in range(count):
+        plot_method_map(comparison, k, "crb", axes[0, k])
+        plot_method_map(comparison, k, "error", axes[1, k])
+    walls = "no reflections" if comparison.reflectivity is None else f"walls reflecting {comparison.reflectivity:g}"
+    figure.suptitle(f"paper 002's room, receivers at {comparison.height_m:g} m, photodiode noise, {walls}")
     return figure
 
 

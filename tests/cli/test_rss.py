@@ -96,3 +96,11 @@ def test_fixes_computed_before_an_error_are_printed(capsys, room):
     assert code == 2 and "no gain for LED 'B3'" in err and err.count("\n") == 1
     kept = json.loads(out)  # the first epoch's fix (two readings: too few), then the error
     assert [fix["status"] for fix in kept["fixes"]] == ["too_few_beacons"]
+
+
+def test_compare(capsys, tmp_path):
+    document = run_json(capsys, "rss", "compare", "--spacing", "1.25", "--plot", str(tmp_path / "methods.png"))
+    assert [row["method"] for row in document["methods"]] == ["tdoa", "tdoa+rss", "rss", "corner cube"]
+    assert document["points"] == 16 and (tmp_path / "methods.png").stat().st_size > 0
+    code, _, err = run(capsys, "rss", "compare", "--spacing", "0")
+    assert code == 2 and "--spacing must be a cell size" in err

@@ -49,3 +49,23 @@ def test_paper_comparison_is_paper_000s_nine_beacons_over_a_cubic_metre():
         assert np.array_equal(mine.error_vectors_m, expected.error_vectors_m)
     assert calls == [(k, 15) for k in range(1, 16)]
     assert ours[1].fixes == 15  # the camera sees the beacons from everywhere in the volume
+
+
+def test_three_methods_over_paper_002s_floor():
+    """RSS, TDOA and the corner cube on a 1 m grid under the modelled photodiode noise: at 10 MHz of
+    bandwidth the phases are too noisy for TDOA; RSS with two LEDs is ambiguous wherever both
+    crossings lie in the room, and within a few bounds where it is not; measured values in comments."""
+    from optiloc.photodiode import compare_methods, paper_scenario
+
+    result = compare_methods(paper_scenario(), 1.0)
+    rows = {row["method"]: row for row in result.as_dict()["methods"]}
+    assert list(rows) == ["tdoa", "tdoa+rss", "rss", "corner cube"] and rows["rss"]["points"] == 25
+    assert rows["tdoa"]["coverage_ok"] < 0.2 and rows["tdoa"]["median_crb_m"] > 1.0  # 4 %, 21.6 m
+    assert rows["rss"]["statuses"].get("ambiguous", 0) >= 10  # 16 of 25
+    assert rows["rss"]["median_error_m"] < 5 * rows["rss"]["median_crb_m"]  # 1.0 cm against 0.6 cm
+    assert rows["rss"]["mean_error_nearest_m"] < 0.05
+    rss_map = result.methods[2]
+    ambiguous = rss_map.status == "ambiguous"
+    xs, ys = np.meshgrid(result.xs_m, result.ys_m, indexing="xy")
+    mirror_inside = (6.0 - ys >= 0.0) & (6.0 - ys <= 5.0) & (6.0 - xs >= 0.0) & (6.0 - xs <= 5.0)
+    assert np.all(mirror_inside[ambiguous])  # the mirror across x + y = 6 is in the room wherever ambiguous

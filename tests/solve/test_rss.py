@@ -135,3 +135,15 @@ def test_bad_input():
         RssEpoch(IDS, -_readings(), math.nan)
     with pytest.raises(InputError, match="alpha"):
         rss(RssEpoch(IDS, _readings(), math.nan), BEACONS, alpha=0.0)
+
+
+def test_the_bound_is_the_solvers_covariance():
+    from optiloc.rss import rss_crb
+
+    epoch = RssEpoch(IDS, _readings(), math.nan)
+    for height, known in ((None, False), (0.9, True)):
+        fix = rss(epoch, BEACONS, model=MODEL, height_m=height)
+        bound = rss_crb(LEDS, TRUTH, GAINS, ORDERS, MODEL.sigma(epoch.rss), known_height=known)
+        np.testing.assert_allclose(bound, fix.covariance_m2, rtol=1e-9, atol=1e-18)
+    line = rss_crb(LEDS[::2][:2], [[2.0, 1.0, 0.9]], GAINS[:2], ORDERS[:2], 0.01, known_height=True)
+    assert np.isinf(line[0, 0, 0])  # under the line of two LEDs: no across-line information

@@ -14,11 +14,14 @@ from rich.table import Table
 from optiloc.beacons import load_beacons
 from optiloc.cli._common import (
     JsonOption,
+    PlotOption,
     cm,
     emit,
     parse_bounds,
     parse_floats,
+    print_written,
     progress_bar,
+    save_plot,
     stdout,
 )
 from optiloc.errors import InputError, OptilocError
@@ -253,5 +256,61 @@ def calibrate(
         if result.uncalibrated:
             stdout.print(f"no usable reading, not in the model: {', '.join(result.uncalibrated)}")
         stdout.print(f"model: {written}")
+
+    emit(as_json, document, render)
+
+
+@rss_app.command("compare")
+def compare(
+    spacing_m: Annotated[float, typer.Option("--spacing", help="Floor cell size [m] (paper 002: 0.2).")] = 0.2,
+    reflections: Annotated[
+        float | None, typer.Option("--reflections", help="Walls reflecting this fraction (first-order, diffuse).")
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Noise seed.")] = 0,
+    plot: PlotOption = None,
+    as_json: JsonOption = False,
+) -> None:
+    """RSS, TDOA (with and without the tones' amplitudes) and the corner cube over paper 002's floor,
+    under the modelled photodiode noise: coverage, errors and each method's Cramer-Rao bound."""
+    from optiloc.photodiode import compare_methods, paper_scenario, with_reflections
+    from optiloc.plot import method_comparison_figure
+
+    if not (math.isfinite(spacing_m) and 0.05 <= spacing_m <= 2.5):
+        raise InputError(f"--spacing must be a cell size in [0.05, 2.5] m, got {spacing_m:g}")
+    scenario = paper_scenario()
+    if reflections is not None:
+        scenario = with_reflections(scenario, reflections)
+    with progress_bar("floor grid", not as_json) as advance:
+        result = compare_methods(scenario, spacing_m, rng=seed, progress=advance)
+    document: dict[str, Any] = result.as_dict()
+    written = save_plot(plot, lambda: method_comparison_figure(result))
+    if written:
+        document["plot"] = written
+
+    def render() -> None:
+        walls = "no reflections" if reflections is None else f"walls reflecting {reflections:g}"
+        table = Table(
+            title=f"paper 002's room, {document['points']} floor points ({spacing_m:g} m), photodiode noise, {walls}"
+        )
+        columns = ("method", "ok [%]", "ambiguous [%]", "no fix [%]", "mean [cm]", "median [cm]", "95 % [cm]",
+                   "nearest [cm]", "median CRB [cm]")  # fmt: skip
+        for column in columns:
+            table.add_column(column, justify="right")
+        for row in document["methods"]:
+            statuses, points = row["statuses"], max(row["points"], 1)
+            ambiguous = statuses.get("ambiguous", 0)
+            none = points - statuses.get("ok", 0) - ambiguous
+            table.add_row(
+                row["method"], f"{100 * row['coverage_ok']:.1f}", f"{100 * ambiguous / points:.1f}",
+                f"{100 * none / points:.1f}", cm(row["mean_error_m"]), cm(row["median_error_m"]),
+                cm(row["p95_error_m"]), cm(row["mean_error_nearest_m"]), cm(row["median_crb_m"]),
+            )  # fmt: skip
+        stdout.print(table)
+        stdout.print(
+            "errors of ok fixes (horizontal); nearest: the solution nearest the truth over every fix with a "
+            "position (what a prior picks); the corner cube estimates the height too: its CRB is 3D, at its "
+            "stated 2.4 deg (paper 000), while the simulated cube's misalignment is a fixed bias"
+        )
+        print_written(document)
 
     emit(as_json, document, render)

@@ -12,6 +12,8 @@ module                 holds
                        over noise draws, the floor grid, the room-size sweep
 :mod:`.comparison`     corner cube against camera over a working volume (coverage, AOA error, position
                        error)
+:mod:`.methods`        RSS, TDOA (with and without amplitudes) and the corner cube over paper 002's
+                       floor, under one noise model (:func:`compare_methods`)
 =====================  ============================================================================
 
 The TDOA solver, which turns distance differences into a position, is :mod:`optiloc.solve.tdoa`.
@@ -27,6 +29,7 @@ from optiloc.photodiode.corner_cube import (
     tone_amplitudes,
     two_beacon_spectrum,
 )
+from optiloc.photodiode.methods import METHOD_NAMES, MethodComparison, MethodMap, compare_methods
 from optiloc.photodiode.tdoa_link import (
     PhaseMethod,
     TdoaLink,
@@ -34,6 +37,7 @@ from optiloc.photodiode.tdoa_link import (
     band_pass,
     check_receiver_fits,
     measure_distance_differences,
+    measure_tone_amplitudes,
     phase_difference,
     receiver_ends,
     receiver_misfit,
@@ -46,6 +50,7 @@ from optiloc.photodiode.tdoa_study import (
     Scenario,
     distance_sigma_m,
     error_grid,
+    measured_fixes,
     paper_scenario,
     parse_noise,
     room_sweep,
@@ -55,10 +60,13 @@ from optiloc.photodiode.tdoa_study import (
 
 __all__ = [
     "CORNER_CUBE_NORMALS",
+    "METHOD_NAMES",
     "NOISE_KINDS",
     "CornerCube",
     "CornerCubeMeasurement",
     "GridResult",
+    "MethodComparison",
+    "MethodMap",
     "NoiseSpec",
     "PhaseMethod",
     "PointResult",
@@ -69,11 +77,14 @@ __all__ = [
     "TwoBeaconSpectrum",
     "band_pass",
     "check_receiver_fits",
+    "compare_methods",
     "compare_receivers",
     "corner_cube_measure",
     "distance_sigma_m",
     "error_grid",
     "measure_distance_differences",
+    "measure_tone_amplitudes",
+    "measured_fixes",
     "paper_comparison",
     "paper_scenario",
     "parse_noise",

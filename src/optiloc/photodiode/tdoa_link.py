@@ -286,19 +286,30 @@ class TdoaLink:
         mid = np.asarray(midpoint_m, dtype=np.float64).reshape(2)
         if self.room is not None:  # without walls any midpoint is allowed
             check_receiver_fits(mid, self.receiver, self.room)
-        ends = np.stack(receiver_ends(mid, self.receiver))  # (2, 3)
+        return self.paths_at(np.stack(receiver_ends(mid, self.receiver)))
+
+    def paths_at(self, points_m: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """:meth:`paths` to photodiodes (level, this link's) at any points ``(m, 3)`` [m]: gains [A/W] and
+        delays [s], each ``(n, m, p)``."""
+        points = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
         scale = self.responsivity_a_per_w
-        # LEDs (n, 1, 3) against photodiodes (1, 2, 3); the last axis of length 1 is the one path of sight
+        # LEDs (n, 1, 3) against photodiodes (1, m, 3); the last axis of length 1 is the one path of sight
         los = lambertian_gain(
-            self.leds_m[:, None, :], ends[None], order=self.order, area_m2=self.area_m2, half_fov_rad=self.half_fov_rad
+            self.leds_m[:, None, :], points[None], order=self.order, area_m2=self.area_m2,
+            half_fov_rad=self.half_fov_rad,
         )[..., None] * scale  # fmt: skip
-        delay = propagation_delay(self.leds_m[:, None, :], ends[None])[..., None]
+        delay = propagation_delay(self.leds_m[:, None, :], points[None])[..., None]
         if self.room is None:
             return np.asarray(los), np.asarray(delay)
         gains, delays = reflected_paths(
-            self.leds_m, ends, self.room, order=self.order, area_m2=self.area_m2, half_fov_rad=self.half_fov_rad
+            self.leds_m, points, self.room, order=self.order, area_m2=self.area_m2, half_fov_rad=self.half_fov_rad
         )
         return np.concatenate([los, gains * scale], axis=-1), np.concatenate([delay, delays], axis=-1)
+
+    def amplitudes_at(self, points_m: ArrayLike) -> FloatArray:
+        """Each tone's amplitude ``(n, m)`` [A] at photodiodes at ``points_m`` ``(m, 3)`` [m] (reflections
+        included): ``P0`` times the modulus of its paths' phasor sum."""
+        return np.asarray(self.power_w * np.abs(self._phasors(*self.paths_at(points_m))))
 
     def phasors(self, midpoint_m: ArrayLike) -> NDArray[np.complex128]:
         """Each tone's complex gain ``(n, 2)`` [A/W] at each photodiode: every path carries the same

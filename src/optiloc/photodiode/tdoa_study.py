@@ -51,6 +51,7 @@ __all__ = [
     "Scenario",
     "distance_sigma_m",
     "error_grid",
+    "measured_fixes",
     "paper_scenario",
     "parse_noise",
     "room_sweep",
@@ -266,11 +267,25 @@ def _fix(
     prior: FloatArray | None = None,
     amplitudes: bool = False,
 ) -> TdoaFix:
-    """One measurement at ``point_m`` and its fix (the solver weighted by the noise's sigma, 1 mm if none;
-    with ``amplitudes`` the tones' amplitudes choose among crossings)."""
+    """One measurement at ``point_m`` and its fix (with ``amplitudes`` the tones' amplitudes choose
+    among crossings)."""
+    measured = _measure(scenario, point_m, noise, rng, method)
+    return _solve(scenario, point_m, noise, measured, prior, amplitudes)
+
+
+def _solve(
+    scenario: Scenario,
+    point_m: FloatArray,
+    noise: NoiseSpec | None,
+    measured: tuple[FloatArray, FloatArray],
+    prior: FloatArray | None,
+    amplitudes: bool,
+) -> TdoaFix:
+    """The fix of measured distance differences and amplitudes (the solver weighted by the noise's
+    sigma, 1 mm if none)."""
     # noise-free the weights only scale the fit and the covariance: the solver's own default, 1 mm
     sigma = distance_sigma_m(noise, scenario, point_m) if noise is not None and noise.sigma > 0.0 else np.full(2, 1e-3)
-    measured, measured_a = _measure(scenario, point_m, noise, rng, method)
+    differences, measured_a = measured
     tones = None
     if amplitudes:
         link = scenario.link
@@ -279,9 +294,25 @@ def _fix(
             np.full(len(link.leds_m), link.order), half_fov_rad=link.half_fov_rad,
         )  # fmt: skip
     return solve_tdoa(
-        measured, scenario.leds_m, scenario.receiver, room_m=scenario.bounds, sigma_m=sigma, prior_m=prior,
+        differences, scenario.leds_m, scenario.receiver, room_m=scenario.bounds, sigma_m=sigma, prior_m=prior,
         amplitudes=tones,
     )  # fmt: skip
+
+
+def measured_fixes(
+    scenario: Scenario,
+    point_m: FloatArray,
+    noise: NoiseSpec | None,
+    rng: np.random.Generator,
+    method: PhaseMethod = "xcorr",
+) -> tuple[TdoaFix, TdoaFix]:
+    """One measurement at ``point_m`` (``(x, y)`` [m]) and its two fixes: by the phases alone, and with
+    the tones' amplitudes choosing among crossings (RSS-aided)."""
+    measured = _measure(scenario, point_m, noise, rng, method)
+    return (
+        _solve(scenario, point_m, noise, measured, None, False),
+        _solve(scenario, point_m, noise, measured, None, True),
+    )
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
 
 from optiloc.beacons import BeaconMap
 from optiloc.errors import InputError
@@ -142,6 +141,8 @@ def calibrate_model(
     .. [1] X. Zhao and J. Lin, "An algorithm for indoor photo diode-based visible light positioning" (venue,
        year and DOI not verified).
     """
+    from scipy.optimize import least_squares  # here: importing optiloc.solve should not load scipy.optimize
+
     unknown = sorted(set(fit) - set(CALIBRATION_PARAMETERS))
     if unknown or "gain" not in fit:
         raise InputError(f"fit: expected gain plus any of order, detector_order; got {', '.join(fit)}")

@@ -12,14 +12,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from optiloc.errors import InputError
 from optiloc.rss.measurements import RssEpoch
 from optiloc.solve.fix import Fix, FixStatus, no_fix
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
 
 __all__ = ["Fingerprints", "fingerprint_locate", "fingerprints_from_survey"]
 
@@ -81,6 +84,8 @@ def fingerprints_from_survey(epochs: Sequence[RssEpoch]) -> Fingerprints:
     if positive.size == 0:
         raise InputError("the survey holds no reading above 0")
     floor = _DARK_FLOOR * float(positive.min())
+    from scipy.spatial import cKDTree  # here: importing optiloc.solve should not load the k-d tree
+
     table = np.array([_fingerprint(ids, floor, e) for e in epochs])
     positions = np.array([e.truth_m for e in epochs])
     return Fingerprints(ids, positions, table, floor, cKDTree(table))

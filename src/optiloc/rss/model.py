@@ -47,6 +47,7 @@ __all__ = [
     "log_cosines",
     "log_unit_prediction",
     "model_document",
+    "rss_crb",
     "rss_log_gradient",
     "rss_prediction",
     "save_model",
@@ -281,6 +282,64 @@ def rss_log_gradient(
     d_incidence_tilt = -(unit[..., :2] + incidence[..., None] * normals[..., None, :2]) / length
     by_tilt = (detector_order / incidence)[..., None] * d_incidence_tilt
     return log_value, by_position, by_tilt
+
+
+def rss_crb(
+    leds_m: ArrayLike,
+    positions_m: ArrayLike,
+    gains: ArrayLike,
+    orders: ArrayLike,
+    sigma: ArrayLike,
+    *,
+    detector_order: float = 1.0,
+    half_fov_rad: float = math.pi / 2,
+    known_height: bool = False,
+) -> FloatArray:
+    """Cramer-Rao bound ``(..., 3, 3)`` [m^2] of a level receiver's position from RSS readings.
+
+    Parameters
+    ----------
+    leds_m : array_like, shape (n, 3)
+    positions_m : array_like, shape (..., 3)
+        Receiver positions [m] (level, facing up).
+    gains, orders : array_like, shape (n,)
+        The model (known: a calibrated receiver).
+    sigma : array_like, broadcast to (..., n)
+        Each reading's standard deviation [reading unit].
+    detector_order, half_fov_rad : float
+        As for :func:`rss_prediction`.
+    known_height : bool
+        The height is known (a desk, a cart): the bound of ``(x, y)``, its ``z`` row and column 0.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        ``(J^T J)^-1`` with ``J`` the readings' derivatives over their sigmas; ``inf`` where the LEDs in
+        view do not fix the position.
+
+    Notes
+    -----
+    The bound of the Gaussian readings of paper 002's [1]_ eq. (2) model (:func:`rss_prediction`), for a
+    designer to set beside the AOA and TDOA bounds; optiloc's.
+
+    References
+    ----------
+    .. [1] X. Zhao and J. Lin, "An algorithm for indoor photo diode-based visible light positioning" (venue,
+       year and DOI not verified).
+    """
+    leds = np.asarray(leds_m, dtype=np.float64)
+    positions = np.asarray(positions_m, dtype=np.float64)
+    m = np.asarray(orders, dtype=np.float64)
+    predicted = rss_prediction(leds, positions, gains, m, detector_order=detector_order, half_fov_rad=half_fov_rad)
+    _, by_position, _ = rss_log_gradient(leds, positions, m, detector_order, np.zeros((*positions.shape[:-1], 2)))
+    axes = 2 if known_height else 3
+    jacobian = (predicted / np.asarray(sigma, dtype=np.float64))[..., None] * by_position[..., :axes]
+    normal = np.einsum("...ni,...nj->...ij", jacobian, jacobian)
+    out = np.zeros((*positions.shape[:-1], 3, 3))
+    singular = np.linalg.cond(normal) > 1e12
+    safe = np.where(singular[..., None, None], np.eye(axes), normal)
+    out[..., :axes, :axes] = np.where(singular[..., None, None], np.inf, np.linalg.inv(safe))
+    return out
 
 
 class _LedEntry(BaseModel):
