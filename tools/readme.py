@@ -886,6 +886,78 @@ def _photodiode_compare(runs: Sequence[Run]) -> str:
     )
 
 
+def _tdoa_amplitudes(runs: Sequence[Run]) -> str:
+    plain, aided, grid, noisy = (run.document for run in runs)
+    x, y = plain["point_m"]
+    choices, noisy_choices = grid["amplitude_choices"], noisy["amplitude_choices"]
+    decided = noisy_choices["right"] + noisy_choices["wrong"]
+    return (
+        f"**RSS-aided TDOA** (`--amplitudes`). The same two photodiodes measure each tone's amplitude (I/Q after "
+        "the band-pass); the Lambertian model of eq. (2) predicts it at each crossing, and a likelihood-ratio test "
+        f"chooses. At ({x:g}, {y:g}) the phases alone give `{plain['status']}` and a first estimate "
+        f"{cm(plain['mean_error_m'], 0)} cm off; with the amplitudes the fix is `{aided['status']}` and exact "
+        f"({sci(aided['mean_error_m'], 1)} m). Over the 625-point grid, noise-free (the test at the modelled "
+        f"photodiode noise), the amplitudes choose right at {choices['right']} of the "
+        f"{choices['right'] + choices['wrong'] + choices['undecided']} points with two crossings in the room, "
+        f"wrong at {choices['wrong']}, and leave {word(choices['undecided'])} `ambiguous` whose crossings they "
+        f"cannot tell apart; every fix is then within {ceil_sig(grid['max_error_m'])} m. With 0.1 mm on each "
+        f"distance difference (`--noise distance:1e-4`) they choose right at {noisy_choices['right']} of "
+        f"{decided} ({pct(noisy_choices['right'] / decided)} %)."
+    )
+
+
+def _rss_compare(runs: Sequence[Run]) -> str:
+    clean, walls = ({row["method"]: row for row in run.document["methods"]} for run in runs)
+    points, reflectivity = runs[0].document["points"], runs[1].document["reflectivity"]
+    rss, cube, tdoa, aided = clean["rss"], clean["corner cube"], clean["tdoa"], clean["tdoa+rss"]
+    ambiguous = rss["statuses"].get("ambiguous", 0)
+    rows = []
+    for name, row in clean.items():
+        other = walls[name]
+        rows.append([
+            f"`{name}`", f"{100 * row['coverage_ok']:.0f} %", cm(row["median_error_m"]), cm(row["median_crb_m"]),
+            f"{100 * other['coverage_ok']:.0f} %", cm(other["median_error_m"]),
+        ])  # fmt: skip
+    text = table(
+        ["method", "ok", "median error [cm]", "median CRB [cm]",
+         f"ok, walls {100 * reflectivity:.0f} %", "median error [cm], walls"],
+        rows,
+    )  # fmt: skip
+    return text + (
+        f"\n\n`optiloc rss compare --spacing 0.5` ({points} floor points; errors of `ok` fixes, horizontal). "
+        f"The modelled noise over TDOA's 10 MHz band leaves its phases a median CRB of {tdoa['median_crb_m']:.0f} m: "
+        f"`ok` at {100 * tdoa['coverage_ok']:.0f} % of the floor ({100 * aided['coverage_ok']:.0f} % with the "
+        f"amplitudes). RSS from the same front end reaches {cm(rss['median_error_m'])} cm (each fix's error a "
+        f"median {rss['median_error_over_crb']:.2f} of its own CRB), but with the paper's two LEDs it has as "
+        "many readings as unknowns: "
+        f"{ambiguous} of {rss['points']} points are `ambiguous` (two circles, the mirror crossing in the room; a "
+        f"prior's pick is {cm(rss['mean_error_nearest_m'])} cm off on average). The corner cube sees both LEDs "
+        f"inside its octant at {100 * cube['coverage_ok']:.0f} % of the floor. Walls reflecting "
+        f"{100 * reflectivity:.0f} % bias RSS, whose model has no multipath, to {cm(walls['rss']['median_error_m'])} "
+        "cm, and light off them reaches the cube's photodiodes from inside its octant: it then positions at "
+        f"{100 * walls['corner cube']['coverage_ok']:.0f} % of the floor, "
+        f"{cm(walls['corner cube']['median_error_m'], 0)} cm off."
+    )
+
+
+def _rss_calibrate(runs: Sequence[Run]) -> str:
+    calibration, located = runs[2].document, runs[4].document
+    leds = calibration["leds"]
+    gain_error = max(abs(led["gain"] - 1.0) for led in leds)
+    order_error = max(abs(led["order"] - 1.0) for led in leds)
+    errors = located["summary"]["errors"]
+    return (
+        f"Calibrated from {runs[1].document['epochs']} reference points (tilted up to 20 deg, 1 % noise per "
+        f"reading; `rss simulate` then `rss calibrate --fit gain,order,detector_order`), the {len(leds)} LEDs' "
+        f"gains come out within {100 * gain_error:.1f} % of the truth (stated 1-sigma "
+        f"{100 * max(led['gain_sigma'] for led in leds):.1f} % at most), their orders within {order_error:.3f}, the "
+        f"detector's order {calibration['detector_order']:.3f} +- {calibration['detector_order_sigma']:.3f} (truth "
+        f"1), and the residual {100 * calibration['residual_rms_relative']:.2f} % RMS. With that model, "
+        f"{errors['count']} fresh level points: median error {cm(errors['median_m'])} cm, 95 % "
+        f"{cm(errors['p95_m'])} cm, the stated sigma {cm(errors['predicted_rms_m'])} cm RMS."
+    )
+
+
 # ---------------------------------------------------------------------------------------------------------
 # the registry
 
@@ -982,6 +1054,38 @@ BLOCKS: dict[str, Block] = _blocks(
         "photodiode-compare",
         (cli("photodiode compare --json"), cli("photodiode compare --reflections 0.2 --json")),
         _photodiode_compare,
+    ),
+    Block(
+        "tdoa-amplitudes",
+        (
+            cli("tdoa simulate --point 3.3,1.1 --json"),
+            cli("tdoa simulate --point 3.3,1.1 --amplitudes --json"),
+            cli("tdoa simulate --grid 0.2 --amplitudes --json"),
+            cli("tdoa simulate --grid 0.2 --amplitudes --noise distance:1e-4 --json"),
+        ),
+        _tdoa_amplitudes,
+    ),
+    Block(
+        "rss-compare",
+        (cli("rss compare --spacing 0.5 --json"), cli("rss compare --spacing 0.5 --reflections 0.1 --json")),
+        _rss_compare,
+    ),
+    Block(
+        "rss-calibrate",
+        (
+            cli("beacons grid --nx 3 --ny 2 --spacing 2 --height 2.8 --center 3,2 -o {tmp}/rss-leds.yaml --json"),
+            cli("rss simulate --beacons {tmp}/rss-leds.yaml --points 40 --tilt-deg 20 -o {tmp}/rss-ref.csv --json"),
+            cli(
+                "rss calibrate --beacons {tmp}/rss-leds.yaml --measurements {tmp}/rss-ref.csv "
+                "--fit gain,order,detector_order -o {tmp}/rss-model.yaml --json"
+            ),
+            cli("rss simulate --beacons {tmp}/rss-leds.yaml --points 100 --seed 1 -o {tmp}/rss-test.csv --json"),
+            cli(
+                "rss locate --beacons {tmp}/rss-leds.yaml --measurements {tmp}/rss-test.csv "
+                "--model {tmp}/rss-model.yaml --json"
+            ),
+        ),
+        _rss_calibrate,
     ),
 )
 

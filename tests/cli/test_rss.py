@@ -80,9 +80,15 @@ def test_bad_input_is_one_line(capsys, room):
     ]:  # fmt: skip
         code, _, err = run(capsys, "rss", *args)
         assert code == 2 and message in err and err.count("\n") == 1, (args, err)
-    # an LED not in the map is left out and named, not an error
+    # an LED not in the map is left out and named, not an error; so are clipped readings
     located = run_json(capsys, "rss", "locate", "--beacons", beacons, "--measurements", str(stranger))
     assert located["fixes"][0]["unknown_ids"] == ["Q"]
+    clipped = run_json(capsys, "rss", "locate", "--beacons", beacons, "--measurements", str(stranger),
+                       "--saturation", "0.1")  # fmt: skip
+    assert clipped["fixes"][0]["status"] == "too_few_beacons" and clipped["fixes"][0]["used_ids"] == []
+    code, _, err = run(capsys, "rss", "locate", "--beacons", beacons, "--measurements", str(stranger),
+                       "--saturation", "-1")  # fmt: skip
+    assert code == 2 and "saturation must be > 0" in err
 
 
 def test_fixes_computed_before_an_error_are_printed(capsys, room):

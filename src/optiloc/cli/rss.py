@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
@@ -109,8 +110,10 @@ def _summary(fixes: list[Any], truths: list[Any]) -> dict[str, Any]:
     statuses: dict[str, int] = {}
     for fix in fixes:
         statuses[fix.status.value] = statuses.get(fix.status.value, 0) + 1
-    errors = [f.position_m - t for f, t in zip(fixes, truths, strict=True) if t is not None and f.status.has_position]
-    stats = error_stats(np.array(errors).reshape(-1, 3))
+    scored = [(f, t) for f, t in zip(fixes, truths, strict=True) if t is not None and f.status.has_position]
+    errors = [f.position_m - t for f, t in scored]
+    sigma = np.array([np.sqrt(np.clip(np.diag(f.covariance_m2), 0.0, None)) for f, _ in scored]).reshape(-1, 3)
+    stats = error_stats(np.array(errors).reshape(-1, 3), sigma)
     return {"epochs": len(fixes), "statuses": statuses, "errors": stats.as_dict() if errors else None}
 
 
@@ -132,6 +135,9 @@ def locate(
     keep_blunders: Annotated[
         bool, typer.Option("--keep-blunders", help="Do not search for and leave out blunders.")
     ] = False,
+    saturation: Annotated[
+        float | None, typer.Option("--saturation", help="Readings at or above this are clipped: not used.")
+    ] = None,
     fingerprints: Annotated[
         Path | None,
         typer.Option("--fingerprints", help="Instead: k-nearest neighbours on this survey (an RSS CSV with truth)."),
@@ -157,8 +163,11 @@ def locate(
 
         name = "fingerprint"
     else:
+        model = _model(model_path)
+        if saturation is not None:
+            model = replace(model, saturation=saturation)  # the model checks it (> 0)
         options: dict[str, Any] = {
-            "model": _model(model_path),
+            "model": model,
             "height_m": height_m,
             "estimate_tilt": estimate_tilt,
             "bounds": parse_bounds(bounds),

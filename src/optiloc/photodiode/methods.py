@@ -82,6 +82,7 @@ class MethodMap:
         nearest = self.nearest_errors_m[np.isfinite(self.nearest_errors_m)]
         values, counts = np.unique(self.status[fits], return_counts=True)
         bound = self.crb_m[fits & np.isfinite(self.crb_m)]
+        ratios = errors / self.crb_m[ok]
         return {
             "method": self.name,
             "points": int(fits.sum()),
@@ -92,6 +93,7 @@ class MethodMap:
             "p95_error_m": float(np.percentile(errors, 95)) if errors.size else math.nan,
             "mean_error_nearest_m": float(nearest.mean()) if nearest.size else math.nan,
             "median_crb_m": float(np.median(bound)) if bound.size else math.nan,
+            "median_error_over_crb": float(np.median(ratios)) if ratios.size else math.nan,
         }
 
 
