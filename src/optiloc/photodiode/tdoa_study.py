@@ -223,11 +223,16 @@ def distance_sigma_m(noise: NoiseSpec, scenario: Scenario, point_m: FloatArray) 
 
 
 def _measure(
-    scenario: Scenario, point_m: FloatArray, noise: NoiseSpec | None, rng: np.random.Generator, method: PhaseMethod
+    scenario: Scenario,
+    point_m: FloatArray,
+    noise: NoiseSpec | None,
+    rng: np.random.Generator,
+    method: PhaseMethod,
+    amplitudes: bool = False,
 ) -> tuple[FloatArray, FloatArray]:
     """Measured distance differences ``(n,)`` and tone amplitudes ``(n, 2)`` at ``point_m``: exact plus
-    noise, or through the signal chain (the amplitudes' noise, off the chain, at the modelled photodiode
-    noise)."""
+    noise, or through the signal chain. Off the chain the amplitudes' noise is the modelled photodiode
+    noise, drawn only when ``amplitudes`` are wanted (so that the phases' noise draws stay as they were)."""
     on_samples = noise is not None and noise.kind in ("signal", "photodiode")
     # reflections exist only in the signals: with walls even distance-kind noise starts from the chain's D
     if on_samples or scenario.link.room is not None:
@@ -235,17 +240,18 @@ def _measure(
         samples = scenario.link.signals(point_m, noise_a=sigma_a, rng=rng)
         rate, tones = scenario.link.sample_rate_hz, scenario.link.frequencies_hz
         measured = measure_distance_differences(samples, rate, tones, method)
-        amplitudes = measure_tone_amplitudes(samples, rate, tones)
+        exact_a = measure_tone_amplitudes(samples, rate, tones)
         if noise is None or on_samples:
-            return measured, amplitudes
+            return measured, exact_a
     else:
         measured = distance_differences(point_m, scenario.leds_m, scenario.receiver)
-        amplitudes = scenario.link.amplitudes_a(point_m)
+        exact_a = scenario.link.amplitudes_a(point_m)
     if noise is None or noise.sigma == 0.0:
-        return measured, amplitudes
-    amplitudes = amplitudes + rng.normal(0.0, 1.0, amplitudes.shape) * _amplitude_sigma_a(scenario, point_m, noise)
+        return measured, exact_a
     noisy = measured + rng.normal(0.0, 1.0, measured.shape) * distance_sigma_m(noise, scenario, point_m)
-    return np.asarray(noisy), np.asarray(np.clip(amplitudes, 0.0, None))
+    if amplitudes:
+        exact_a = exact_a + rng.normal(0.0, 1.0, exact_a.shape) * _amplitude_sigma_a(scenario, point_m, noise)
+    return np.asarray(noisy), np.asarray(np.clip(exact_a, 0.0, None))
 
 
 def _amplitude_sigma_a(scenario: Scenario, point_m: FloatArray, noise: NoiseSpec | None) -> FloatArray:
@@ -269,7 +275,7 @@ def _fix(
 ) -> TdoaFix:
     """One measurement at ``point_m`` and its fix (with ``amplitudes`` the tones' amplitudes choose
     among crossings)."""
-    measured = _measure(scenario, point_m, noise, rng, method)
+    measured = _measure(scenario, point_m, noise, rng, method, amplitudes)
     return _solve(scenario, point_m, noise, measured, prior, amplitudes)
 
 
@@ -308,7 +314,7 @@ def measured_fixes(
 ) -> tuple[TdoaFix, TdoaFix]:
     """One measurement at ``point_m`` (``(x, y)`` [m]) and its two fixes: by the phases alone, and with
     the tones' amplitudes choosing among crossings (RSS-aided)."""
-    measured = _measure(scenario, point_m, noise, rng, method)
+    measured = _measure(scenario, point_m, noise, rng, method, amplitudes=True)
     return (
         _solve(scenario, point_m, noise, measured, None, False),
         _solve(scenario, point_m, noise, measured, None, True),
