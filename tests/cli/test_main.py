@@ -201,5 +201,5 @@ def test_demo_runs_the_main_job(capsys, tmp_path):
 
 def test_compile_reports_each_step(capsys):
     document = run_json(capsys, "compile")
-    assert set(document["seconds"]) == {"one epoch", "batches"}
+    assert set(document["seconds"]) == {"one epoch", "batches", "rss"}
     assert all(seconds >= 0.0 for seconds in document["seconds"].values())

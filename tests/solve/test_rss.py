@@ -147,3 +147,34 @@ def test_the_bound_is_the_solvers_covariance():
         np.testing.assert_allclose(bound, fix.covariance_m2, rtol=1e-9, atol=1e-18)
     line = rss_crb(LEDS[::2][:2], [[2.0, 1.0, 0.9]], GAINS[:2], ORDERS[:2], 0.01, known_height=True)
     assert np.isinf(line[0, 0, 0])  # under the line of two LEDs: no across-line information
+
+
+def test_the_compiled_normal_equations_are_the_models():
+    """The compiled loop's normal matrix and right-hand side are those of the model's own gradient
+    (:func:`optiloc.rss.rss_log_gradient`), for every combination of free parameters."""
+    from optiloc.rss import rss_log_gradient
+    from optiloc.solve._rss_kernels import _evaluate
+
+    readings = _readings() * 1.01
+    sigma = np.full(len(IDS), 0.002)
+    position, tilt = np.array([2.0, 1.5, 0.7]), np.array([0.1, -0.05])
+    for free_height, free_tilt, free_scale in [(True, True, True), (False, False, False), (True, False, True)]:
+        theta = [*position[:2], *([position[2]] if free_height else []), *(tilt if free_tilt else [])]
+        theta += [0.3] if free_scale else []
+        log_gains = np.full(len(IDS), 0.3) if free_scale else np.log(GAINS)
+        log_value, by_position, by_tilt = rss_log_gradient(LEDS, position, ORDERS, 1.0, tilt)
+        predicted = np.exp(log_value + log_gains)
+        columns = [by_position[:, 0], by_position[:, 1]] + ([by_position[:, 2]] if free_height else [])
+        columns += [by_tilt[:, 0], by_tilt[:, 1]] if free_tilt else []
+        columns += [np.ones(len(IDS))] if free_scale else []
+        jacobian = (predicted / sigma)[:, None] * np.column_stack(columns)
+        residual = (readings - predicted) / sigma
+        normal, rhs = np.empty((len(theta), len(theta))), np.empty(len(theta))
+        cost = _evaluate(
+            np.array(theta), LEDS.copy(), readings, 1.0 / sigma, np.array([math.nan]) if free_scale else log_gains,
+            ORDERS.copy(), 1.0, math.nan if free_height else position[2],
+            np.array([math.nan, math.nan]) if free_tilt else tilt, normal, rhs,
+        )  # fmt: skip
+        np.testing.assert_allclose(cost, residual @ residual, rtol=1e-12)
+        np.testing.assert_allclose(normal, jacobian.T @ jacobian, rtol=1e-10)
+        np.testing.assert_allclose(rhs, jacobian.T @ residual, rtol=1e-10, atol=1e-12 * np.abs(rhs).max())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -99,5 +100,70 @@ def _bench_tdoa(repeats: int) -> list[BenchRow]:
         BenchRow.rate(
             "tdoa true crossing chosen (prior: room centre)", float(right_exact), "share", float(right_general),
             "least_squares from the centre",
+        ),
+    ]  # fmt: skip
+
+
+@benchmark("rss")
+def _bench_rss(repeats: int) -> list[BenchRow]:
+    """RSS positioning: the multi-start maximum likelihood against scipy's ``least_squares`` started at
+    the LEDs' centroid 1.5 m below them (what one would write without it), on the same 100 noisy epochs
+    of six LEDs (1 % per reading, the height unknown); and with three LEDs, where two positions often fit,
+    how often the true one is among the answers."""
+    from scipy.optimize import least_squares
+
+    from optiloc.beacons import BeaconMap
+    from optiloc.rss import RssEpoch, RssModel, rss_prediction, simulate_rss
+    from optiloc.solve import rss
+
+    rng = np.random.default_rng(9)
+    leds = np.array([[x, y, 2.8] for x in (1.0, 3.0, 5.0) for y in (1.0, 3.0)])
+    ids = tuple(f"L{k + 1}" for k in range(len(leds)))
+    beacons = BeaconMap(ids, leds)
+    gains = rng.uniform(0.8, 1.2, len(leds))
+    model = RssModel(gains=dict(zip(ids, gains, strict=True)), relative_sigma=0.01)
+    points = rng.uniform([0.0, 0.0, 0.0], [6.0, 4.0, 1.2], (100, 3))
+    epochs = simulate_rss(beacons, points, model, rng=rng)
+    orders = np.ones(len(leds))
+    start = np.array([*leds[:, :2].mean(axis=0), leds[:, 2].min() - 1.5])
+
+    def residual(position: Any, epoch: Any, rows: Any) -> Any:
+        predicted = rss_prediction(leds[rows], position, gains[rows], orders[rows])
+        return (epoch.rss - predicted) / (0.01 * epoch.rss)
+
+    def ours(subset: Any = epochs) -> list[Any]:
+        return [rss(epoch, beacons, model=model) for epoch in subset]
+
+    def general(subset: Any = epochs, rows: Any = slice(None)) -> list[Any]:
+        return [least_squares(residual, start, args=(epoch, rows)).x for epoch in subset]
+
+    fixes, found = ours(), general()
+    ours_s = median_seconds(ours, repeats) / len(epochs)
+    general_s = median_seconds(general, repeats) / len(epochs)
+    bound = float(np.mean([np.trace(f.covariance_m2) for f in fixes]))
+    ours_rms = float(np.sqrt(np.mean([np.sum((f.position_m - p) ** 2) for f, p in zip(fixes, points, strict=True)])))
+    general_rms = float(np.sqrt(np.mean(np.sum((np.array(found) - points) ** 2, axis=1))))
+    few = [RssEpoch(ids[:3], e.rss[:3], np.nan, truth_m=e.truth_m) for e in simulate_rss(beacons, points, model,
+                                                                                          noise=False)]  # fmt: skip
+    three = [rss(epoch, beacons, model=model) for epoch in few]
+    among = float(np.mean([
+        bool(f.status.has_position and min(np.linalg.norm(c - p) for c in (f.position_m, *f.alternatives)) < 1e-6)
+        for f, p in zip(three, points, strict=True)
+    ]))  # fmt: skip
+    single = float(
+        np.mean([np.linalg.norm(x - p) < 1e-6 for x, p in zip(general(few, slice(0, 3)), points, strict=True)])
+    )
+    return [
+        BenchRow.better_when_lower(
+            "rss single fix, 6 LEDs, height unknown", 1e6 * ours_s, "us", 1e6 * general_s,
+            "scipy least_squares from the centroid",
+        ),
+        BenchRow.better_when_lower(
+            "rss RMS error / CRB, 6 LEDs", ours_rms / math.sqrt(bound), "x CRB", general_rms / math.sqrt(bound),
+            "least_squares",
+        ),
+        BenchRow.rate(
+            "rss true position among the answers, 3 LEDs, noise-free", among, "share", single,
+            "least_squares: the true position found",
         ),
     ]  # fmt: skip

@@ -12,7 +12,7 @@ I/Q demodulation, gives the distance difference ``D^i = phi^i c / (2 pi f_i)`` (
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -215,6 +215,11 @@ class TdoaLink:
     responsivity_a_per_w: float = 0.54
     half_fov_rad: float = math.pi / 2
     room: Room | None = None
+    # the paths of the last few receiver points: with walls each is thousands of patches, and one
+    # measurement asks for them several times (signals, noise, bounds)
+    _recent_paths: dict[bytes, tuple[FloatArray, FloatArray]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         leds = np.asarray(self.leds_m, dtype=np.float64)
@@ -292,6 +297,16 @@ class TdoaLink:
         """:meth:`paths` to photodiodes (level, this link's) at any points ``(m, 3)`` [m]: gains [A/W] and
         delays [s], each ``(n, m, p)``."""
         points = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+        recent = self._recent_paths
+        key = points.tobytes()
+        if key not in recent:
+            if len(recent) >= 8:
+                recent.pop(next(iter(recent)))  # the oldest
+            recent[key] = self._paths_at(points)
+        gains, delays = recent[key]
+        return gains.copy(), delays.copy()
+
+    def _paths_at(self, points: FloatArray) -> tuple[FloatArray, FloatArray]:
         scale = self.responsivity_a_per_w
         # LEDs (n, 1, 3) against photodiodes (1, m, 3); the last axis of length 1 is the one path of sight
         los = lambertian_gain(

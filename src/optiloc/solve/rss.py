@@ -129,68 +129,28 @@ def _predicted(problem: _Problem, theta: FloatArray) -> FloatArray:
     return np.exp(np.clip(log_value + gains, -700.0, 700.0))
 
 
-def _cost(problem: _Problem, theta: FloatArray, mask: FloatArray) -> FloatArray:
-    predicted = _predicted(problem, theta)
-    with np.errstate(over="ignore", invalid="ignore"):  # a wild trial step: its cost is inf, and it is refused
-        cost = np.sum(mask * ((problem.rss - predicted) / problem.sigma) ** 2, axis=-1)
-    return np.asarray(np.where(np.isnan(cost), np.inf, cost))
-
-
-def _clamp(problem: _Problem, theta: FloatArray) -> FloatArray:
-    """Keep the receiver below the lowest LED and within the tilt a photodiode can have (80 deg)."""
-    if problem.free_height:
-        theta[:, 2] = np.minimum(theta[:, 2], problem.leds[:, 2].min() - 1e-3)
-    if problem.tilt is None:
-        column = 2 + problem.free_height
-        theta[:, column : column + 2] = np.clip(theta[:, column : column + 2], -5.7, 5.7)
-    return theta
-
-
 def _levenberg_marquardt(
     problem: _Problem, theta: FloatArray, mask: FloatArray
 ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.int64]]:
-    """Refine every start ``(B, P)`` at once, readings weighted by ``mask`` ``(B, n)`` (0: left out).
+    """Refine every start ``(B, P)``, readings weighted by ``mask`` ``(B, n)`` (0: left out), in the
+    compiled loop (:func:`optiloc.solve._rss_kernels.refine_starts`).
 
     Returns the parameters, their costs ``sum ((RSS - prediction) / sigma)^2``, whether each
     converged, and the iterations each took.
     """
-    theta = _clamp(problem, theta.copy())
-    damping = np.full(len(theta), 1e-3)
-    cost = _cost(problem, theta, mask)
-    converged = np.zeros(len(theta), dtype=bool)
-    iterations = np.zeros(len(theta), dtype=np.int64)
-    eye = np.eye(theta.shape[1])
-    for _ in range(_ITERATIONS):
-        active = ~converged
-        if not active.any():
-            break
-        sub = theta[active]
-        predicted, gradient = _model(problem, sub)
-        weight = mask[active] / problem.sigma
-        residual = (problem.rss - predicted) * weight  # whitened
-        jacobian = (predicted * weight)[..., None] * gradient  # d prediction / d theta, whitened
-        normal = np.einsum("bni,bnj->bij", jacobian, jacobian)
-        rhs = np.einsum("bni,bn->bi", jacobian, residual)
-        diagonal = np.einsum("bii->bi", normal)[..., None] * eye + 1e-12 * eye
-        system = normal + damping[active, None, None] * diagonal
-        try:
-            step = np.linalg.solve(system, rhs[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            step = np.stack([np.linalg.lstsq(s, r, rcond=None)[0] for s, r in zip(system, rhs, strict=True)])
-        trial = _clamp(problem, sub + step)
-        trial_cost = _cost(problem, trial, mask[active])
-        better = np.isfinite(trial_cost) & (trial_cost <= cost[active])
-        indices = np.flatnonzero(active)
-        size = np.linalg.norm(step[:, :3], axis=1)
-        gain = cost[active] - np.where(better, trial_cost, cost[active])
-        theta[indices[better]] = trial[better]
-        iterations[indices] += 1
-        done = better & ((size < 1e-9) | (gain <= 1e-10 * (1.0 + cost[active])))
-        stuck = ~better & (damping[active] > 1e8)  # no step lowers the cost: a minimum at rounding level
-        cost[indices[better]] = trial_cost[better]
-        damping[indices] = np.where(better, damping[active] * 0.3, damping[active] * 10.0)
-        converged[indices[done | stuck]] = True
-    return theta, cost, converged, iterations
+    from optiloc.solve._rss_kernels import refine_starts  # numba: loaded with the first RSS fix
+
+    def plain(values: ArrayLike) -> FloatArray:  # writeable and contiguous: one compiled signature
+        return np.array(values, dtype=np.float64, order="C")
+
+    nan = math.nan
+    return refine_starts(  # type: ignore[no-any-return]
+        plain(theta), plain(mask), plain(problem.leds), plain(problem.rss), plain(problem.sigma),
+        plain([nan] if problem.log_gains is None else problem.log_gains), plain(problem.orders),
+        float(problem.detector_order), nan if problem.height_m is None else float(problem.height_m),
+        plain([nan, nan] if problem.tilt is None else problem.tilt),
+        float(problem.leds[:, 2].min() - 1e-3), _ITERATIONS,
+    )  # fmt: skip
 
 
 def _level_distances(problem: _Problem, below_m: float) -> FloatArray:

@@ -3,7 +3,7 @@
 numba compiles a kernel the first time it is called and caches the machine code on disk; in a fresh
 environment the first fix therefore waits about half a minute. :func:`compile_kernels` pays that once,
 at install time (``make`` runs it), by solving a small problem with every public solver, one epoch and
-a batch, so that the signatures compiled are the ones real calls use.
+a batch (and an RSS epoch), so that the signatures compiled are the ones real calls use.
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from optiloc.beacons import grid_layout
+from optiloc.rss import simulate_rss
 from optiloc.simulate import body_directions, simulate_bearings
-from optiloc.solve import BEARING_METHODS
+from optiloc.solve import BEARING_METHODS, rss
 from optiloc.solve._kernels import PARALLEL_FROM
 
 __all__ = ["compile_kernels"]
@@ -37,6 +38,8 @@ def compile_kernels(progress: Callable[[str], None] | None = None) -> dict[str, 
                                for name, m in BEARING_METHODS.items() if name != "adoa-grid"]),
         ("batches", lambda: [m.batch(beacons.positions, batch, sigma) for name, m in BEARING_METHODS.items()
                              if name != "adoa-grid"]),
+        ("rss", lambda: [(rss(epoch, beacons), rss(epoch, beacons, height_m=0.3, estimate_tilt=True))
+                         for epoch in simulate_rss(beacons, points[:1])]),
     ]  # fmt: skip
     seconds = {}
     for name, step in steps:
