@@ -42,7 +42,7 @@ test: lint typecheck unit
 
 bench: $(STAMP)
 	$(BIN)/optiloc bench $(if $(wildcard $(BENCH_RUN)),--compare $(BENCH_RUN)) --save $(BENCH_RUN)
-	$(BIN)/python tools/readme.py --write bench-solve bench-video bench-tdoa
+	$(BIN)/python tools/readme.py --write bench-solve bench-video bench-tdoa bench-rss
 
 BENCH_RUN = docs/bench/latest.json
 

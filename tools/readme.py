@@ -863,6 +863,19 @@ def _bench_tdoa(runs: Sequence[Run]) -> str:
     )
 
 
+def _bench_rss(runs: Sequence[Run]) -> str:
+    single = bench_row(runs, "rss single fix, 6 LEDs, height unknown")
+    accuracy = bench_row(runs, "rss RMS error / CRB, 6 LEDs")
+    among = bench_row(runs, "rss true position among the answers, 3 LEDs, noise-free")
+    return (
+        f"Speed (`optiloc bench --only rss`): {single['value'] / 1e3:.1f} ms per fix of six LEDs with the height "
+        f"unknown, {single['ratio']:.1f} times faster than `scipy.optimize.least_squares` started at the LEDs' "
+        f"centroid, at the same accuracy ({accuracy['value']:.2f} and {accuracy['baseline']:.2f} of the CRB); with "
+        f"three LEDs the true position is among its answers at {among['value'] * 100:.0f} % of the points, where "
+        f"the general solver finds it at {among['baseline'] * 100:.0f} %. {saved_stamp(runs[0])}"
+    )
+
+
 def _photodiode_compare(runs: Sequence[Run]) -> str:
     cube, camera = runs[0].document
     walls = runs[1].document[0]
@@ -1055,6 +1068,7 @@ BLOCKS: dict[str, Block] = _blocks(
         (cli("photodiode compare --json"), cli("photodiode compare --reflections 0.2 --json")),
         _photodiode_compare,
     ),
+    Block("bench-rss", (SAVED_BENCH,), _bench_rss),
     Block(
         "tdoa-amplitudes",
         (
