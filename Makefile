@@ -34,9 +34,12 @@ typecheck: $(STAMP)
 # CI (CI set) runs every test; a local `make test` leaves out those marked slow (the demo, the tour,
 # README's slow tables): `make test SLOW=1` runs them too.
 PYTEST_SELECT = $(if $(or $(CI),$(SLOW)),,-m "not slow")
+# one test process per core (pytest-xdist), each long test stolen by an idle worker: on 2 cores the
+# suite takes 6.7 min instead of 10
+PYTEST_WORKERS ?= auto
 
 unit: $(STAMP)
-	$(BIN)/pytest -q $(PYTEST_SELECT)
+	$(BIN)/pytest -q -n $(PYTEST_WORKERS) --dist worksteal $(PYTEST_SELECT)
 
 test: lint typecheck unit
 
