@@ -9,7 +9,7 @@ DEMO_DIR ?= demo-output
 
 export MPLBACKEND = Agg
 
-.PHONY: demo test lint typecheck unit bench readme clean
+.PHONY: demo test lint typecheck unit bench fuzz readme clean
 
 $(BIN)/python:
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "optiloc needs Python >= 3.11; set PYTHON=python3.11 (or newer)")'
@@ -48,6 +48,13 @@ bench: $(STAMP)
 	$(BIN)/python tools/readme.py --write bench-solve bench-video bench-tdoa bench-rss
 
 BENCH_RUN = docs/bench/latest.json
+
+# the long fuzz run: mutated input files through every command that reads them (tests/test_fuzz.py
+# runs a bounded one); prints the counts per category, format and mutation, exits 1 on a failure
+FUZZ_CASES ?= 100000
+
+fuzz: $(STAMP)
+	$(BIN)/python tools/fuzz.py --cases $(FUZZ_CASES)
 
 readme: $(STAMP)
 	$(BIN)/python tools/readme.py --write

@@ -65,10 +65,11 @@ def test_round_trip_every_format(tmp_path, suffix):
 
 
 @given(
-    st.lists(
-        st.tuples(st.floats(-1e6, 1e6), st.floats(-1e6, 1e6), st.floats(-1e6, 1e6)),
+    st.lists(  # within the map's coordinate limit, no two beacons at one place
+        st.tuples(st.floats(-1e5, 1e5), st.floats(-1e5, 1e5), st.floats(-1e5, 1e5)),
         min_size=1,
         max_size=8,
+        unique=True,
     )
 )
 def test_csv_round_trip_is_exact(tmp_path_factory, positions):
@@ -254,3 +255,11 @@ def test_csv_with_a_byte_order_mark_loads(tmp_path):
 def test_tessellation_size_is_capped():
     with pytest.raises(InputError, match="at most"):
         tessellation_layout("hexagon", 0.01, 1.0, (0.0, 0.0, 1000.0, 1000.0))
+
+
+def test_a_map_refuses_extreme_and_shared_positions():
+    """Finite but absurd coordinates overflow later (squares of 1e308): refused at the map, with the limit."""
+    with pytest.raises(InputError, match=r"beacon 1.y_m: 200000 m is beyond the \+-100000 m limit"):
+        BeaconMap(["A", "B"], [[0.0, 0.0, 1.0], [0.0, 2e5, 1.0]])
+    with pytest.raises(InputError, match="beacon 2: at the same position as another beacon"):
+        BeaconMap(["A", "B", "C"], [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 0.0, 1.0]])

@@ -9,29 +9,13 @@ CI runs them, a local ``make test`` leaves them out (``pytest -m slow tests/test
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-TOOL = ROOT / "tools" / "readme.py"
+from tests.tools import load_tool
 
-
-def _load_tool() -> ModuleType:
-    """tools/readme.py, which is not part of the package, imported from its path."""
-    spec = importlib.util.spec_from_file_location("optiloc_readme_tool", TOOL)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while it executes
-    spec.loader.exec_module(module)
-    return module
-
-
-readme = _load_tool()
+readme = load_tool("readme")
 BLOCKS: dict[str, Any] = readme.BLOCKS
 
 

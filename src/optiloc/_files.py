@@ -15,7 +15,16 @@ import yaml
 
 from optiloc.errors import FileFormatError, OutputError
 
-__all__ = ["CsvStream", "csv_records", "finite_number", "jsonable", "parse_document", "read_text", "write_text"]
+__all__ = [
+    "CsvStream",
+    "csv_records",
+    "csv_rows",
+    "finite_number",
+    "jsonable",
+    "parse_document",
+    "read_text",
+    "write_text",
+]
 
 
 def read_text(path: Path) -> str:
@@ -34,15 +43,40 @@ def read_text(path: Path) -> str:
         raise FileFormatError(path, "", f"cannot read the file: {error}") from None
 
 
-def csv_records(text: str) -> Iterator[tuple[int, list[str]]]:
+def csv_records(text: str, path: str | Path = "") -> Iterator[tuple[int, list[str]]]:
     """The records of a CSV text with their line numbers, fields stripped; blank lines and lines
-    starting with ``#`` are skipped."""
+    starting with ``#`` are skipped.
+
+    Raises
+    ------
+    FileFormatError
+        Naming ``path`` and the line: text the csv module cannot read (a NUL, a field over its
+        131,072-character limit, an unclosed quote at the end).
+    """
     reader = csv.reader(io.StringIO(text))
-    for record in reader:
-        if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
-            continue
-        # line_num counts the lines read so far: the record's (last) line in the file, skipped lines included
-        yield reader.line_num, [value.strip() for value in record]
+    try:
+        for record in reader:
+            if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
+                continue
+            # line_num counts the lines read so far: the record's (last) line, skipped lines included
+            yield reader.line_num, [value.strip() for value in record]
+    except csv.Error as error:
+        raise FileFormatError(path, f"line {reader.line_num + 1}", f"not readable as CSV: {error}") from None
+
+
+def csv_rows(text: str, path: str | Path = "") -> list[list[str]]:
+    """Every row of a CSV text, as the csv module reads it (nothing skipped, nothing stripped).
+
+    Raises
+    ------
+    FileFormatError
+        As :func:`csv_records`.
+    """
+    reader = csv.reader(io.StringIO(text))
+    try:
+        return list(reader)
+    except csv.Error as error:
+        raise FileFormatError(path, f"line {reader.line_num + 1}", f"not readable as CSV: {error}") from None
 
 
 def finite_number(path: Path, line: int, name: str, text: str, unit: str = "") -> float:
@@ -87,8 +121,16 @@ def parse_document(path: Path, text: str, kind: str) -> Any:
             return json.loads(text)
         except json.JSONDecodeError as error:
             raise FileFormatError(path, f"line {error.lineno}", f"invalid JSON: {error.msg}") from None
+        except RecursionError:
+            raise FileFormatError(path, "", "nested too deeply to read (lists or mappings thousands deep)") from None
+        except ValueError as error:  # an integer of more digits than Python converts
+            raise FileFormatError(path, "", f"invalid JSON: {error}") from None
     try:
         return yaml.safe_load(text)
+    except RecursionError:
+        raise FileFormatError(path, "", "nested too deeply to read (lists or mappings thousands deep)") from None
+    except ValueError as error:  # an integer of more digits than Python converts
+        raise FileFormatError(path, "", f"invalid YAML: {error}") from None
     except yaml.YAMLError as error:
         mark = getattr(error, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else ""  # the mark counts lines from 0

@@ -9,7 +9,28 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["FieldError", "FileFormatError", "InputError", "OptilocError", "OutputError"]
+__all__ = ["FieldError", "FileFormatError", "InputError", "OptilocError", "OutputError", "shorten"]
+
+_WHERE = 80
+"""Characters a field path or line reference keeps in a message."""
+_MESSAGE = 240
+"""Characters the description of a problem keeps."""
+_WORD = 120
+"""Characters a single word keeps: a file's own text quoted in a message (a 200,000-character field,
+brackets thousands deep) is cut to its start and end."""
+
+
+def _clip(text: str, limit: int) -> str:
+    if len(text) <= limit:
+        return text
+    head = (limit - 3) * 2 // 3
+    return text[:head] + "..." + text[len(text) - (limit - 3 - head) :]
+
+
+def shorten(text: str, limit: int, word: int = _WORD) -> str:
+    """``text`` on one line (every run of whitespace a single space), each word at most ``word``
+    characters and the whole at most ``limit``: what is longer keeps its start and end around ``...``."""
+    return _clip(" ".join(_clip(part, word) for part in str(text).split()), limit)
 
 
 class OptilocError(Exception):
@@ -37,6 +58,7 @@ class FieldError(InputError):
     """
 
     def __init__(self, field: str, message: str, owner: str = "") -> None:
+        field, message = shorten(field, _WHERE, _WHERE), shorten(message, _MESSAGE)
         self.field = field
         self.message = message
         super().__init__(f"{owner}: {field}: {message}" if owner else f"{field}: {message}")
@@ -57,6 +79,7 @@ class FileFormatError(InputError):
     """
 
     def __init__(self, path: str | Path, where: str, message: str) -> None:
+        where, message = shorten(where, _WHERE, _WHERE), shorten(message, _MESSAGE)
         self.path = str(path)
         self.where = where
         self.message = message

@@ -46,7 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from optiloc._files import CsvStream, csv_records, finite_number, read_text, write_text
+from optiloc._files import CsvStream, csv_records, csv_rows, finite_number, read_text, write_text
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import FileFormatError
 from optiloc.geometry import direction_from_azimuth_polar
@@ -205,7 +205,9 @@ def load_fixes(path: str | Path) -> Fixes:
         no rows.
     """
     file_path = Path(path)
-    reader = csv.DictReader(read_text(file_path).splitlines())
+    text = read_text(file_path)
+    csv_rows(text, file_path)  # what the csv module cannot read is refused here, naming the file
+    reader = csv.DictReader(text.splitlines())
     missing = [c for c in _FIX_REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]
     if missing:
         raise FileFormatError(file_path, "line 1", f"missing column(s) {', '.join(missing)}; expected a fixes CSV")
@@ -335,7 +337,7 @@ def load_truth(path: str | Path) -> Truth:
         not a number (its line and column).
     """
     file_path = Path(path)
-    rows = list(csv.reader(read_text(file_path).splitlines()))
+    rows = csv_rows(read_text(file_path), file_path)
     if len(rows) < 2:
         raise FileFormatError(file_path, "", "no frames; expected a header and a row per frame")
     header = rows[0]
@@ -399,7 +401,7 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
     header: tuple[str, ...] | None = None
     # a dict keeps insertion order: the epochs come out in the order of their first row
     epochs: dict[float, list[tuple[int, str, NDArray[np.float64], float]]] = {}
-    for line, fields in csv_records(text):
+    for line, fields in csv_records(text, file_path):
         if header is None:
             header = tuple(fields)
             base = header[:-1] if header and header[-1] == "sigma_deg" else header

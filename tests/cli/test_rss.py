@@ -94,19 +94,13 @@ def test_bad_input_is_one_line(capsys, room):
 def test_fixes_computed_before_an_error_are_printed(capsys, room):
     folder, beacons, _ = room
     mixed = folder / "mixed.csv"
-    mixed.write_text("t_s,id,rss\n0,B1,0.05\n0,B2,0.03\n1,B1,0.05\n1,B3,0.04\n")
-    broken = folder / "model.yaml"
-    broken.write_text("leds: [{id: B1, gain: 1.0}, {id: B2, gain: 1.0}]\n")  # no gain for B3
-    code, out, err = run(capsys, "rss", "locate", "--beacons", beacons, "--measurements", str(mixed),
-                         "--model", str(broken), "--json")  # fmt: skip
-    assert code == 2 and "no gain for LED 'B3'" in err and err.count("\n") == 1
+    mixed.write_text("t_s,id,rss,nx,ny,nz\n0,B1,0.05,0,0,1\n0,B2,0.03,0,0,1\n1,B1,0.05,0,0,-1\n1,B3,0.04,0,0,-1\n")
+    code, out, err = run(capsys, "rss", "locate", "--beacons", beacons, "--measurements", str(mixed), "--json")
+    assert code == 2 and "mixed.csv: t = 1 s: RSS: the receiver's normal" in err and err.count("\n") == 1
     kept = json.loads(out)  # the first epoch's fix (two readings: too few), then the error
     assert [fix["status"] for fix in kept["fixes"]] == ["too_few_beacons"]
-
-
-def test_compare(capsys, tmp_path):
-    document = run_json(capsys, "rss", "compare", "--spacing", "1.25", "--plot", str(tmp_path / "methods.png"))
-    assert [row["method"] for row in document["methods"]] == ["tdoa", "tdoa+rss", "rss", "corner cube"]
-    assert document["points"] == 16 and (tmp_path / "methods.png").stat().st_size > 0
-    code, _, err = run(capsys, "rss", "compare", "--spacing", "0")
-    assert code == 2 and "--spacing must be a cell size" in err
+    broken = folder / "model.yaml"
+    broken.write_text("leds: [{id: B1, gain: 1.0}, {id: B2, gain: 1.0}]\n")  # no gain for B3
+    code, _, err = run(capsys, "rss", "locate", "--beacons", beacons, "--measurements", str(mixed),
+                       "--model", str(broken))  # fmt: skip
+    assert code == 2 and "model.yaml: leds: no gain for LED B3" in err

@@ -106,7 +106,7 @@ def _from_csv(path: Path, text: str) -> BeaconMap:
     ids: list[str] = []
     rows: list[list[float]] = []
     lines: list[int] = []
-    for line, fields in csv_records(text):
+    for line, fields in csv_records(text, path):
         if header is None:
             header = fields
             if tuple(header) != CSV_COLUMNS:

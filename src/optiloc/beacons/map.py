@@ -12,7 +12,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from optiloc.errors import InputError
 
-__all__ = ["BeaconMap", "MapEntryError", "check_map_entries"]
+__all__ = ["LARGEST_COORDINATE_M", "BeaconMap", "MapEntryError", "check_map_entries"]
+
+
+LARGEST_COORDINATE_M = 1e5
+"""A beacon coordinate's largest magnitude [m]: 100 km holds any building, and keeps the solvers'
+squares and cross products far from overflow."""
 
 
 class MapEntryError(InputError):
@@ -34,7 +39,8 @@ def check_map_entries(ids: Sequence[str], positions: NDArray[np.float64]) -> Non
     """Raise :class:`MapEntryError` for the first thing wrong with a map's ids and positions.
 
     Checks: at least one beacon, ids are non-empty strings without duplicates, positions have shape
-    ``(n, 3)`` and are finite.
+    ``(n, 3)``, are finite and within :data:`LARGEST_COORDINATE_M` of the origin, and no two beacons
+    share a position.
     """
     if len(ids) == 0:
         raise MapEntryError(None, "", "the map is empty; at least one beacon is expected")
@@ -56,6 +62,20 @@ def check_map_entries(ids: Sequence[str], positions: NDArray[np.float64]) -> Non
         index = int(np.flatnonzero(~finite.all(axis=1))[0])
         axis = "xyz"[int(np.flatnonzero(~finite[index])[0])]
         raise MapEntryError(index, f"{axis}_m", f"expected a finite coordinate [m], got {positions[index]}")
+    beyond = np.abs(positions) > LARGEST_COORDINATE_M
+    if beyond.any():
+        index = int(np.flatnonzero(beyond.any(axis=1))[0])
+        axis = "xyz"[int(np.flatnonzero(beyond[index])[0])]
+        raise MapEntryError(
+            index,
+            f"{axis}_m",
+            f"{positions[index, 'xyz'.index(axis)]:g} m is beyond the +-{LARGEST_COORDINATE_M:g} m limit",
+        )
+    _, first, counts = np.unique(positions, axis=0, return_index=True, return_counts=True)
+    if np.any(counts > 1):
+        shared = positions[first[np.argmax(counts > 1)]]
+        index = int(np.flatnonzero(np.all(positions == shared, axis=1))[1])
+        raise MapEntryError(index, "", f"at the same position as another beacon ({shared.tolist()} m)")
 
 
 @dataclass(frozen=True, init=False, eq=False, repr=False)

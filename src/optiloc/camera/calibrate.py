@@ -25,7 +25,7 @@ from scipy.spatial.transform import Rotation
 from optiloc._files import csv_records, finite_number, read_text, write_text
 from optiloc.beacons import BeaconMap
 from optiloc.camera.model import CameraModel
-from optiloc.errors import FileFormatError, InputError
+from optiloc.errors import FieldError, FileFormatError, InputError
 from optiloc.geometry import global_to_body
 
 __all__ = [
@@ -77,7 +77,7 @@ def load_observations(path: str | Path) -> Observations:
     header = None
     rows: list[list[float]] = []
     ids: list[str] = []
-    for line, fields in csv_records(read_text(file_path)):
+    for line, fields in csv_records(read_text(file_path), file_path):
         if header is None:
             header = tuple(fields)
             if header != OBSERVATION_COLUMNS:
@@ -94,8 +94,12 @@ def load_observations(path: str | Path) -> Observations:
             for name, text in zip(OBSERVATION_COLUMNS, fields, strict=True)
             if name not in ("pose", "id")
         ]
-        if not any(values[3:7]):  # ``values`` leaves out pose and id: [3:7] is qx, qy, qz, qw
+        # ``values`` leaves out pose and id: [3:7] is qx, qy, qz, qw
+        largest = max(abs(v) for v in values[3:7])
+        if largest == 0.0:
             raise FileFormatError(file_path, f"line {line}", "the quaternion qx,qy,qz,qw is zero")
+        # scaled to its largest component first: a quaternion of 1e-320s is a rotation, but its norm underflows
+        values[3:7] = [v / largest for v in values[3:7]]
         rows.append(values)
         ids.append(fields[8])
     if not rows:
@@ -231,9 +235,10 @@ def calibrate(
         raise InputError(f"calibration: {', '.join(repeated)} named more than once")
     off = np.flatnonzero(~camera.in_image(observations.pixels))
     if len(off):
-        raise InputError(
-            f"observations: {len(off)} spot(s) off the {camera.width_px} x {camera.height_px} sensor "
-            f"(the first is spot {off[0] + 1}, at {observations.pixels[off[0]].tolist()} px)"
+        raise FieldError(
+            "observations",
+            f"{len(off)} spot(s) off the {camera.width_px} x {camera.height_px} sensor "
+            f"(the first is spot {off[0] + 1}, at {observations.pixels[off[0]].tolist()} px)",
         )
     directions = observations.directions(beacons)
     start = _pack(camera, fit)
@@ -241,7 +246,9 @@ def calibrate(
     visible = np.arccos(np.clip(directions[:, 2], -1.0, 1.0)) <= camera.model_limit_rad
     if 2 * int(visible.sum()) < len(start) + 1:
         count = 2 * int(visible.sum())
-        raise InputError(f"calibration needs more than {len(start)} coordinates of spots in view, got {count}")
+        raise FieldError(
+            "observations", f"calibration needs more than {len(start)} coordinates of spots in view, got {count}"
+        )
     seen, pixels = directions[visible], observations.pixels[visible]
     # no view limits while fitting: a spot must not drop out of the residuals as the parameters move
     unlimited = camera.with_changes(fov_deg=None, min_polar_deg=0.0)
@@ -262,9 +269,10 @@ def calibrate(
     jacobian = np.asarray(result.jac, dtype=np.float64)
     information = jacobian.T @ jacobian
     if not np.all(np.isfinite(information)) or np.linalg.cond(information) > 1e14:
-        raise InputError(
+        raise FieldError(
+            "observations",
             f"calibration: the {len(seen)} spots do not constrain {', '.join(fit)} (a degenerate geometry: spread "
-            "the spots over the image, or fit fewer parameters)"
+            "the spots over the image, or fit fewer parameters)",
         )
     # (J^T J)^-1 scaled by the residual variance estimated from the fit itself, RSS / dof
     sigma = np.sqrt(np.diag(np.linalg.inv(information) * float(result.fun @ result.fun) / dof))

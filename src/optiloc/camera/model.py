@@ -382,6 +382,21 @@ _USED_BY = {
 }
 
 
+_SHORTEST_FOCAL_PX = 1.0
+_LARGEST_FOCAL_PX = 1e7
+"""Focal lengths outside these [px] are typing errors, not lenses (and overflow the projections)."""
+
+
+def _check_principal_point(camera: Any, point: Sequence[float], field: str) -> None:
+    """The principal point within the image grown by its own size on every side, or a FieldError."""
+    u, v = point
+    width, height = camera.width_px, camera.height_px
+    if not (-width <= u <= 2 * width and -height <= v <= 2 * height):
+        raise FieldError(
+            field, f"principal point ({u:g}, {v:g}) px lies far outside the {width} x {height} image", "camera"
+        )
+
+
 def _check_fields(camera: CameraModel) -> None:
     """:class:`FieldError` naming the first of a camera's fields that is wrong."""
     if camera.model not in MODELS:
@@ -413,6 +428,8 @@ def _check_fields(camera: CameraModel) -> None:
         raise FieldError(
             "principal_point_px", f"expected two finite pixel coordinates, got {camera.principal_point_px}", "camera"
         )
+    if camera.principal_point_px is not None:
+        _check_principal_point(camera, camera.principal_point_px, "principal_point_px")
     for name in ("focal_length_m", "k", "k_rad_per_m", "row_rate_hz"):
         value = getattr(camera, name)
         if value is not None and not (math.isfinite(value) and value > 0):
@@ -423,6 +440,14 @@ def _check_fields(camera: CameraModel) -> None:
             raise FieldError(
                 "camera_matrix", "expected a 3x3 matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0", "camera"
             )
+        if not all(_SHORTEST_FOCAL_PX <= f <= _LARGEST_FOCAL_PX for f in (matrix[0, 0], matrix[1, 1])):
+            raise FieldError(
+                "camera_matrix",
+                f"focal lengths fx, fy must be in [{_SHORTEST_FOCAL_PX:g}, {_LARGEST_FOCAL_PX:g}] px, "
+                f"got {matrix[0, 0]:g}, {matrix[1, 1]:g}",
+                "camera",
+            )
+        _check_principal_point(camera, (float(matrix[0, 2]), float(matrix[1, 2])), "camera_matrix")
         allowed = (4, 5, 8, 12) if camera.model == "opencv" else (4,)
         given = len(camera.distortion_coefficients)
         if given and given not in allowed:

@@ -24,9 +24,12 @@ from optiloc.cli.photodiode import photodiode_app, tdoa_app
 from optiloc.cli.rss import rss_app
 from optiloc.cli.solve import montecarlo, solve_app
 from optiloc.cli.video import evaluate, locate, locate_image, render, scene_app
-from optiloc.errors import OptilocError
+from optiloc.errors import OptilocError, shorten
 
 __all__ = ["app", "main"]
+
+_LONGEST_ERROR = 300 - len("optiloc: error: ")
+"""Characters of an error's text on stderr: with its prefix, a line of at most 300."""
 
 app = typer.Typer(
     rich_markup_mode=None,
@@ -243,13 +246,15 @@ def main(argv: Sequence[str] | None = None) -> None:
         # standalone_mode=False: click raises its errors instead of exiting, so they are reported here
         code = app(args=list(argv) if argv is not None else None, prog_name="optiloc", standalone_mode=False)
     except OptilocError as error:
-        stderr.print(f"optiloc: error: {error}", soft_wrap=True)
+        # one line, whatever the error quotes of its input (a file's 200,000-character field)
+        stderr.print(f"optiloc: error: {shorten(str(error), _LONGEST_ERROR)}", soft_wrap=True)
         raise SystemExit(2) from None
     except typer.TyperException as error:  # click's usage errors: bad option, missing argument
         if type(error).__name__ == "NoArgsIsHelpError":  # a bare command group: its help, as asked
             stdout.print(error.format_message())
             raise SystemExit(0) from None
-        stderr.print(f"optiloc: error: {error.format_message()} (see --help)", soft_wrap=True)
+        text = shorten(error.format_message(), _LONGEST_ERROR - len(" (see --help)"))
+        stderr.print(f"optiloc: error: {text} (see --help)", soft_wrap=True)
         raise SystemExit(error.exit_code) from None
     except typer.Abort:
         stderr.print("optiloc: aborted")

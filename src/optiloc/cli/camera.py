@@ -13,7 +13,7 @@ from rich.table import Table
 from optiloc.beacons import load_beacons
 from optiloc.camera import angular_sigma, calibrate, load_camera, load_observations, save_camera
 from optiloc.cli._common import JsonOption, PlotOption, emit, print_written, save_plot, stdout
-from optiloc.errors import InputError
+from optiloc.errors import FieldError, FileFormatError, InputError
 
 __all__ = ["camera_app"]
 
@@ -71,7 +71,16 @@ def camera_calibrate(
     names = None if fit is None else tuple(name.strip() for name in fit.split(",") if name.strip())
     if names is not None and not names:
         raise InputError("--fit: name at least one parameter")
-    result = calibrate(camera, load_beacons(beacons), load_observations(observations), names)
+    beacon_map, seen = load_beacons(beacons), load_observations(observations)
+    strangers = sorted(set(seen.ids) - set(beacon_map.ids))
+    if strangers:
+        raise FileFormatError(observations, "id", f"beacons not in {beacons.name}: {', '.join(strangers[:5])}")
+    try:
+        result = calibrate(camera, beacon_map, seen, names)
+    except FieldError as error:  # what the spots themselves lack is said of their file
+        if error.field != "observations":
+            raise
+        raise FileFormatError(observations, "", error.message) from None
     written = str(save_camera(result.camera, output)) if output is not None else None
     document = {
         "camera": result.camera.as_dict(),

@@ -34,7 +34,7 @@ from optiloc.cli._common import (
     stdout,
 )
 from optiloc.dop import Convention
-from optiloc.errors import InputError
+from optiloc.errors import FileFormatError, InputError
 from optiloc.geometry import FieldOfView
 
 __all__ = ["dop_app", "table_i_table"]
@@ -358,6 +358,16 @@ def dop_map(
     from optiloc.planning import camera_room_map, room_map, save_room_map_csv
 
     beacon_map = load_beacons(beacons)
+    # what the map itself lacks is said of the map's file
+    if len(beacon_map) < min_beacons:
+        raise FileFormatError(
+            beacons, "beacons", f"a fix needs at least {min_beacons} beacons; the map has {len(beacon_map)}"
+        )
+    extent = np.ptp(beacon_map.positions[:, :2], axis=0)
+    if area is None and not np.all(extent > 0.0):
+        raise FileFormatError(
+            beacons, "beacons", "the beacons span no area on the floor; give the area to map (--area)"
+        )
     if camera is not None:
         if fov_deg is not None or min_polar_deg:
             raise InputError("--camera sets the field of view; leave out --fov-deg and --min-polar-deg")

@@ -25,7 +25,7 @@ from optiloc.cli._common import (
     save_plot,
     stdout,
 )
-from optiloc.errors import InputError, OptilocError
+from optiloc.errors import FileFormatError, InputError, OptilocError
 
 __all__ = ["rss_app"]
 
@@ -166,6 +166,13 @@ def locate(
         model = _model(model_path)
         if saturation is not None:
             model = replace(model, saturation=saturation)  # the model checks it (> 0)
+        if model.gains is not None:  # what the model lacks is said of the model's file
+            measured = {led for epoch in epochs for led in epoch.ids if led in beacon_map.row_of}
+            lacking = sorted(measured - set(model.gains))
+            if lacking:
+                raise FileFormatError(model_path or "", "leds", f"no gain for LED {', '.join(lacking[:5])}")
+        if height_m is not None and not (math.isfinite(height_m) and height_m < beacon_map.positions[:, 2].min()):
+            raise InputError(f"--height {height_m:g} m is not below the LEDs")
         options: dict[str, Any] = {
             "model": model,
             "height_m": height_m,
@@ -176,7 +183,12 @@ def locate(
         }
 
         def solve(epoch: Any) -> Any:
-            return METHODS["rss"].single(epoch, beacon_map, **options)
+            try:
+                return METHODS["rss"].single(epoch, beacon_map, **options)
+            except FileFormatError:
+                raise
+            except InputError as error:  # the options are checked above: what is left is the epoch's
+                raise FileFormatError(measurements, f"t = {epoch.time_s:g} s", str(error)) from None
 
         name = "rss"
     fixes: list[Any] = []
@@ -240,11 +252,19 @@ def calibrate(
     as_json: JsonOption = False,
 ) -> None:
     """Fit each LED's gain and Lambertian order (and the receiver's order) to readings at known points."""
-    from optiloc.rss import calibrate_model, load_rss, save_model
+    from optiloc.rss import CALIBRATION_PARAMETERS, calibrate_model, load_rss, save_model
 
     beacon_map = load_beacons(beacons)
     epochs = load_rss(measurements)
-    result = calibrate_model(epochs, beacon_map, fit=[part.strip() for part in fit.split(",")], start=_model(start))
+    parts = [part.strip() for part in fit.split(",")]
+    if not set(parts) <= set(CALIBRATION_PARAMETERS) or "gain" not in parts:
+        raise InputError(f"--fit: expected gain plus any of order, detector_order; got {fit}")
+    try:
+        result = calibrate_model(epochs, beacon_map, fit=parts, start=_model(start))
+    except FileFormatError:
+        raise
+    except InputError as error:  # --fit is checked above: what is left is the reference points'
+        raise FileFormatError(measurements, "", str(error)) from None
     written = save_model(result.model, output, result.ids)
     document: dict[str, Any] = result.as_dict() | {"written": str(written)}
 

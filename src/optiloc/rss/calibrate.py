@@ -271,8 +271,7 @@ def _check_constrained(jacobian: FloatArray, names: Sequence[str]) -> None:
     direction = right[-1]
     involved = [names[int(k)] for k in np.flatnonzero(np.abs(direction) > 0.1 * np.abs(direction).max())]
     hint = (
-        " (level receivers under LEDs facing down see the orders only as sums: tilt some reference "
-        "receivers, or fit fewer parameters)"
+        " (level receivers see the orders only as sums: tilt some, or fit fewer parameters)"
         if any("order" in name for name in involved)
         else " (spread the reference points)"
     )

@@ -168,7 +168,7 @@ def load_rss(path: str | Path) -> list[RssEpoch]:
         LED twice in an epoch, truth or normals that differ within an epoch.
     """
     file_path = Path(path)
-    records = csv_records(read_text(file_path))
+    records = csv_records(read_text(file_path), file_path)
     first = next(records, None)
     if first is None:
         raise FileFormatError(file_path, "", "the file is empty; expected a header such as t_s,id,rss")
