@@ -98,10 +98,11 @@ class RssEpoch:
         unit = None
         if normal is not None:
             vector = np.asarray(normal, dtype=np.float64).reshape(3)
-            length = float(np.linalg.norm(vector))
-            if not (math.isfinite(length) and length > 0.0):
+            largest = float(np.max(np.abs(vector)))
+            if not (math.isfinite(largest) and largest > 0.0):
                 raise InputError("RSS epoch: the receiver normal must be a finite, non-zero vector")
-            unit = vector / length
+            vector = vector / largest  # scaled first: the norm of (1e308, 1e308, 1e308) overflows
+            unit = vector / np.linalg.norm(vector)
         object.__setattr__(self, "ids", tuple(ids))
         object.__setattr__(self, "rss", readings)
         object.__setattr__(self, "sigma", sigmas)
