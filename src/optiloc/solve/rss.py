@@ -11,7 +11,7 @@ found:
   circles;
 * the feet of the strongest LEDs and the readings' weighted centroid of all feet;
 
-at a few heights, all refined together by a Levenberg-Marquardt loop vectorised over the starts.
+at a few heights, all refined by one compiled Levenberg-Marquardt loop (:mod:`optiloc.solve._rss_kernels`).
 
 =====================================================  ==========================================
 case                                                   result
