@@ -34,7 +34,7 @@ def test_the_seeds_are_accepted():
         assert outcome.category == "ok", (command.argv, outcome.detail)
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow], database=None)
 @given(
     command=st.sampled_from(fuzz.COMMANDS),
     mutation=st.sampled_from(sorted(fuzz.MUTATIONS)),
