@@ -79,6 +79,14 @@ def csv_rows(text: str, path: str | Path = "") -> list[list[str]]:
         raise FileFormatError(path, f"line {reader.line_num + 1}", f"not readable as CSV: {error}") from None
 
 
+def field_path(location: Iterable[int | str]) -> str:
+    """A validation error's location as a field path: ``("beacons", 2, "x_m")`` -> ``beacons[2].x_m``."""
+    text = ""
+    for part in location:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text
+
+
 def finite_number(path: Path, line: int, name: str, text: str, unit: str = "") -> float:
     """``text`` as a finite float, else a :class:`FileFormatError` naming the file, line and field."""
     try:

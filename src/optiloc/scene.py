@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from scipy.spatial.transform import Rotation
 
-from optiloc._files import parse_document, read_text
+from optiloc._files import field_path, parse_document, read_text
 from optiloc.beacons import BeaconMap, beacons_from_document, load_beacons
 from optiloc.camera import CameraModel, camera_from_document, load_camera
 from optiloc.errors import FieldError, FileFormatError, InputError
@@ -341,13 +341,6 @@ def _true_camera(camera: CameraModel, error: CalibrationError) -> CameraModel:
     return camera.with_changes(**changes)
 
 
-def _where(location: tuple[int | str, ...]) -> str:
-    text = ""
-    for part in location:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
-    return text
-
-
 def _build(document: Any, path: Path, base: Path) -> Scene:
     if not isinstance(document, dict):
         raise FileFormatError(path, "", "expected a mapping of scene fields (fps, beacons, camera, ...)")
@@ -358,7 +351,7 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
         # pydantic names the member of a union (``beacons: str | list``) it tried in the path: not a field
         location = tuple(part for part in first["loc"] if part not in ("str", "list[any]", "dict[str,any]"))
 
-        raise FileFormatError(path, _where(location), first["msg"]) from None
+        raise FileFormatError(path, field_path(location), first["msg"]) from None
     if isinstance(parsed.beacons, str):
         beacons = load_beacons(base / parsed.beacons)
     else:

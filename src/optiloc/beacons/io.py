@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from optiloc._files import csv_records, finite_number, parse_document, read_text, write_text
+from optiloc._files import csv_records, field_path, finite_number, parse_document, read_text, write_text
 from optiloc.beacons.map import BeaconMap, MapEntryError
 from optiloc.errors import FileFormatError
 
@@ -49,13 +49,6 @@ class _BeaconFile(BaseModel):
 
     description: str | None = None
     beacons: list[_BeaconEntry]
-
-
-def _format_location(location: tuple[int | str, ...]) -> str:
-    text = ""
-    for part in location:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
-    return text
 
 
 def _file_kind(path: Path) -> str:
@@ -85,7 +78,7 @@ def beacons_from_document(document: Any, path: str | Path) -> BeaconMap:
         first = error.errors()[0]
         more = error.error_count() - 1
         suffix = f" (and {more} more problem{'s' if more > 1 else ''})" if more else ""
-        raise FileFormatError(path, _format_location(first["loc"]), first["msg"] + suffix) from None
+        raise FileFormatError(path, field_path(first["loc"]), first["msg"] + suffix) from None
     entries = parsed.beacons
     try:
         return BeaconMap(

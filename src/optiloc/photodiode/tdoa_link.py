@@ -519,15 +519,14 @@ def _iq(record: FloatArray, sample_rate_hz: float, frequency_hz: float) -> compl
     at each end (the band-pass filter's transients); its angle is the tone's phase, twice its modulus
     over the samples summed the tone's amplitude."""
     edge = len(record) // 10
-    cycles = int(((len(record) - 2 * edge) / sample_rate_hz) * frequency_hz)  # whole cycles only
-    # over whole cycles the tone's negative-frequency image averages to zero and leaves no bias
-    stop = edge + max(1, round(cycles * sample_rate_hz / frequency_hz))
+    stop = edge + _iq_count(len(record), sample_rate_hz, frequency_hz)
     t = np.arange(edge, stop) / sample_rate_hz
     return complex(np.sum(record[edge:stop] * np.exp(-2j * math.pi * frequency_hz * t)))
 
 
 def _iq_count(length: int, sample_rate_hz: float, frequency_hz: float) -> int:
-    """How many samples :func:`_iq` sums for a record of ``length``."""
+    """How many samples :func:`_iq` sums for a record of ``length``: whole cycles only, over which the
+    tone's negative-frequency image averages to zero and leaves no bias."""
     edge = length // 10
     cycles = int(((length - 2 * edge) / sample_rate_hz) * frequency_hz)
     return max(1, round(cycles * sample_rate_hz / frequency_hz))

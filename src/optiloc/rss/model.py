@@ -38,7 +38,7 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from optiloc._files import parse_document, read_text, write_text
+from optiloc._files import field_path, parse_document, read_text, write_text
 from optiloc.errors import FileFormatError, InputError
 
 __all__ = [
@@ -384,8 +384,7 @@ def load_model(path: str | Path) -> RssModel:
         parsed = _ModelFile.model_validate(document)
     except ValidationError as error:
         first = error.errors()[0]
-        where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in first["loc"]).lstrip(".")
-        raise FileFormatError(file_path, where, first["msg"]) from None
+        raise FileFormatError(file_path, field_path(first["loc"]), first["msg"]) from None
     seen: set[str] = set()
     for index, entry in enumerate(parsed.leds):
         if entry.id in seen:
