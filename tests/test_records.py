@@ -2,6 +2,7 @@ import math
 import subprocess
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ from tests.scenes import STATIC, small_scene
 
 FIXES_HEADER = (
     "t_s,window_start_s,window_end_s,status,method,x_m,y_m,z_m,sigma_x_m,sigma_y_m,sigma_z_m,dop,residual_deg,"
-    "qx,qy,qz,qw,spots,identified,unidentified,identified_ids,used_ids,rejected_ids,unknown_ids,note"
+    "protection_m,qx,qy,qz,qw,spots,identified,unidentified,identified_ids,used_ids,rejected_ids,unknown_ids,note"
 )
 
 
@@ -53,14 +54,27 @@ def test_fixes_header_and_rows_are_the_documented_text(tmp_path):
         writer.write(located)
         writer.write(nothing)
     assert writer.count == 2
-    # 9 significant digits, NaN as an empty cell, ids joined by spaces, csv quoting, CRLF line ends
+    # 9 significant digits, NaN as an empty cell (a fix built by hand states no protection level), ids
+    # joined by spaces, csv quoting, CRLF line ends
     assert (tmp_path / "fixes.csv").read_bytes().decode().split("\r\n") == [
         FIXES_HEADER,
-        "0.25,0,0.5,ok,pose,0.942,0.535,0.815,0.0002,0.0003,0.0004,0.5675725,0.00200535228,0,0,0.258819045,"
+        "0.25,0,0.5,ok,pose,0.942,0.535,0.815,0.0002,0.0003,0.0004,0.5675725,0.00200535228,,0,0,0.258819045,"
         '0.965925826,5,4,1,B1 B2 B5 B9,B2 B1 B5,B9,X1,"one ""quoted"", with a comma"',
-        "0.75,0.5,1,too_few_beacons,aoa,,,,,,,,,,,,,0,0,0,,,,,no spots",
+        "0.75,0.5,1,too_few_beacons,aoa,,,,,,,,,,,,,,0,0,0,,,,,no spots",
         "",
     ]
+
+
+def test_protection_levels_round_trip(tmp_path):
+    located, nothing = _windows()
+    unbounded = replace(located, fix=replace(located.fix, status=FixStatus.UNVERIFIED, protection_level_m=math.inf))
+    bounded = replace(located, fix=replace(located.fix, protection_level_m=0.125))
+    with FixesWriter(tmp_path / "fixes.csv") as writer:
+        for window in (nothing, unbounded, bounded):
+            writer.write(window)
+    fixes = load_fixes(tmp_path / "fixes.csv")
+    np.testing.assert_array_equal(fixes.protection_m, [math.nan, math.inf, 0.125])
+    assert fixes.status[1] == "unverified"
 
 
 def test_fixes_round_trip(tmp_path):

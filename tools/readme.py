@@ -932,12 +932,13 @@ def _rss_compare(runs: Sequence[Run]) -> str:
             f"{100 * other['coverage_ok']:.0f} %", cm(other["median_error_m"]),
         ])  # fmt: skip
     text = table(
-        ["method", "ok", "median error [cm]", "median CRB [cm]",
-         f"ok, walls {100 * reflectivity:.0f} %", "median error [cm], walls"],
+        ["method", "consistent", "median error [cm]", "median CRB [cm]",
+         f"consistent, walls {100 * reflectivity:.0f} %", "median error [cm], walls"],
         rows,
     )  # fmt: skip
     return text + (
-        f"\n\n`optiloc rss compare --spacing 0.5` ({points} floor points; errors of `ok` fixes, horizontal). "
+        f"\n\n`optiloc rss compare --spacing 0.5` ({points} floor points; errors of consistent fixes, `ok` or "
+        "`unverified`, horizontal). "
         f"The modelled noise over TDOA's 10 MHz band leaves its phases a median CRB of {tdoa['median_crb_m']:.0f} m: "
         f"`ok` at {100 * tdoa['coverage_ok']:.0f} % of the floor ({100 * aided['coverage_ok']:.0f} % with the "
         f"amplitudes). RSS from the same front end reaches {cm(rss['median_error_m'])} cm (each fix's error a "
@@ -945,7 +946,8 @@ def _rss_compare(runs: Sequence[Run]) -> str:
         "many readings as unknowns: "
         f"{ambiguous} of {rss['points']} points are `ambiguous` (two circles, the mirror crossing in the room; a "
         f"prior's pick is {cm(rss['mean_error_nearest_m'])} cm off on average). The corner cube sees both LEDs "
-        f"inside its octant at {100 * cube['coverage_ok']:.0f} % of the floor. Walls reflecting "
+        f"inside its octant at {100 * cube['coverage_ok']:.0f} % of the floor; its two bearings leave one "
+        "redundant angle, too few to see a blunder: its fixes are `unverified`. Walls reflecting "
         f"{100 * reflectivity:.0f} % bias RSS, whose model has no multipath, to {cm(walls['rss']['median_error_m'])} "
         "cm, and light off them reaches the cube's photodiodes from inside its octant: it then positions at "
         f"{100 * walls['corner cube']['coverage_ok']:.0f} % of the floor, "

@@ -25,6 +25,10 @@ __all__ = ["ErrorStats", "Evaluation", "PositionRow", "error_stats", "evaluate_f
 
 FloatArray = NDArray[np.float64]
 
+_CONSISTENT = frozenset(("ok", "unverified", "unavailable"))
+"""Statuses of the fixes scored: :attr:`optiloc.solve.FixStatus.consistent` (spelled out: importing
+the solvers would load their compiled kernels, which scoring a recording does not need)."""
+
 
 @dataclass(frozen=True)
 class ErrorStats:
@@ -91,7 +95,8 @@ class Evaluation:
     Attributes
     ----------
     static, moving : ErrorStats
-        Over ``ok`` fixes of static and of moving windows.
+        Over the consistent fixes (``ok``, ``unverified``, ``unavailable``: one pose that passed the
+        chi-square test) of static and of moving windows.
     windows : dict
         Count of windows per kind (static, moving, transition) and per status.
     positions : list of PositionRow
@@ -175,7 +180,7 @@ def evaluate_fixes(fixes: Fixes, truth: Truth) -> Evaluation:
             kinds.append("moving" if truth.moving[a : b + 1].any() else "static")
     truth_at = truth.position_at(fixes.times_s)
     errors = fixes.positions_m - truth_at
-    ok = np.array([status == "ok" for status in fixes.status]) & inside
+    ok = np.array([status in _CONSISTENT for status in fixes.status]) & inside
     scored = ok & np.array([kind != "transition" for kind in kinds])
     static = scored & np.array([kind == "static" for kind in kinds])
     moving = scored & np.array([kind == "moving" for kind in kinds])

@@ -198,7 +198,7 @@ def locate_video(
                 prior, solver_options or {}, mixing,
             )  # fmt: skip
             # only a sound fix steers the next choice among candidate poses
-            if located.fix.status is FixStatus.OK:
+            if located.fix.status.consistent:
                 prior = located.fix.position_m
             yield located
 

@@ -22,6 +22,7 @@ from optiloc.ids.roc import RateRow
 from optiloc.montecarlo import MonteCarloResult
 from optiloc.photodiode import CornerCubeMeasurement, GridResult, MethodComparison, PointResult, Scenario
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
+from optiloc.solve.fix import CONSISTENT_STATUSES
 from optiloc.solve.tdoa import distance_differences, tdoa_covariance
 
 __all__ = [
@@ -505,7 +506,7 @@ def plot_method_map(
         grid_x, grid_y = np.meshgrid(xs, ys, indexing="xy")
         ambiguous = method.status == "ambiguous"
         ax.plot(grid_x[ambiguous], grid_y[ambiguous], "o", mfc="none", mec="w", markersize=3, label="ambiguous")
-        lost = ~np.isin(method.status, ("ok", "ambiguous", "does_not_fit"))
+        lost = ~np.isin(method.status, (*CONSISTENT_STATUSES, "ambiguous", "does_not_fit"))
         ax.plot(grid_x[lost], grid_y[lost], "x", color="0.5", markersize=3, label="no fix / not ok")
         ax.legend(fontsize=6, loc="upper right")
     summary = method.summary()

@@ -72,7 +72,7 @@ FloatArray = NDArray[np.float64]
 
 FIX_COLUMNS = (
     "t_s", "window_start_s", "window_end_s", "status", "method",
-    "x_m", "y_m", "z_m", "sigma_x_m", "sigma_y_m", "sigma_z_m", "dop", "residual_deg",
+    "x_m", "y_m", "z_m", "sigma_x_m", "sigma_y_m", "sigma_z_m", "dop", "residual_deg", "protection_m",
     "qx", "qy", "qz", "qw", "spots", "identified", "unidentified",
     "identified_ids", "used_ids", "rejected_ids", "unknown_ids", "note",
 )  # fmt: skip
@@ -100,7 +100,8 @@ def fix_row(located: Located) -> dict[str, Any]:
     -------
     dict
         Times [s], position and per-axis standard deviations [m] (NaN without a position), DOP
-        [m/rad], RMS residual [deg], the orientation quaternion (NaN without one), counts, and the
+        [m/rad], RMS residual [deg], protection level [m] (``inf``: a blunder could go unseen), the
+        orientation quaternion (NaN without one), counts, and the
         id lists joined by spaces.
     """
     fix = located.fix
@@ -110,7 +111,7 @@ def fix_row(located: Located) -> dict[str, Any]:
     values = (
         fix.time_s, located.window_start_s, located.window_end_s, fix.status.value, fix.method,
         fix.position_m[0], fix.position_m[1], fix.position_m[2], sigma[0], sigma[1], sigma[2], fix.dop,
-        math.degrees(fix.residual_rms_rad),
+        math.degrees(fix.residual_rms_rad), fix.protection_level_m,
         quat[0], quat[1], quat[2], quat[3], located.spots, len(located.identified), located.unidentified,
         " ".join(located.identified), " ".join(fix.used_ids), " ".join(fix.rejected_ids),
         " ".join(fix.unknown_ids), located.note,
@@ -120,9 +121,11 @@ def fix_row(located: Located) -> dict[str, Any]:
 
 def _cell(value: Any) -> str:
     """A fixes CSV cell: floats to 9 significant digits (a part in 10^9, far finer than any fix's error),
-    NaN and infinity as an empty cell; anything else as its text."""
+    NaN as an empty cell, infinity as ``inf``; anything else as its text."""
     if isinstance(value, float | np.floating):
-        return "" if not math.isfinite(value) else f"{float(value):.9g}"
+        if math.isnan(value):
+            return ""
+        return f"{float(value):.9g}"  # 'inf' for an unbounded protection level: float() reads it back
     return str(value)
 
 
@@ -166,6 +169,8 @@ class Fixes:
         Positions and their per-axis standard deviations [m]; NaN where the fix has none.
     dop : ndarray, shape (k,)
         Dilution of precision [m/rad].
+    protection_m : ndarray, shape (k,)
+        Protection levels [m] (``inf`` unbounded, NaN not stated).
     identified_ids, used_ids : tuple of tuple of str
         Per window, the beacons the decoder named and those the fix rests on.
     """
@@ -178,6 +183,7 @@ class Fixes:
     positions_m: FloatArray
     sigma_m: FloatArray
     dop: FloatArray
+    protection_m: FloatArray
     identified_ids: tuple[tuple[str, ...], ...]
     used_ids: tuple[tuple[str, ...], ...]
 
@@ -236,6 +242,7 @@ def load_fixes(path: str | Path) -> Fixes:
         positions_m=np.column_stack([number["x_m"], number["y_m"], number["z_m"]]),
         sigma_m=np.column_stack([number["sigma_x_m"], number["sigma_y_m"], number["sigma_z_m"]]),
         dop=number["dop"],
+        protection_m=number["protection_m"],
         identified_ids=tuple(tuple(v.split()) for v in columns["identified_ids"]),
         used_ids=tuple(tuple(v.split()) for v in columns["used_ids"]),
     )

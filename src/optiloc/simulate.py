@@ -18,7 +18,7 @@ from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import InputError
 from optiloc.geometry import HEMISPHERE, FieldOfView, as_vectors, global_to_body, tangent_basis, unit_vectors
 
-__all__ = ["body_directions", "perturb_directions", "simulate_bearings"]
+__all__ = ["body_directions", "perturb_directions", "reflection_points", "simulate_bearings", "tilted_orientations"]
 
 FloatArray = NDArray[np.float64]
 
@@ -91,3 +91,23 @@ def simulate_bearings(
     if not math.isfinite(stated):
         raise InputError(f"sigma must be finite [rad], got {sigma_rad!r}")
     return Bearings([beacons.ids[k] for k in np.flatnonzero(seen)], noisy, stated, time_s)
+
+
+def tilted_orientations(count: int, max_tilt_rad: float, rng: np.random.Generator) -> Rotation:
+    """``count`` random body-to-global rotations of an upward-looking receiver: yaw uniform, the
+    optical axis uniform over the spherical cap within ``max_tilt_rad`` of the zenith."""
+    yaw = rng.uniform(0.0, 2.0 * math.pi, count)
+    cosine = rng.uniform(math.cos(max_tilt_rad), 1.0, count)  # uniform in cos: uniform over the cap
+    tilt = np.arccos(cosine)
+    heading = rng.uniform(0.0, 2.0 * math.pi, count)
+    axis = np.column_stack([np.cos(heading), np.sin(heading), np.zeros(count)])
+    return Rotation.from_rotvec(axis * tilt[:, None]) * Rotation.from_euler("z", yaw[:, None])
+
+
+def reflection_points(beacons: FloatArray, rng: np.random.Generator) -> FloatArray:
+    """Where reflection ghosts of beacons ``(k, 3)`` appear [m]: 0.5-1 m from each, in a random
+    horizontal direction (a glossy ceiling, a fitting's housing)."""
+    heading = rng.uniform(0.0, 2.0 * math.pi, len(beacons))
+    distance = rng.uniform(0.5, 1.0, len(beacons))
+    offsets = np.column_stack([np.cos(heading), np.sin(heading), np.zeros(len(beacons))])
+    return np.asarray(beacons + distance[:, None] * offsets)

@@ -129,7 +129,9 @@ def test_too_few_beacons_degenerate_geometry_and_unknown_ids():
     assert np.all(np.isnan(aoa(one, GRID).position_m))
     two = exact(np.array([0.3, 0.6, 0.1])).subset([0, 1])
     assert pose(two, GRID).status is FixStatus.TOO_FEW_BEACONS
-    assert aoa(two, GRID).ok
+    # two bearings fix a point, but one redundant angle cannot show every blunder
+    assert aoa(two, GRID).status is FixStatus.UNVERIFIED
+    assert aoa(two, GRID).protection_level_m == math.inf
     stacked = BeaconMap(["low", "high"], [[0.0, 0.0, 1.0], [0.0, 0.0, 2.0]])  # in one direction
     fix = aoa(Bearings(["low", "high"], [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]), stacked)
     assert fix.status is FixStatus.DEGENERATE_GEOMETRY

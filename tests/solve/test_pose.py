@@ -17,7 +17,8 @@ def test_three_beacons_without_orientation_are_ambiguous():
     near = pose(bearings, three, prior_m=truth + 0.05)
     np.testing.assert_allclose(near.position_m, truth, atol=1e-7)
     boxed = pose(bearings, three, bounds=(0.2, 0.5, 0.0, 0.4, 0.7, 0.2))
-    assert boxed.status is FixStatus.OK
+    # one pose in the box, but three bearings for six unknowns leave nothing to check a blunder with
+    assert boxed.status is FixStatus.UNVERIFIED
     np.testing.assert_allclose(boxed.position_m, truth, atol=1e-7)
 
 

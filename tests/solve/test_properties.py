@@ -278,7 +278,7 @@ def test_any_rotation_moves_the_batch_fixes_with_the_scene(name, scene, rotation
 
 def _covariance_at_the_truth(name: str, scene: Scene) -> FloatArray:
     fix = _solve(name, scene)
-    assert fix.status is FixStatus.OK, name
+    assert fix.status.consistent, name  # five beacons without the orientation: often unverified
     np.testing.assert_allclose(fix.position_m, scene.position, rtol=0.0, atol=1e-6, err_msg=name)
     return fix.covariance_m2
 
@@ -294,6 +294,7 @@ def test_one_more_beacon_never_raises_the_cramer_rao_bound(name, scene, extra, e
     """At the truth, ``C(n + 1) <= C(n)`` in the matrix order: the extra beacon adds information
     ``(I - u u^T) / (sigma^2 R^2)`` (with the orientation unknown, to the 6-DoF bound), however poor it is."""
     beacon = np.array(extra)
+    assume(np.linalg.norm(scene.beacons.positions - beacon, axis=1).min() > 1e-6)  # a map holds no shared positions
     beacons = BeaconMap([*scene.beacons.ids, "extra"], [*scene.beacons.positions, beacon])
     direction = body_directions(scene.position, beacon[None], scene.orientation)[0]
     bearings = Bearings(
@@ -308,12 +309,12 @@ def test_one_more_beacon_never_raises_the_cramer_rao_bound(name, scene, extra, e
     assert np.linalg.eigvalsh(fewer - more).min() >= -1e-9 * scale
 
 
-@pytest.mark.xfail(strict=True, reason="issue 15: a second exact pose is not found, the fix says ok")
 @pytest.mark.parametrize("solver", [pose, adoa])
 def test_four_beacons_three_in_a_line_have_two_poses(solver):
     """Under a corner of paper 000's grid, the bearings to B1, B2, B3 (in a line) and B4 fit two poses
-    exactly: the truth and one 0.89 m away. The fix should say ``ambiguous`` and hold both; it says ``ok``
-    and holds the other one only."""
+    exactly: the truth and one 0.89 m away. The fix says ``ambiguous`` and holds both (it once said
+    ``ok`` and held the other one only: SQPnP's one start cannot reach both; every triple's AP3P
+    solutions do)."""
     beacons = GRID.subset(["B1", "B2", "B3", "B4"])
     truth = np.array([0.0, 0.0, 0.0])
     other = np.array([0.0, 0.8, 0.4])

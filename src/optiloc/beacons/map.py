@@ -126,6 +126,10 @@ class BeaconMap:
     def __len__(self) -> int:
         return len(self.ids)
 
+    def __reduce__(self) -> tuple[type[BeaconMap], tuple[Any, ...]]:
+        # rebuilt from what defines it (its read-only lookup cannot be pickled): to worker processes too
+        return BeaconMap, (self.ids, np.array(self.positions), dict(self.codes))
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, BeaconMap):
             return NotImplemented

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from optiloc.beacons import BeaconMap, grid_layout
 from optiloc.bearings import Bearings
 from optiloc.geometry import FieldOfView
-from optiloc.simulate import body_directions, perturb_directions
+from optiloc.simulate import body_directions, perturb_directions, reflection_points, tilted_orientations
 
 __all__ = ["DISTRIBUTIONS", "EpochSet", "Room", "draw_epochs"]
 
@@ -112,16 +112,6 @@ class EpochSet:
         return directions, sigma
 
 
-def _tilted_orientations(count: int, max_tilt_rad: float, rng: np.random.Generator) -> Rotation:
-    """Body-to-global rotations: yaw uniform, the optical axis uniform over a cap of ``max_tilt_rad``."""
-    yaw = rng.uniform(0.0, 2.0 * math.pi, count)
-    cosine = rng.uniform(math.cos(max_tilt_rad), 1.0, count)  # uniform in cos: uniform over the cap
-    tilt = np.arccos(cosine)
-    heading = rng.uniform(0.0, 2.0 * math.pi, count)
-    axis = np.column_stack([np.cos(heading), np.sin(heading), np.zeros(count)])
-    return Rotation.from_rotvec(axis * tilt[:, None]) * Rotation.from_euler("z", yaw[:, None])
-
-
 def draw_epochs(name: str, count: int, *, blunder_share: float = 0.0, ghosts: int = 1, seed: int = 0) -> EpochSet:
     """``count`` epochs of the room ``name`` (:data:`DISTRIBUTIONS`), a share of them with ``ghosts``
     reflections each.
@@ -142,7 +132,7 @@ def draw_epochs(name: str, count: int, *, blunder_share: float = 0.0, ghosts: in
         # draw in blocks, keep the epochs with a count in view in range
         block = 4 * (count - len(bearings)) + 16
         points = rng.uniform(low, high, (block, 3))
-        turns = _tilted_orientations(block, math.radians(room.max_tilt_deg), rng)
+        turns = tilted_orientations(block, math.radians(room.max_tilt_deg), rng)
         exact = body_directions(points, room.beacons.positions, turns)
         seen = fov.contains(exact)
         for t in np.flatnonzero((seen.sum(axis=1) >= room.in_view[0]) & (seen.sum(axis=1) <= room.in_view[1])):
@@ -154,9 +144,7 @@ def draw_epochs(name: str, count: int, *, blunder_share: float = 0.0, ghosts: in
             if rng.uniform() < blunder_share:
                 haunted = np.sort(rng.choice(len(rows), ghosts, replace=False)).astype(np.int64)
                 for ghost in haunted:
-                    heading = rng.uniform(0.0, 2.0 * math.pi)
-                    offset = rng.uniform(0.5, 1.0) * np.array([math.cos(heading), math.sin(heading), 0.0])
-                    mirror = room.beacons.positions[rows[ghost]] + offset
+                    mirror = reflection_points(room.beacons.positions[rows[ghost]][None], rng)[0]
                     directions[ghost] = perturb_directions(body_directions(points[t], mirror, turns[t]), sigma, rng)
             bearings.append(Bearings([room.beacons.ids[k] for k in rows], directions, sigma, float(len(bearings))))
             positions.append(points[t])

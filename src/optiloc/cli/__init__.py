@@ -22,7 +22,7 @@ from optiloc.cli.dop import dop_app, table_i_table
 from optiloc.cli.ids import ids_app
 from optiloc.cli.photodiode import photodiode_app, tdoa_app
 from optiloc.cli.rss import rss_app
-from optiloc.cli.solve import montecarlo, solve_app
+from optiloc.cli.solve import integrity, montecarlo, solve_app
 from optiloc.cli.video import evaluate, locate, locate_image, render, scene_app
 from optiloc.errors import OptilocError, shorten
 
@@ -46,6 +46,7 @@ app.add_typer(solve_app, name="solve")
 app.add_typer(camera_app, name="camera")
 app.add_typer(ids_app, name="ids")
 app.command("montecarlo")(montecarlo)
+app.command("integrity")(integrity)
 app.add_typer(scene_app, name="scene")
 app.command("render")(render)
 app.command("locate")(locate)

@@ -26,6 +26,7 @@ from optiloc.cli._common import (
     stdout,
 )
 from optiloc.errors import FileFormatError, InputError, OptilocError
+from optiloc.solve.fix import CONSISTENT_STATUSES
 
 __all__ = ["rss_app"]
 
@@ -321,14 +322,14 @@ def compare(
         table = Table(
             title=f"paper 002's room, {document['points']} floor points ({spacing_m:g} m), photodiode noise, {walls}"
         )
-        columns = ("method", "ok [%]", "ambiguous [%]", "no fix [%]", "mean [cm]", "median [cm]", "95 % [cm]",
+        columns = ("method", "consistent [%]", "ambiguous [%]", "no fix [%]", "mean [cm]", "median [cm]", "95 % [cm]",
                    "nearest [cm]", "median CRB [cm]")  # fmt: skip
         for column in columns:
             table.add_column(column, justify="right")
         for row in document["methods"]:
             statuses, points = row["statuses"], max(row["points"], 1)
             ambiguous = statuses.get("ambiguous", 0)
-            none = points - statuses.get("ok", 0) - ambiguous
+            none = points - sum(statuses.get(name, 0) for name in CONSISTENT_STATUSES) - ambiguous
             table.add_row(
                 row["method"], f"{100 * row['coverage_ok']:.1f}", f"{100 * ambiguous / points:.1f}",
                 f"{100 * none / points:.1f}", cm(row["mean_error_m"]), cm(row["median_error_m"]),
@@ -336,9 +337,9 @@ def compare(
             )  # fmt: skip
         stdout.print(table)
         stdout.print(
-            "errors of ok fixes (horizontal); nearest: the solution nearest the truth over every fix with a "
-            "position (what a prior picks); the corner cube estimates the height too: its CRB is 3D, at its "
-            "stated 2.4 deg (paper 000), while the simulated cube's misalignment is a fixed bias"
+            "errors of consistent fixes (ok or unverified; horizontal); nearest: the solution nearest the truth "
+            "over every fix with a position (what a prior picks); the corner cube estimates the height too: its "
+            "CRB is 3D, at its stated 2.4 deg (paper 000), while the simulated cube's misalignment is a fixed bias"
         )
         print_written(document)
 

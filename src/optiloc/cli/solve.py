@@ -31,8 +31,9 @@ from optiloc.cli._common import (
 from optiloc.errors import InputError, OptilocError
 from optiloc.records import load_bearings
 from optiloc.solve import BEARING_METHODS, Fix
+from optiloc.solve.fix import apply_alert_limit
 
-__all__ = ["montecarlo", "solve_app"]
+__all__ = ["integrity", "montecarlo", "solve_app"]
 
 MethodName = StrEnum("MethodName", {name.replace("-", "_").upper(): name for name in BEARING_METHODS})  # type: ignore[misc]
 
@@ -77,6 +78,10 @@ def solve(
     keep_blunders: Annotated[
         bool, typer.Option("--keep-blunders", help="Do not search for and reject blunders.")
     ] = False,
+    alert_limit_m: Annotated[
+        float | None,
+        typer.Option("--alert-limit", help="Fixes whose protection level exceeds this [m] become 'unavailable'."),
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Solve one fix per epoch of a bearings file.
@@ -88,6 +93,8 @@ def solve(
         return
     if beacons is None or bearings is None:
         raise InputError("solve needs --beacons and --bearings (or a subcommand: experiment)")
+    if alert_limit_m is not None and not alert_limit_m > 0.0:
+        raise InputError(f"--alert-limit must be a positive length [m], got {alert_limit_m}")
     entry = BEARING_METHODS[method_name.value]
     beacon_map = load_beacons(beacons)
     epochs = load_bearings(bearings, None if sigma_deg is None else sigma_option(sigma_deg))
@@ -109,7 +116,7 @@ def solve(
         with progress(not as_json and len(epochs) > 1) as step:
             for number, epoch in enumerate(epochs, start=1):
                 step(f"{entry.name}: epoch {number}/{len(epochs)}")
-                fixes.append(entry.single(epoch, beacon_map, **options))
+                fixes.append(apply_alert_limit(entry.single(epoch, beacon_map, **options), alert_limit_m))
     except OptilocError:
         if fixes:  # keep what was computed
             _report(fixes, entry.name, entry.summary, as_json)
@@ -131,6 +138,7 @@ def _report(fixes: list[Fix], name: str, summary: str, as_json: bool) -> None:
             "sigma [cm]",
             "DOP",
             "rms [deg]",
+            "PL [cm]",
             "used",
             "rejected",
         ):
@@ -144,6 +152,7 @@ def _report(fixes: list[Fix], name: str, summary: str, as_json: bool) -> None:
                 cm(spread),
                 f"{fix.dop:.3f}",
                 f"{math.degrees(fix.residual_rms_rad):.3f}",
+                cm(fix.protection_level_m),
                 str(len(fix.used_ids)),
                 ",".join(fix.rejected_ids) or "-",
             )
@@ -288,5 +297,82 @@ def montecarlo(
             )
         stdout.print(table)
         print_written(document)
+
+    emit(as_json, document, render)
+
+
+class IntegritySolver(StrEnum):
+    AOA = "aoa"
+    POSE = "pose"
+
+
+class BlunderKind(StrEnum):
+    REFLECTION = "reflection"
+    RANDOM = "random"
+
+
+def integrity(
+    solvers: Annotated[
+        list[IntegritySolver] | None, typer.Option("--solver", help="Solver(s); repeat. Default: aoa and pose.")
+    ] = None,
+    blunders: Annotated[
+        list[int] | None, typer.Option("--blunders", help="Blunders per epoch, 0-2; repeat. Default: 0, 1 and 2.")
+    ] = None,
+    kinds: Annotated[
+        list[BlunderKind] | None, typer.Option("--kind", help="Blunder kind(s); repeat. Default: both.")
+    ] = None,
+    epochs: Annotated[int, typer.Option("--epochs", help="Epochs per case.")] = 2000,
+    workers: Annotated[int | None, typer.Option("--workers", help="Processes; default: the CPUs.")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    as_json: JsonOption = False,
+) -> None:
+    """Integrity Monte Carlo: misleading fixes, blunders caught, good bearings rejected, alarms.
+
+    Epochs in a 6 x 4 m room under a hexagon ceiling (20 beacons at 2.8 m, 120 deg field of view,
+    1 deg, tilt up to 15 deg), 3-12 beacons each, with 0, 1 or 2 blunders (reflections 0.5-1 m from
+    their beacon, or random directions in view); per case and beacon count.
+    """
+    from optiloc.integrity import IntegrityCase, integrity_monte_carlo
+
+    if epochs < 1:
+        raise InputError(f"--epochs must be at least 1, got {epochs}")
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    counts = sorted(set(blunders)) if blunders else [0, 1, 2]
+    cases = [
+        IntegrityCase(solver.value, count, kind.value)
+        for solver in (solvers or list(IntegritySolver))
+        for count in counts
+        for kind in ((kinds or list(BlunderKind))[:1] if count == 0 else (kinds or list(BlunderKind)))
+    ]
+    with progress(not as_json) as step:
+        rows = integrity_monte_carlo(
+            cases, epochs, seed=seed, workers=workers, on_progress=lambda done, total: step(f"epoch {done}/{total}")
+        )
+    document = {"epochs_per_case": epochs, "rows": [row.as_dict() for row in rows]}
+
+    def render() -> None:
+        table = Table(title=f"Integrity: {epochs} epochs per case, counts by beacons in the epoch (all: every count)")
+        columns = ("case", "beacons", "epochs", "ok", "unverified", "misleading /1e4", "blunders caught",
+                   "gross caught", "good rejected", "alarms")  # fmt: skip
+        for column in columns:
+            table.add_column(column, justify="right")
+        for row in rows:
+            values = row.as_dict()
+            caught, gross = values["blunders_caught_share"], values["gross_caught_share"]
+            alarm = values["alarm_rate"]
+            table.add_row(
+                row.case,
+                str(row.beacons) if row.beacons else "all",
+                str(row.epochs),
+                f"{100 * row.ok / row.epochs:.1f}%",
+                f"{100 * row.unverified / row.epochs:.1f}%",
+                f"{values['misleading_per_10k']:.1f}",
+                "-" if math.isnan(caught) else f"{100 * caught:.2f}%",
+                "-" if math.isnan(gross) else f"{100 * gross:.2f}%",
+                f"{100 * values['good_rejected_share']:.2f}%",
+                "-" if math.isnan(alarm) else f"{100 * alarm:.2f}%",
+            )
+        stdout.print(table)
 
     emit(as_json, document, render)

@@ -37,6 +37,7 @@ from optiloc.photodiode.corner_cube import CornerCube, corner_cube_measure
 from optiloc.photodiode.tdoa_study import NoiseSpec, Scenario, distance_sigma_m, measured_fixes
 from optiloc.rss import RssEpoch, RssModel, rss_crb
 from optiloc.solve import Fix, aoa, rss
+from optiloc.solve.fix import CONSISTENT_STATUSES
 from optiloc.solve.tdoa import TdoaFix, tdoa_covariance
 
 __all__ = ["METHOD_NAMES", "MethodComparison", "MethodMap", "compare_methods"]
@@ -73,11 +74,12 @@ class MethodMap:
     crb_m: FloatArray
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready: status counts, the share of the floor with an ``ok`` fix, the errors of those
+        """JSON-ready: status counts, the share of the floor with a consistent fix (``coverage_ok``:
+        ``ok``, or ``unverified`` as the corner cube's two bearings always are), the errors of those
         fixes (mean, median, 95th percentile), the mean error of the nearest solution over every fix
         with a position, and the median bound [m]."""
         fits = self.status != "does_not_fit"
-        ok = self.status == "ok"
+        ok = np.isin(self.status, CONSISTENT_STATUSES)
         errors = self.errors_m[ok]
         nearest = self.nearest_errors_m[np.isfinite(self.nearest_errors_m)]
         values, counts = np.unique(self.status[fits], return_counts=True)

@@ -26,6 +26,9 @@ from numba import njit, prange
 from optiloc.solve.fix import FixStatus
 
 _MAX_CONDITION = 1e12
+_UNDETECTABLE = 1e-9
+"""A fault that leaves less than this of itself in the residuals (a pivot of its share of the
+residual projector) cannot be detected."""
 _COMPILE = {"cache": True, "error_model": "numpy"}
 """Options of every kernel: cached on disk, numpy's floating-point error semantics."""
 
@@ -108,9 +111,9 @@ def _inverse3(a: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - c
 
 
 @njit(**_COMPILE)
-def _solve_spd(normal: np.ndarray, gradient: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover
-    """``normal^-1 gradient`` for a small symmetric positive definite system (Cholesky); ``False``
-    when it is not positive definite or too ill-conditioned."""
+def _cholesky(normal: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - compiled
+    """Lower Cholesky factor of a small symmetric positive definite matrix (its lower triangle is
+    read); ``False`` when it is not positive definite or too ill-conditioned."""
     size = normal.shape[0]
     lower = np.zeros((size, size))
     for i in range(size):
@@ -120,7 +123,7 @@ def _solve_spd(normal: np.ndarray, gradient: np.ndarray) -> tuple[np.ndarray, bo
                 total -= lower[i, k] * lower[j, k]
             if i == j:
                 if not total > 1e-300:  # also catches NaN
-                    return np.full(size, np.nan), False
+                    return lower, False
                 lower[i, i] = math.sqrt(total)
             else:
                 lower[i, j] = total / lower[j, j]
@@ -129,7 +132,16 @@ def _solve_spd(normal: np.ndarray, gradient: np.ndarray) -> tuple[np.ndarray, bo
         diagonal_min = min(diagonal_min, lower[i, i])
         diagonal_max = max(diagonal_max, lower[i, i])
     # the pivots L_ii^2 lie between the extreme eigenvalues: their ratio is a lower bound of the condition
-    if (diagonal_max / diagonal_min) ** 2 > _MAX_CONDITION:
+    return lower, (diagonal_max / diagonal_min) ** 2 <= _MAX_CONDITION
+
+
+@njit(**_COMPILE)
+def _solve_spd(normal: np.ndarray, gradient: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover
+    """``normal^-1 gradient`` for a small symmetric positive definite system (Cholesky); ``False``
+    when it is not positive definite or too ill-conditioned."""
+    size = normal.shape[0]
+    lower, regular = _cholesky(normal)
+    if not regular:
         return np.full(size, np.nan), False
     y = np.empty(size)
     for i in range(size):
@@ -792,6 +804,197 @@ def assess_epoch(beacons, m_body, w, p, rotation, orientation_known):  # pragma:
     return angles, statistic, rms, results[0], dop, regular
 
 
+@njit(**_COMPILE)
+def whitened_rows(beacons, m_body, w, p, rotation, known):  # pragma: no cover - compiled
+    """Whitened tangent-plane residuals ``(n, 2)`` and their Jacobian rows ``(n, 2, 3 or 6)`` at a
+    solution, for the integrity tests; zero rows for left-out bearings.
+
+    The basis ``g_1, g_2`` is perpendicular to the predicted global direction ``u_i`` (as
+    :func:`bases`); residual ``sqrt(w_i) g_k . (R m_i - u_i)``, derivative ``-sqrt(w_i) g_k / r_i`` by
+    the position (``r_i`` the range) and ``sqrt(w_i) (g_k x u_i)`` by a rotation vector perturbing
+    ``R`` on the left.
+    """
+    n = beacons.shape[0]
+    residuals = np.zeros((n, 2))
+    rows = np.zeros((n, 2, 3 if known else 6))
+    for i in range(n):
+        if w[i] <= 0.0:
+            continue
+        d0, d1, d2 = beacons[i, 0] - p[0], beacons[i, 1] - p[1], beacons[i, 2] - p[2]
+        distance = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        u0, u1, u2 = d0 / distance, d1 / distance, d2 / distance
+        if abs(u2) < 0.9:  # the helper axis of bases(): z, or x near the z axis
+            a0, a1, a2 = u1, -u0, 0.0  # z x u
+        else:
+            a0, a1, a2 = 0.0, -u2, u1  # x x u
+        norm = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0, a1, a2 = a0 / norm, a1 / norm, a2 / norm
+        b0, b1, b2 = u1 * a2 - u2 * a1, u2 * a0 - u0 * a2, u0 * a1 - u1 * a0
+        m0 = rotation[0, 0] * m_body[i, 0] + rotation[0, 1] * m_body[i, 1] + rotation[0, 2] * m_body[i, 2]
+        m1 = rotation[1, 0] * m_body[i, 0] + rotation[1, 1] * m_body[i, 1] + rotation[1, 2] * m_body[i, 2]
+        m2 = rotation[2, 0] * m_body[i, 0] + rotation[2, 1] * m_body[i, 1] + rotation[2, 2] * m_body[i, 2]
+        scale = math.sqrt(w[i])
+        residuals[i, 0] = scale * (a0 * (m0 - u0) + a1 * (m1 - u1) + a2 * (m2 - u2))
+        residuals[i, 1] = scale * (b0 * (m0 - u0) + b1 * (m1 - u1) + b2 * (m2 - u2))
+        ranged = -scale / distance
+        rows[i, 0, 0], rows[i, 0, 1], rows[i, 0, 2] = ranged * a0, ranged * a1, ranged * a2
+        rows[i, 1, 0], rows[i, 1, 1], rows[i, 1, 2] = ranged * b0, ranged * b1, ranged * b2
+        if not known:  # a x u = -b and b x u = a, since b = u x a
+            rows[i, 0, 3], rows[i, 0, 4], rows[i, 0, 5] = -scale * b0, -scale * b1, -scale * b2
+            rows[i, 1, 3], rows[i, 1, 4], rows[i, 1, 5] = scale * a0, scale * a1, scale * a2
+    return residuals, rows
+
+
+@njit(**_COMPILE)
+def _largest_eigenvalue3(a):  # pragma: no cover - compiled
+    """Largest eigenvalue of a symmetric 3x3 matrix (the trigonometric closed form)."""
+    off = a[0, 1] ** 2 + a[0, 2] ** 2 + a[1, 2] ** 2
+    mean = (a[0, 0] + a[1, 1] + a[2, 2]) / 3.0
+    if off == 0.0:
+        return max(a[0, 0], a[1, 1], a[2, 2])
+    c00, c11, c22 = a[0, 0] - mean, a[1, 1] - mean, a[2, 2] - mean
+    spread = math.sqrt((c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * off) / 6.0)
+    if spread == 0.0:
+        return mean
+    # det((A - mean I) / spread) / 2, clipped to [-1, 1] against round-off
+    det = (
+        c00 * (c11 * c22 - a[1, 2] * a[1, 2])
+        - a[0, 1] * (a[0, 1] * c22 - a[1, 2] * a[0, 2])
+        + a[0, 2] * (a[0, 1] * a[1, 2] - c11 * a[0, 2])
+    )
+    half = min(max(det / (2.0 * spread**3), -1.0), 1.0)
+    return mean + 2.0 * spread * math.cos(math.acos(half) / 3.0)
+
+
+@njit(**_COMPILE)
+def _fault_slope_squared(share, moves, width, lower, solved, product):  # pragma: no cover - compiled
+    """The largest ``|K f|^2 / (f^T M f)`` over faults ``f`` of ``width`` (2 or 4) components:
+    the largest eigenvalue of ``K M^-1 K^T``; ``inf`` when ``M`` (the fault's share left in the
+    residuals, ``share[:width, :width]``) is singular, the fault then partly undetectable.
+    ``lower`` (4, 4), ``solved`` (4, 3) and ``product`` (3, 3) are scratch space."""
+    for i in range(width):
+        for j in range(i + 1):
+            total = share[i, j]
+            for k in range(j):
+                total -= lower[i, k] * lower[j, k]
+            if i == j:
+                if not total > _UNDETECTABLE:  # a pivot bounds the smallest eigenvalue from above
+                    return np.inf
+                lower[i, i] = math.sqrt(total)
+            else:
+                lower[i, j] = total / lower[j, j]
+    # Y = L^-1 K^T (width x 3); K M^-1 K^T = Y^T Y
+    for c in range(3):
+        for i in range(width):
+            total = moves[c, i]
+            for k in range(i):
+                total -= lower[i, k] * solved[k, c]
+            solved[i, c] = total / lower[i, i]
+    for a in range(3):
+        for b in range(a, 3):
+            total = 0.0
+            for k in range(width):
+                total += solved[k, a] * solved[k, b]
+            product[a, b] = total
+            product[b, a] = total
+    return _largest_eigenvalue3(product)
+
+
+@njit(**_COMPILE)
+def protection_level(beacons, m_body, w, p, rotation, known, bias_factors, noise_factor):  # pragma: no cover
+    """Protection level [m] of one solution against undetected blunders on one or two bearings (the
+    method: :func:`optiloc.solve.protection.integrity_table`); ``inf`` when such a fault would not
+    show in the residuals, NaN when the information is singular.
+
+    ``bias_factors[k]`` is ``sqrt(lambda)`` for ``k`` degrees of freedom, ``noise_factor`` the
+    multiple of the covariance's largest standard deviation added for the noise.
+    """
+    n = beacons.shape[0]
+    _, rows = whitened_rows(beacons, m_body, w, p, rotation, known)
+    size = rows.shape[2]
+    normal = np.zeros((size, size))
+    used = 0
+    for i in range(n):
+        if w[i] <= 0.0:
+            continue
+        used += 1
+        for k in range(2):
+            for a in range(size):
+                for b in range(a + 1):
+                    normal[a, b] += rows[i, k, a] * rows[i, k, b]
+    dof = 2 * used - size
+    if dof <= 0:
+        return np.inf
+    # N = L L^T, then N^-1 = L^-T L^-1
+    lower, regular = _cholesky(normal)
+    if not regular:
+        return np.nan
+    inverse_lower = np.zeros((size, size))
+    for j in range(size):
+        inverse_lower[j, j] = 1.0 / lower[j, j]
+        for i in range(j + 1, size):
+            total = 0.0
+            for k in range(j, i):
+                total -= lower[i, k] * inverse_lower[k, j]
+            inverse_lower[i, j] = total / lower[i, i]
+    inverse = np.zeros((size, size))
+    for a in range(size):
+        for b in range(a, size):
+            total = 0.0
+            for k in range(b, size):
+                total += inverse_lower[k, a] * inverse_lower[k, b]
+            inverse[a, b] = total
+            inverse[b, a] = total
+    gains = np.zeros((n, size, 2))  # G_i = N^-1 J_i^T
+    for i in range(n):
+        if w[i] <= 0.0:
+            continue
+        for a in range(size):
+            t0, t1 = 0.0, 0.0
+            for b in range(size):
+                t0 += inverse[a, b] * rows[i, 0, b]
+                t1 += inverse[a, b] * rows[i, 1, b]
+            gains[i, a, 0], gains[i, a, 1] = t0, t1
+    coupling = np.zeros((n, n, 2, 2))  # J_i G_j: M_ii = I - coupling[i, i], M_ij = -coupling[i, j]
+    for i in range(n):
+        if w[i] <= 0.0:
+            continue
+        for j in range(i, n):
+            if w[j] <= 0.0:
+                continue
+            for k in range(2):
+                for c in range(2):
+                    total = 0.0
+                    for a in range(size):
+                        total += rows[i, k, a] * gains[j, a, c]
+                    coupling[i, j, k, c] = total
+                    coupling[j, i, c, k] = total  # J_j G_i = (J_i G_j)^T: N^-1 is symmetric
+    worst = 0.0
+    share = np.empty((4, 4))  # M_F = I - J_F G_F of a fault set F of one or two bearings
+    moves = np.empty((3, 4))  # K_F, the position rows of G_F
+    lower, solved, product = np.zeros((4, 4)), np.zeros((4, 3)), np.zeros((3, 3))
+    for i in range(n):
+        if w[i] <= 0.0:
+            continue
+        for j in range(i, n):  # j == i: bearing i alone; j > i: the pair
+            if w[j] <= 0.0:
+                continue
+            width = 2 if j == i else 4
+            for x in range(width):
+                bx, kx = (i, x) if x < 2 else (j, x - 2)
+                for c in range(3):
+                    moves[c, x] = gains[bx, c, kx]
+                for y in range(width):
+                    by, ky = (i, y) if y < 2 else (j, y - 2)
+                    share[x, y] = (1.0 if x == y else 0.0) - coupling[bx, by, kx, ky]
+            largest = _fault_slope_squared(share, moves, width, lower, solved, product)
+            if largest == np.inf:
+                return np.inf
+            worst = max(worst, largest)
+    spread = math.sqrt(max(_largest_eigenvalue3(inverse[:3, :3]), 0.0))
+    return math.sqrt(worst) * bias_factors[dof] + noise_factor * spread
+
+
 # ---------------------------------------------------------------------------------------------------
 # Loops over epochs. Each is compiled twice: in parallel for batches, serially for one epoch (where the
 # thread pool's start-up would cost more than the work). One refinement loop serves every method, so that
@@ -828,6 +1031,8 @@ class Assessment(NamedTuple):
     rms: np.ndarray
     angles: np.ndarray
     """``(T, n)`` angle between each measured and predicted bearing [rad]."""
+    protection: np.ndarray
+    """``(T,)`` protection level [m] (:func:`protection_level`)."""
 
 
 class Refined(NamedTuple):
@@ -850,8 +1055,8 @@ class Refined(NamedTuple):
 # The compiled loops hand their results over packed in three arrays, ``reals (T, REALS)``,
 # ``integers (T, 4)`` and ``angles (T, n)``: each array returned from compiled code costs about half
 # a microsecond to box, more than the arithmetic of a small epoch. Columns of ``reals``:
-_POSITION, _ROTATION, _COST, _COVARIANCE, _DOP, _RMS, _FIXED = 0, 3, 12, 13, 22, 23, 24
-REALS = 27
+_POSITION, _ROTATION, _COST, _COVARIANCE, _DOP, _RMS, _FIXED, _PROTECTION = 0, 3, 12, 13, 22, 23, 24, 27
+REALS = 28
 # and of ``integers``:
 _ITERATIONS, _CONVERGED, _VALID, _STATUS = 0, 1, 2, 3
 
@@ -870,6 +1075,7 @@ def unpack(reals: np.ndarray, integers: np.ndarray, angles: np.ndarray, refined:
             reals[:, _DOP],
             reals[:, _RMS],
             angles,
+            reals[:, _PROTECTION],
         )
     if not refined:
         return assessment
@@ -882,6 +1088,40 @@ def unpack(reals: np.ndarray, integers: np.ndarray, angles: np.ndarray, refined:
         reals[:, _COST],
         assessment,
     )
+
+
+@njit(**_COMPILE)
+def _collinear(beacons, w):  # pragma: no cover - compiled
+    """Whether the used beacons lie on one line (to 1e-9 of their extent): then no bearings to them
+    fix a pose, however many."""
+    first = -1
+    for i in range(beacons.shape[0]):
+        if w[i] > 0.0:
+            first = i
+            break
+    if first < 0:
+        return True
+    far, extent = first, 0.0
+    for i in range(beacons.shape[0]):
+        if w[i] > 0.0:
+            d = math.sqrt(np.sum((beacons[i] - beacons[first]) ** 2))
+            if d > extent:
+                far, extent = i, d
+    if extent == 0.0:
+        return True
+    axis = (beacons[far] - beacons[first]) / extent
+    for i in range(beacons.shape[0]):
+        if w[i] > 0.0:
+            o = beacons[i] - beacons[first]
+            # the distance from the line as |o x axis|: |o|^2 - (o . axis)^2 would cancel to sqrt(eps)
+            c0, c1, c2 = (
+                o[1] * axis[2] - o[2] * axis[1],
+                o[2] * axis[0] - o[0] * axis[2],
+                o[0] * axis[1] - o[1] * axis[0],
+            )
+            if math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) > 1e-9 * extent:
+                return False
+    return True
 
 
 @njit(**_COMPILE)
@@ -901,11 +1141,16 @@ def _verdict(
     if used < needed:
         integers[_STATUS] = Status.TOO_FEW_BEACONS
         return
-    if not (finite and valid):
+    # beacons on one line fix no pose, whatever the bearings: the receiver may turn about that line
+    if not (finite and valid) or (not known and _collinear(beacons, w)):
         integers[_STATUS] = Status.DEGENERATE_GEOMETRY
         return
     a, statistic, rms, covariance, dop, regular = assess_epoch(beacons, m_body, w, position, rotation, known)
-    if not regular:
+    dof = 2 * used - unknowns  # two angles per bearing, minus the position (and rotation)
+    # without redundancy, noisy bearings may fit no pose exactly: the best fit then lies where two
+    # solutions merge and the information is singular. It is a position, with no covariance.
+    critical = not regular and converged and dof <= 0
+    if not regular and not critical:
         integers[_STATUS] = Status.DEGENERATE_GEOMETRY
         return
     behind = False
@@ -913,8 +1158,7 @@ def _verdict(
         # a used bearing more than 90 deg off its prediction: the pose is the mirror image
         if w[i] > 0.0 and a[i] >= np.pi / 2:
             behind = True
-    dof = 2 * used - unknowns  # two angles per bearing, minus the position (and rotation)
-    limit = limits[dof] if dof > 0 else np.inf
+    limit = limits[0, dof] if dof > 0 else np.inf
     if not converged:
         integers[_STATUS] = Status.NOT_CONVERGED
     elif behind or statistic > limit:
@@ -923,15 +1167,22 @@ def _verdict(
         integers[_STATUS] = Status.OUT_OF_BOUNDS
     elif ambiguous:
         integers[_STATUS] = Status.AMBIGUOUS
+    elif critical:
+        integers[_STATUS] = Status.UNVERIFIED
     else:
         integers[_STATUS] = Status.OK
     angles[:] = a
     reals[_RMS] = rms
     for r in range(3):
+        reals[_FIXED + r] = position[r]
+    if critical:  # the covariance stays NaN, the protection level unbounded
+        reals[_PROTECTION] = np.inf
+        return
+    for r in range(3):
         for c in range(3):
             reals[_COVARIANCE + 3 * r + c] = covariance[r, c]
-        reals[_FIXED + r] = position[r]
     reals[_DOP] = dop
+    reals[_PROTECTION] = protection_level(beacons, m_body, w, position, rotation, known, limits[1], limits[2, 0])
 
 
 def refine_many(
@@ -996,10 +1247,13 @@ def assess_many(
     """:func:`assess_epoch` over ``T`` epochs, and each fix's :data:`Status`; returns the packed
     arrays (:func:`unpack`, an :class:`Assessment`).
 
-    ``limits[k]`` is the chi-square limit for ``k`` degrees of freedom (``inf`` for ``k <= 0``).
+    ``limits`` is the integrity table ``(3, K)`` (:func:`optiloc.solve.core.integrity_table`): row 0 the
+    chi-square limit for ``k`` degrees of freedom (``inf`` for ``k <= 0``), row 1 the protection level's
+    bias factor, row 2 (every column) its noise factor.
     The status is decided in this order: too few bearings, no finite solution or a singular
-    information matrix (degenerate), not converged, failed chi-square test or a bearing predicted
-    behind the receiver (inconsistent), outside the bounds, ambiguous, ok.
+    information matrix with redundancy (degenerate), not converged, failed chi-square test or a
+    bearing predicted behind the receiver (inconsistent), outside the bounds, ambiguous, a singular
+    information matrix without redundancy (unverified, no covariance), ok.
     """
     count, n = m_body.shape[0], m_body.shape[1]
     reals = np.full((count, REALS), np.nan)

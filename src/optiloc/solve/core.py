@@ -26,6 +26,7 @@ from optiloc.errors import InputError
 from optiloc.geometry import as_vectors
 from optiloc.solve import _kernels
 from optiloc.solve.fix import Fix, FixBatch, FixStatus, no_fix
+from optiloc.solve.protection import exclusion_alternatives, integrity_table
 
 __all__ = [
     "CONSISTENCY_ALPHA",
@@ -36,7 +37,6 @@ __all__ = [
     "Solution",
     "assess_solutions",
     "chi_square_limit",
-    "chi_square_table",
     "default_ids",
     "finish",
     "inlier_threshold",
@@ -200,7 +200,7 @@ def refine_epochs(
         tolerance,
         min_polar_rad,
         assess,
-        chi_square_table(2 * measured.shape[1]),
+        integrity_table(2 * measured.shape[1], CONSISTENCY_ALPHA),
     )
     refined: _kernels.Refined = _kernels.unpack(found[0], found[1], found[2], refined=True, assessed=assess)
     return refined
@@ -222,7 +222,7 @@ def assess_solutions(
     count = len(problem)
     packed = _kernels.compiled(_kernels.assess_many, count)(
         *(_contiguous(a, a.shape) for a in (problem.beacons, problem.measured, problem.weights, positions, rotations)),
-        known, converged, valid, ambiguous, outside, chi_square_table(2 * problem.weights.shape[1]),
+        known, converged, valid, ambiguous, outside, integrity_table(2 * problem.weights.shape[1], CONSISTENCY_ALPHA),
     )  # fmt: skip
     assessment: _kernels.Assessment = _kernels.unpack(packed[0], packed[1], packed[2], refined=False, assessed=True)
     return assessment
@@ -332,10 +332,16 @@ def finish(
             valid=solution.valid, ambiguous=ambiguous, outside=outside,
         )  # fmt: skip
     used = problem.weights > 0.0
+    status = _STATUS_BY_CODE[assessed.status]
+    protection = assessed.protection
+    unguarded = (status == FixStatus.OK) & (protection == math.inf)
+    if unguarded.any():
+        status = status.copy()  # np.where would turn the StrEnum members into plain strings
+        status[unguarded] = FixStatus.UNVERIFIED
     return FixBatch(
         ids=ids,
         positions_m=assessed.positions,
-        status=_STATUS_BY_CODE[assessed.status],
+        status=status,
         covariance_m2=assessed.covariance,
         dop=assessed.dop,
         residual_rms_rad=assessed.rms,
@@ -347,13 +353,8 @@ def finish(
         times_s=np.zeros(count) if times_s is None else times_s,
         alternatives=solution.alternatives,
         orientations=orientation if orientation is not None else _as_rotations(solution.rotations),
+        protection_m=protection,
     )
-
-
-@lru_cache(maxsize=64)
-def chi_square_table(largest_dof: int) -> FloatArray:
-    """``chi_square_limit(k)`` for ``k = 0 .. largest_dof``."""
-    return np.array([chi_square_limit(k) for k in range(largest_dof + 1)])
 
 
 def _as_rotations(matrices: FloatArray) -> Rotation:
@@ -484,9 +485,19 @@ def _search_blunders(
         if np.array_equal(updated, keep):
             break
         keep = updated
-    if refit.status[0] not in (FixStatus.OK, FixStatus.AMBIGUOUS):  # out of bounds is no better
+    if refit.status[0] not in (FixStatus.OK, FixStatus.UNVERIFIED, FixStatus.AMBIGUOUS):  # out of bounds is no better
         return None
-    return replace(refit, rejected=(~keep & (full > 0.0))[None])
+    rejected = ~keep & (full > 0.0)
+    status = refit.status
+    if status[0] is FixStatus.OK:
+        assert refit.rotations is not None
+        rivals = exclusion_alternatives(
+            problem.beacons, problem.measured[0], full, rejected, refit.positions_m[0], refit.rotations[0],
+            known=problem.rotations is not None, false_alarm=CONSISTENCY_ALPHA,
+        )  # fmt: skip
+        if rivals:  # another set of bearings left out explains the epoch as well: the blunder is not pinned down
+            status = np.array([FixStatus.UNVERIFIED], dtype=object)
+    return replace(refit, rejected=rejected[None], status=status)
 
 
 def solve_epoch(

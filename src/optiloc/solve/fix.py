@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
@@ -12,7 +12,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-__all__ = ["Fix", "FixBatch", "FixStatus", "no_fix"]
+from optiloc.errors import InputError
+
+__all__ = ["CONSISTENT_STATUSES", "Fix", "FixBatch", "FixStatus", "apply_alert_limit", "no_fix"]
 
 
 class FixStatus(StrEnum):
@@ -35,6 +37,13 @@ class FixStatus(StrEnum):
     """Fewer bearings than the method needs (AOA 2, orientation-free 3); no position."""
     DEGENERATE_GEOMETRY = "degenerate_geometry"
     """The bearings do not fix a point (parallel lines of position, collinear beacons); no position."""
+    UNVERIFIED = "unverified"
+    """Consistent, but a blunder could hide in it: some bearing's fault would not show in the
+    residuals (too little redundancy; ``protection_level_m`` is infinite), or another set of bearings
+    than ``rejected_ids`` explains the epoch as well when left out."""
+    UNAVAILABLE = "unavailable"
+    """Consistent, but the protection level exceeds the alert limit the user set
+    (:func:`apply_alert_limit`)."""
 
     @property
     def code(self) -> int:
@@ -43,12 +52,20 @@ class FixStatus(StrEnum):
         return _CODES[self]
 
     @property
+    def consistent(self) -> bool:
+        """Whether the fix is one pose that passed the consistency test (``OK``, ``UNVERIFIED``,
+        ``UNAVAILABLE``): a position to use, with or without integrity."""
+        return self in (FixStatus.OK, FixStatus.UNVERIFIED, FixStatus.UNAVAILABLE)
+
+    @property
     def has_position(self) -> bool:
         """Whether a fix with this status carries a position (possibly a doubtful one)."""
         return self not in (FixStatus.TOO_FEW_BEACONS, FixStatus.DEGENERATE_GEOMETRY)
 
 
 _CODES = {status: position for position, status in enumerate(FixStatus)}
+CONSISTENT_STATUSES = tuple(status.value for status in FixStatus if status.consistent)
+"""The values of the statuses of one pose that passed the consistency test (:attr:`FixStatus.consistent`)."""
 
 
 # eq=False: a generated __eq__ would compare the array fields and fail on their ambiguous truth value
@@ -87,6 +104,11 @@ class Fix:
     residual_rms_sigma : float
         RMS of the residuals over their standard deviations, for methods that measure something other
         than angles (RSS; about 1 when the noise model holds); NaN for the angle methods.
+    protection_level_m : float
+        The largest position error one undetected blunder could cause, at the missed-detection
+        probability :data:`optiloc.solve.protection.MISSED_DETECTION` [m]
+        (:func:`optiloc.solve.protection.protection_levels`); ``inf`` when a blunder could go unseen,
+        NaN for the methods that do not state one (RSS, TDOA) and without a position.
     """
 
     position_m: NDArray[np.float64]
@@ -103,6 +125,7 @@ class Fix:
     time_s: float = 0.0
     alternatives: tuple[NDArray[np.float64], ...] = field(default=())
     residual_rms_sigma: float = math.nan
+    protection_level_m: float = math.nan
 
     @property
     def ok(self) -> bool:
@@ -113,7 +136,7 @@ class Fix:
         """JSON-ready dict: ``position_m``, ``status``, ``dop``, ``covariance_m2``, ``residual_rms_rad``,
         ``used_ids``, ``rejected_ids``, ``unknown_ids``, ``iterations``, ``time_s``, ``method`` and, with an
         orientation, ``rotation_quat`` (scalar-last x, y, z, w); ``residual_rms_sigma`` where it is
-        finite (RSS)."""
+        finite (RSS); ``protection_level_m`` where one is stated (``null`` when infinite)."""
         document: dict[str, Any] = {
             "time_s": self.time_s,
             "method": self.method,
@@ -131,6 +154,8 @@ class Fix:
             document["rotation_quat"] = self.orientation.as_quat().tolist()
         if math.isfinite(self.residual_rms_sigma):
             document["residual_rms_sigma"] = self.residual_rms_sigma
+        if not math.isnan(self.protection_level_m):  # JSON has no infinity: an unbounded level is null
+            document["protection_level_m"] = self.protection_level_m if math.isfinite(self.protection_level_m) else None
         if self.alternatives:
             document["alternatives_m"] = [alternative.tolist() for alternative in self.alternatives]
         return document
@@ -188,6 +213,8 @@ class FixBatch:
     times_s : ndarray, shape (T,)
     alternatives : tuple, optional
         Per epoch, other positions explaining the bearings as well (status ``AMBIGUOUS``).
+    protection_m : ndarray, shape (T,), optional
+        :attr:`Fix.protection_level_m` of each epoch.
     """
 
     ids: tuple[str, ...]
@@ -204,6 +231,7 @@ class FixBatch:
     times_s: NDArray[np.float64]
     alternatives: tuple[tuple[NDArray[np.float64], ...], ...] | None = None
     orientations: Rotation | None = None
+    protection_m: NDArray[np.float64] | None = None
 
     def __len__(self) -> int:
         return len(self.positions_m)
@@ -239,7 +267,28 @@ class FixBatch:
             orientation=self._orientation(index),
             time_s=float(self.times_s[index]),
             alternatives=() if self.alternatives is None else self.alternatives[index],
+            protection_level_m=math.nan if self.protection_m is None else float(self.protection_m[index]),
         )
+
+
+def apply_alert_limit(fix: Fix, alert_limit_m: float | None) -> Fix:
+    """``fix`` marked ``UNAVAILABLE`` when it is ``OK`` or ``UNVERIFIED`` and its protection level
+    exceeds ``alert_limit_m`` [m] (or is not stated); unchanged without a limit.
+
+    Raises
+    ------
+    InputError
+        ``alert_limit_m`` is not a positive number.
+    """
+    if alert_limit_m is None:
+        return fix
+    if not alert_limit_m > 0.0:  # written so that NaN fails too
+        raise InputError(f"alert limit must be a positive length [m], got {alert_limit_m}")
+    if fix.status not in (FixStatus.OK, FixStatus.UNVERIFIED):
+        return fix
+    if fix.protection_level_m <= alert_limit_m:
+        return fix
+    return replace(fix, status=FixStatus.UNAVAILABLE)
 
 
 def _chosen(ids: tuple[str, ...], mask: NDArray[np.bool_]) -> tuple[str, ...]:

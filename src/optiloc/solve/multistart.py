@@ -53,6 +53,12 @@ _MIN_PINHOLE_COSINE = 0.05
 _IDENTITY = np.eye(3)
 _MAX_TRIPLES = 20
 """Most triples of bearings whose AP3P solutions are tried when the first starts fail."""
+_EVERY_TRIPLE_UP_TO = 5
+"""Epochs of up to this many bearings start from every triple's AP3P solutions too, in the first
+round: SQPnP gives one start, and a second pose that fits as well is then missed. Measured on 5000
+clean epochs of the integrity Monte Carlo (:mod:`optiloc.integrity`): with four bearings 83 of 579
+fit a second pose (before, 16 of them came out more than 5 sigma off, the wrong pose and no
+alternative; after, 2), with five 6 of 480 (none of them off), with six or more none."""
 DISTINCT_M = 1e-3
 """Solutions closer than this [m] are the same solution."""
 
@@ -327,6 +333,12 @@ def _more_starts(
     beacons: FloatArray, bearings: FloatArray, weights: FloatArray, bounds: Bounds
 ) -> list[tuple[FloatArray, FloatArray]]:
     """Second-round starts: AP3P on triples of the bearings, then the coarse grid."""
+    return _triple_starts(beacons, bearings) + _grid_starts(beacons, bearings, weights, bounds)
+
+
+def _triple_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[FloatArray, FloatArray]]:
+    """Every AP3P solution of triples of the bearings (at most :data:`_MAX_TRIPLES` of them, drawn
+    with a fixed seed); none for three bearings or fewer."""
     starts: list[tuple[FloatArray, FloatArray]] = []
     if len(beacons) > 3:
         triples = list(itertools.combinations(range(len(beacons)), 3))
@@ -337,7 +349,7 @@ def _more_starts(
         for triple in triples:
             rows = list(triple)
             starts += pinhole_starts(beacons[rows], bearings[rows])
-    return starts + _grid_starts(beacons, bearings, weights, bounds)
+    return starts
 
 
 @dataclass(frozen=True)
@@ -556,13 +568,14 @@ class MultiStartCore:
     def __call__(self, problem: Problem) -> Solution:
         used_masks = problem.weights > 0.0
         enough = used_masks.sum(axis=1) >= 3  # fewer cannot fix a pose: left for finish() to flag
-        starts = [
-            (int(epoch), position, rotation)
-            for epoch in np.flatnonzero(enough)
-            for position, rotation in pinhole_starts(
-                problem.beacons[used_masks[epoch]], problem.measured[epoch, used_masks[epoch]]
-            )
-        ]
+        starts = []
+        for epoch in np.flatnonzero(enough).tolist():
+            beacons, bearings = problem.beacons[used_masks[epoch]], problem.measured[epoch, used_masks[epoch]]
+            found = pinhole_starts(beacons, bearings)
+            if len(beacons) <= _EVERY_TRIPLE_UP_TO:
+                # so few bearings may fit a second pose as well: the triples' solutions can reach it
+                found += _triple_starts(beacons, bearings)
+            starts += [(epoch, position, rotation) for position, rotation in found]
         candidates = self._refine(problem, starts)
         satisfied = np.zeros(len(problem), dtype=bool)
         if candidates is not None:
