@@ -57,3 +57,18 @@ def test_the_command_prints_a_table_per_beacon_count(capsys):
     assert {row["case"] for row in rows} == {"aoa, clean"}
     code, _, error = run(capsys, "integrity", "--epochs", "0")
     assert code == 2 and "--epochs" in error
+
+
+def test_a_saved_run_is_shown_again_and_a_foreign_file_refused(capsys, tmp_path):
+    saved = tmp_path / "run.json"
+    first = run_json(
+        capsys, "integrity", "--solver", "aoa", "--blunders", "1", "--kind", "random", "--epochs", "30",
+        "--workers", "1", "--save", str(saved),
+    )  # fmt: skip
+    assert first["format"] == "optiloc-integrity/1" and first["epochs_per_case"] == 30 and "machine" in first
+    again = run_json(capsys, "integrity", "--from", str(saved), "--from", str(saved))
+    assert again["rows"] == first["rows"] * 2
+    foreign = tmp_path / "other.json"
+    foreign.write_text('{"format": "optiloc-bench/1", "rows": []}')
+    code, _, error = run(capsys, "integrity", "--from", str(foreign))
+    assert code == 2 and "other.json" in error and "format" in error

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import csv
+import datetime
 import io
 import json
 import math
+import os
+import platform
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -16,15 +19,36 @@ import yaml
 from optiloc.errors import FileFormatError, OutputError
 
 __all__ = [
+    "MAX_TEXT_BYTES",
     "CsvStream",
     "csv_records",
     "csv_rows",
     "finite_number",
     "jsonable",
     "parse_document",
+    "provenance",
     "read_text",
     "write_text",
 ]
+
+
+MAX_TEXT_BYTES = 256 * 2**20
+"""Largest text input optiloc reads (beacon maps, bearings, measurements, scenes, cameras, fixes,
+truth) [bytes]: 256 MiB, a day of 60 Hz bearings to 20 beacons; parsed, it takes up to about ten times
+its size in memory."""
+
+
+def provenance() -> dict[str, Any]:
+    """When, where and with what a saved result was made: ``optiloc`` (version), ``date``,
+    ``machine``, ``python``."""
+    from optiloc import __version__
+
+    return {
+        "optiloc": __version__,
+        "date": datetime.date.today().isoformat(),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
+        "python": platform.python_version(),
+    }
 
 
 def read_text(path: Path) -> str:
@@ -33,8 +57,18 @@ def read_text(path: Path) -> str:
     Raises
     ------
     FileFormatError
-        The file is missing or cannot be read.
+        The file is missing, cannot be read, or is larger than :data:`MAX_TEXT_BYTES`.
     """
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise FileFormatError(path, "", "no such file") from None
+    except OSError as error:
+        raise FileFormatError(path, "", f"cannot read the file: {error}") from None
+    if size > MAX_TEXT_BYTES:
+        raise FileFormatError(
+            path, "", f"{size / 2**20:.0f} MiB; text inputs are limited to {MAX_TEXT_BYTES // 2**20} MiB"
+        )
     try:
         return path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:

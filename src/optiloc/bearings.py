@@ -16,7 +16,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from optiloc._validate import angular_sigmas, float_array
 from optiloc.errors import InputError
+from optiloc.geometry import unit_vectors
 
 __all__ = ["DEFAULT_SIGMA_RAD", "Bearings"]
 
@@ -58,26 +60,25 @@ class Bearings:
         time_s: float = 0.0,
     ) -> None:
         id_tuple = tuple(str(beacon_id) for beacon_id in ids)
-        vectors = np.array(directions, dtype=np.float64).reshape(-1, 3) if len(id_tuple) else np.empty((0, 3))
-        if vectors.shape != (len(id_tuple), 3):
+        vectors = float_array(directions, "bearings")
+        if vectors.size != 3 * len(id_tuple) or (vectors.ndim and vectors.shape[-1] != 3):
             raise InputError(f"bearings: {len(id_tuple)} ids but directions of shape {vectors.shape}")
+        vectors = vectors.reshape(len(id_tuple), 3)
         duplicates = sorted(beacon_id for beacon_id, count in Counter(id_tuple).items() if count > 1)
         if duplicates:
             raise InputError(f"bearings: duplicate beacon ids {', '.join(duplicates)}")
         bad = ~np.isfinite(vectors).all(axis=1)
         if bad.any():
             raise InputError(f"bearings: NaN or infinite direction for {', '.join(np.asarray(id_tuple)[bad].tolist())}")
-        norms = np.linalg.norm(vectors, axis=1)
-        if np.any(norms == 0.0):
-            raise InputError(
-                f"bearings: zero-length direction for {', '.join(np.asarray(id_tuple)[norms == 0].tolist())}"
-            )
-        sigma = np.broadcast_to(np.asarray(sigma_rad, dtype=np.float64), (len(id_tuple),)).copy()
-        if not np.all(np.isfinite(sigma) & (sigma > 0.0)):
-            raise InputError(f"bearings: angular sigma must be positive [rad], got {sigma}")
+        zero = ~vectors.any(axis=1)
+        if zero.any():
+            raise InputError(f"bearings: zero-length direction for {', '.join(np.asarray(id_tuple)[zero].tolist())}")
+        sigma = angular_sigmas(sigma_rad, (len(id_tuple),), "bearings: angular sigma [rad]")
+        if not np.all(np.isfinite(sigma)):
+            raise InputError(f"bearings: angular sigma must be finite [rad], got {sigma}")
         if not math.isfinite(time_s):
             raise InputError(f"bearings: time must be finite [s], got {time_s!r}")
-        unit = vectors / norms[:, None]
+        unit = unit_vectors(vectors, "bearings")
         unit.setflags(write=False)
         sigma.setflags(write=False)
         object.__setattr__(self, "ids", id_tuple)

@@ -43,7 +43,7 @@ from scipy.spatial.transform import Rotation
 from optiloc._validate import positive_sigma
 from optiloc.beacons import BeaconMap
 from optiloc.errors import InputError
-from optiloc.geometry import EVERYWHERE, HEMISPHERE, FieldOfView, as_vectors, global_to_body, tangent_basis
+from optiloc.geometry import EVERYWHERE, HEMISPHERE, FieldOfView, as_points, as_vectors, global_to_body, tangent_basis
 
 __all__ = [
     "AZIMUTH_POLAR_MIN_POLAR_RAD",
@@ -170,7 +170,7 @@ def design_matrix(
        https://open.library.ubc.ca/soa/cIRcle/collections/facultyresearchandpublications/52383/items/1.0396427
     """
     kind = as_convention(convention)
-    p = as_vectors(receiver, "receiver positions")
+    p = as_points(receiver, "receiver positions")
     b = beacon_positions(beacons)
     d = b - p[..., None, :]  # (..., n, 3): every receiver against every beacon
     r2 = d[..., 0] ** 2 + d[..., 1] ** 2
@@ -308,7 +308,7 @@ def information_matrix(
        vol. 33, no. 20, pp. 4253-4260, Oct. 2015 (DOI not verified).
     """
     kind = as_convention(convention)
-    p = as_vectors(receiver, "receiver positions")
+    p = as_points(receiver, "receiver positions")
     sums, _, undefined = _information_blocks(p.reshape(-1, 3), beacon_positions(beacons), kind, EVERYWHERE, None)
     if undefined.any():
         raise InputError(_ZENITH_MESSAGE)
@@ -444,7 +444,7 @@ def dop(
        https://open.library.ubc.ca/soa/cIRcle/collections/facultyresearchandpublications/52383/items/1.0396427
     """
     kind = as_convention(convention)
-    p = as_vectors(receiver, "receiver positions")
+    p = as_points(receiver, "receiver positions")
     b = beacon_positions(beacons)
     optical_axis = None
     if orientation is not None:
@@ -519,7 +519,7 @@ def dop_per_point_loop(
        https://open.library.ubc.ca/soa/cIRcle/collections/facultyresearchandpublications/52383/items/1.0396427
     """
     kind = as_convention(convention)
-    p = as_vectors(receiver, "receiver positions").reshape(-1, 3)
+    p = as_points(receiver, "receiver positions").reshape(-1, 3)
     b = beacon_positions(beacons)
     out = np.empty(len(p))
     for index, point in enumerate(p):
@@ -565,7 +565,7 @@ def orientation_free_dop(
        precision and dilution of precision for optical wireless positioning," *J. Lightw. Technol.*,
        vol. 33, no. 20, pp. 4253-4260, Oct. 2015 (DOI not verified).
     """
-    p = as_vectors(receiver, "receiver positions")
+    p = as_points(receiver, "receiver positions")
     b = beacon_positions(beacons)
     if len(b) < min_beacons:
         raise InputError(f"a fix needs at least {min_beacons} beacons; the map has {len(b)}")

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from optiloc._validate import LARGEST_COORDINATE_M, float_array
 from optiloc.errors import InputError
 
 __all__ = [
@@ -69,12 +70,28 @@ def as_vectors(values: ArrayLike, name: str = "vectors") -> FloatArray:
     InputError
         If the last axis is not 3 or a value is NaN or infinite.
     """
-    array = np.asarray(values, dtype=np.float64)
+    array = float_array(values, name)
     if array.ndim == 0 or array.shape[-1] != 3:
         raise InputError(f"{name}: expected shape (..., 3), got {array.shape}")
     if not np.all(np.isfinite(array)):
         bad = int(np.count_nonzero(~np.isfinite(array).all(axis=-1)))
         raise InputError(f"{name}: {bad} of them contain NaN or infinite values")
+    return array
+
+
+def as_points(values: ArrayLike, name: str = "points") -> FloatArray:
+    """:func:`as_vectors` for positions: also within ``LARGEST_COORDINATE_M`` (1e5 m) of the origin.
+
+    Raises
+    ------
+    InputError
+        As :func:`as_vectors`, or a coordinate beyond the limit.
+    """
+    array = as_vectors(values, name)
+    if array.size and np.abs(array).max() > LARGEST_COORDINATE_M:
+        raise InputError(
+            f"{name}: coordinates must be within +-{LARGEST_COORDINATE_M:g} m, got {np.abs(array).max():g}"
+        )
     return array
 
 
@@ -87,10 +104,13 @@ def unit_vectors(directions: ArrayLike, name: str = "directions") -> FloatArray:
         If a direction is zero, NaN or infinite, or the shape is not ``(..., 3)``.
     """
     array = as_vectors(directions, name)
-    norm = np.linalg.norm(array, axis=-1, keepdims=True)
-    if np.any(norm == 0.0):
-        raise InputError(f"{name}: {int(np.count_nonzero(norm == 0.0))} zero-length direction(s)")
-    unit: FloatArray = array / norm
+    # scaled by the largest component first: the norm of (1e200, 0, 0) or (1e-200, 0, 0) neither
+    # overflows nor underflows
+    scale = np.abs(array).max(axis=-1, keepdims=True) if array.size else np.ones((*array.shape[:-1], 1))
+    if np.any(scale == 0.0):
+        raise InputError(f"{name}: {int(np.count_nonzero(scale == 0.0))} zero-length direction(s)")
+    scaled = array / scale
+    unit: FloatArray = scaled / np.linalg.norm(scaled, axis=-1, keepdims=True)
     return unit
 
 
@@ -161,10 +181,14 @@ def direction_from_azimuth_polar(azimuth: ArrayLike, polar: ArrayLike) -> FloatA
        precision and dilution of precision for optical wireless positioning," *J. Lightw. Technol.*,
        vol. 33, no. 20, pp. 4253-4260, Oct. 2015 (DOI not verified).
     """
-    phi = np.asarray(azimuth, dtype=np.float64)
-    theta = np.asarray(polar, dtype=np.float64)
+    phi = float_array(azimuth, "azimuth")
+    theta = float_array(polar, "polar angle")
     if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(theta))):
         raise InputError("azimuth and polar angles must be finite")
+    try:
+        phi, theta = np.broadcast_arrays(phi, theta)
+    except ValueError:
+        raise InputError(f"azimuth {phi.shape} and polar angle {theta.shape} do not broadcast together") from None
     sin_theta = np.sin(theta)
     return np.stack(
         np.broadcast_arrays(sin_theta * np.cos(phi), sin_theta * np.sin(phi), np.cos(theta)),

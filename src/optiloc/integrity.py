@@ -23,15 +23,17 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from optiloc._files import parse_document, provenance, read_text
 from optiloc.beacons import BeaconMap, tessellation_layout
 from optiloc.bearings import Bearings
-from optiloc.errors import InputError
+from optiloc.errors import FileFormatError, InputError
 from optiloc.geometry import FieldOfView
 from optiloc.simulate import body_directions, perturb_directions, reflection_points, tilted_orientations
 from optiloc.solve import aoa, pose
@@ -45,6 +47,8 @@ __all__ = [
     "IntegrityRoom",
     "IntegrityRow",
     "integrity_monte_carlo",
+    "load_integrity",
+    "run_document",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -55,6 +59,8 @@ MISLEADING_SIGMAS = 5.0
 """An ``ok`` fix is misleading when its error exceeds this many of its own sigma (and its protection level)."""
 GROSS_SIGMAS = 5.0
 """A blunder more than this many sigma off its true bearing is gross."""
+FORMAT = "optiloc-integrity/1"
+"""The ``format`` of a saved run (:func:`run_document`)."""
 _CHUNK = 500
 """Epochs per task of the worker pool."""
 
@@ -340,3 +346,43 @@ def integrity_monte_carlo(
                 rows.append(IntegrityRow(case.label, beacons, *(int(v) for v in counts[beacons])))
         rows.append(IntegrityRow(case.label, 0, *(int(v) for v in counts.sum(axis=0))))
     return rows
+
+
+def run_document(rows: list[IntegrityRow], epochs: int, seed: int) -> dict[str, Any]:
+    """A run as JSON: its rows (:meth:`IntegrityRow.as_dict`), the epochs per case and the seed, and
+    when, where and with what it ran."""
+    return {"format": FORMAT, **provenance(), "epochs_per_case": epochs, "seed": seed,
+            "rows": [row.as_dict() for row in rows]}  # fmt: skip
+
+
+def load_integrity(path: str | Path) -> tuple[dict[str, Any], list[IntegrityRow]]:
+    """A saved run (``optiloc integrity --save``): its document and its rows.
+
+    Raises
+    ------
+    FileFormatError
+        Not a saved integrity run, naming the field.
+    """
+    file_path = Path(path)
+    document = parse_document(file_path, read_text(file_path), "json")
+    if not isinstance(document, dict) or document.get("format") != FORMAT:
+        raise FileFormatError(file_path, "format", f"expected {FORMAT!r}: a file saved by optiloc integrity --save")
+    entries = document.get("rows")
+    if not isinstance(entries, list) or not entries:
+        raise FileFormatError(file_path, "rows", "expected a list of rows")
+    fields = IntegrityRow.__dataclass_fields__
+    rows = []
+    for index, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise FileFormatError(file_path, f"rows[{index}]", "expected a mapping")
+        missing = [name for name in fields if name not in entry]
+        if missing:
+            raise FileFormatError(file_path, f"rows[{index}]", f"missing {', '.join(missing)}")
+        values = {name: entry[name] for name in fields}
+        if not isinstance(values["case"], str) or not all(
+            isinstance(values[name], int) and not isinstance(values[name], bool) and values[name] >= 0
+            for name in fields if name != "case"
+        ):  # fmt: skip
+            raise FileFormatError(file_path, f"rows[{index}]", "expected a case name and counts (whole numbers >= 0)")
+        rows.append(IntegrityRow(**values))
+    return document, rows

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from optiloc._files import write_text
-from optiloc._validate import finite, positive, positive_sigma
+from optiloc._validate import MAX_GRID_POINTS, finite, positive, positive_sigma
 from optiloc.beacons import (
     LAYOUTS,
     Area,
@@ -80,8 +80,6 @@ _PAPER_CORNER_DISTANCE_PER_A: dict[CellLayout, float] = {
     "hexagon": 2.0,
 }
 """Paper 001's corner-to-opposite-corner distances over ``a``, from its minimum-h/a formulas."""
-_MAX_GRID_POINTS = 50_000_000
-"""Largest grid evaluated (its positions alone take 1.2 GB): a finer step is refused, not left to run out of memory."""
 _CELL_RINGS_FOR_ARRAY = 2.5
 """Half-width of the tessellated room around a cell, in cell diameters."""
 
@@ -167,7 +165,7 @@ def cell_points(layout: str, a_m: float = 1.0, step_m: float | None = None, z_m:
     step = positive(step_m if step_m is not None else default_cell_step_m(a_m), "step_m")
     low, high = vertices.min(axis=0), vertices.max(axis=0)
     counts = np.ceil((high - low) / step - 1e-9).astype(int)  # 1e-9: a side of whole steps gains no column
-    if np.prod(counts) > _MAX_GRID_POINTS:
+    if np.prod(counts) > MAX_GRID_POINTS:
         raise InputError(f"step_m = {step} m makes {int(np.prod(counts))} grid points; choose a larger step")
     start = (low + high) / 2.0 - (counts - 1) * step / 2.0  # centred on the cell
     gx, gy = np.meshgrid(start[0] + np.arange(counts[0]) * step, start[1] + np.arange(counts[1]) * step)
@@ -558,7 +556,7 @@ def _room_grid(
     step = positive(step_m if step_m is not None else max(x_max - x_min, y_max - y_min) / 200.0, "step_m")
     n_x = max(2, round((x_max - x_min) / step) + 1)  # both edges are nodes: the step is rounded to fit
     n_y = max(2, round((y_max - y_min) / step) + 1)
-    if n_x * n_y > _MAX_GRID_POINTS:
+    if n_x * n_y > MAX_GRID_POINTS:
         raise InputError(f"step_m = {step} m makes {n_x * n_y} grid points; choose a larger step")
     xs = np.linspace(x_min, x_max, n_x)
     ys = np.linspace(y_min, y_max, n_y)

@@ -45,6 +45,8 @@ from optiloc.ids import Plan, plan_frequencies, plan_from_codes
 
 __all__ = [
     "DEFAULT_SCENE",
+    "MAX_FPS",
+    "MAX_SCENE_S",
     "CalibrationError",
     "Identification",
     "Led",
@@ -58,6 +60,11 @@ __all__ = [
     "load_scene",
     "stripe_frequencies",
 ]
+
+MAX_SCENE_S = 86_400.0
+"""Longest scene [s]: a day (its frames are rendered one at a time, so memory does not grow with it)."""
+MAX_FPS = 100_000.0
+"""Highest frame rate of a scene [Hz]."""
 
 DEFAULT_SCENE = "default"
 """The name that stands for the embedded default scene wherever a scene file is expected."""
@@ -85,8 +92,8 @@ class Identification(_Settings):
     frequency per beacon, read from the stripes of a rolling-shutter photo."""
     colours: Literal[1, 2, 3] = 1
     """Planned codes: 1 (luma of white LEDs), 2 or 3 (colour channels of RGB LEDs)."""
-    window_s: float = Field(0.5, gt=0)
-    """Analysis window of the temporal decoder [s]."""
+    window_s: float = Field(0.5, gt=0, le=60)
+    """Analysis window of the temporal decoder [s], at most a minute."""
     hop_s: float | None = Field(None, gt=0)
     """Time between fixes [s]; default half the window."""
     waveform: Literal["sine", "square"] = "sine"
@@ -148,8 +155,8 @@ class Waypoint(_Settings):
     position_m: tuple[float, float, float]
     rotation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     """Roll, pitch, yaw [deg]: body-to-global ``Rz(yaw) Ry(pitch) Rx(roll)``."""
-    move_s: float = Field(0.0, ge=0)
-    hold_s: float = Field(0.0, ge=0)
+    move_s: float = Field(0.0, ge=0, le=MAX_SCENE_S)
+    hold_s: float = Field(0.0, ge=0, le=MAX_SCENE_S)
 
     @property
     def rotation(self) -> Rotation:
@@ -160,7 +167,7 @@ class Waypoint(_Settings):
 class _SceneFile(_Settings):
     name: str = "scene"
     description: str = ""
-    fps: float = Field(gt=0)
+    fps: float = Field(gt=0, le=MAX_FPS)
     seed: int = 0
     beacons: str | list[Any]
     identification: Identification = Identification()
@@ -202,6 +209,8 @@ class Trajectory:
             raise FieldError("trajectory[0].move_s", "the first waypoint has nowhere to move from; use hold_s")
         if self.duration_s <= 0:
             raise FieldError("trajectory", "zero duration; give some waypoint a hold_s or move_s")
+        if self.duration_s > MAX_SCENE_S:
+            raise FieldError("trajectory", f"{self.duration_s:g} s; a scene lasts at most {MAX_SCENE_S:g} s")
 
     @property
     def duration_s(self) -> float:

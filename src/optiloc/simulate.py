@@ -13,10 +13,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
+from optiloc._validate import float_array
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import InputError
-from optiloc.geometry import HEMISPHERE, FieldOfView, as_vectors, global_to_body, tangent_basis, unit_vectors
+from optiloc.geometry import HEMISPHERE, FieldOfView, as_points, as_vectors, global_to_body, tangent_basis, unit_vectors
 
 __all__ = ["body_directions", "perturb_directions", "reflection_points", "simulate_bearings", "tilted_orientations"]
 
@@ -45,9 +46,13 @@ def perturb_directions(
     per tangent component (broadcast against ``directions[..., 0]``)."""
     generator = np.random.default_rng(rng)
     u = unit_vectors(directions)
-    sigma = np.broadcast_to(np.asarray(sigma_rad, dtype=np.float64), u.shape[:-1])
-    if np.any(sigma < 0.0) or not np.all(np.isfinite(sigma)):
-        raise InputError("angular noise sigma must be finite and >= 0 [rad]")
+    sigma = float_array(sigma_rad, "angular noise sigma")
+    try:
+        sigma = np.broadcast_to(sigma, u.shape[:-1])
+    except ValueError:
+        raise InputError(f"angular noise sigma: shape {sigma.shape} does not fit {u.shape[:-1]}") from None
+    if not np.all((sigma >= 0.0) & (sigma <= math.pi)):  # written so that NaN fails too
+        raise InputError("angular noise sigma must be in [0, pi] [rad]")
     e1, e2 = tangent_basis(u)
     noise = generator.standard_normal((*u.shape[:-1], 2)) * sigma[..., None]
     # a step in the tangent plane, renormalised: a turn by atan(|noise|), |noise| to first order
@@ -81,15 +86,17 @@ def simulate_bearings(
         Beacons outside it are not seen; ``None`` sees all.
     rng : numpy Generator or seed, optional
     """
-    exact = body_directions(position, beacons.positions, orientation)
-    if exact.ndim != 2:
-        raise InputError(f"one position of shape (3,) expected, got {np.shape(position)}")
+    point = as_points(position, "receiver position")
+    if point.shape != (3,):
+        raise InputError(f"one position of shape (3,) expected, got {point.shape}")
+    sigma = float_array(sigma_rad, "sigma")
+    if sigma.shape != () or not 0.0 <= float(sigma) <= math.pi:
+        raise InputError(f"sigma must be one number in [0, pi] [rad], got {sigma_rad!r:.60}")
+    exact = body_directions(point, beacons.positions, orientation)
     # the field of view is judged on the exact bearings: noise does not move a beacon in or out of view
     seen = np.ones(len(beacons), dtype=bool) if fov is None else fov.contains(exact)
-    noisy = perturb_directions(exact[seen], sigma_rad, rng)
-    stated = sigma_rad if sigma_rad > 0.0 else 1e-6
-    if not math.isfinite(stated):
-        raise InputError(f"sigma must be finite [rad], got {sigma_rad!r}")
+    noisy = perturb_directions(exact[seen], float(sigma), rng)
+    stated = float(sigma) if sigma > 0.0 else 1e-6  # noise-free bearings still state a sigma
     return Bearings([beacons.ids[k] for k in np.flatnonzero(seen)], noisy, stated, time_s)
 
 

@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from optiloc._validate import MAX_SIDE_PX
 from optiloc.errors import FileFormatError, InputError, OutputError
 
 __all__ = [
@@ -167,6 +168,12 @@ def _planes(frame: av.VideoFrame, index: int, time_s: float, colour: bool = True
     return FramePlanes(index, time_s, luma, (), planes, keep=frame)
 
 
+def _check_size(path: Path, width: int, height: int) -> None:
+    """:class:`VideoError` for frames wider or taller than :data:`optiloc._validate.MAX_SIDE_PX`."""
+    if max(width, height) > MAX_SIDE_PX:
+        raise VideoError(path, "", f"{width}x{height} px frames; optiloc takes at most {MAX_SIDE_PX} px a side")
+
+
 class VideoReader:
     """Frames of a video file or an image folder, decoded one at a time (:func:`open_video`)."""
 
@@ -185,6 +192,7 @@ class VideoReader:
             if rate is None:
                 raise InputError(f"{self.path}: an image folder needs its frame rate: give --fps or add {_VIDEO_JSON}")
             first = self._decode_image(self._images[0])
+            _check_size(self._images[0], first.width, first.height)
             self.info = VideoInfo(str(self.path), rate, first.width, first.height, len(self._images),
                                   first.format.name, "images")  # fmt: skip
             return
@@ -193,6 +201,7 @@ class VideoReader:
         if self.path.suffix.lower() in IMAGE_SUFFIXES:
             self._images = [self.path]
             first = self._decode_image(self.path)
+            _check_size(self.path, first.width, first.height)
             self.info = VideoInfo(str(self.path), fps or 1.0, first.width, first.height, 1, first.format.name, "image")
             return
         self._images = []
@@ -210,6 +219,11 @@ class VideoReader:
             self._container.close()
             raise VideoError(self.path, "", "the video does not say its frame rate; give one")
         context = stream.codec_context
+        try:
+            _check_size(self.path, context.width, context.height)
+        except VideoError:
+            self._container.close()
+            raise
         self._stream = stream
         announced = stream.frames or None
         duration, start = self._container.duration, self._container.start_time or 0
@@ -253,10 +267,24 @@ class VideoReader:
         try:
             with av.logging.Capture(local=False) as complaints:
                 reported = 0
+                previous = -math.inf
                 for frame in self._container.decode(self._stream):
+                    if (frame.width, frame.height) != (self.info.width, self.info.height):
+                        raise VideoError(
+                            self.path, f"frame {index}",
+                            f"{frame.width}x{frame.height}, but the stream began at {self.info.width}x"
+                            f"{self.info.height}: the size changes mid-stream",
+                        )  # fmt: skip
                     stamp = frame.time
                     # snapped to the frame grid: timestamp jitter must not look like uneven sampling
                     time = index / rate if stamp is None else round(stamp * rate) / rate
+                    if time <= previous:
+                        raise VideoError(
+                            self.path, f"frame {index}",
+                            f"at {time:g} s, not after the frame before ({previous:g} s): the frame rate "
+                            f"rises above the {rate:g} fps the stream announced (give the real one with --fps)",
+                        )  # fmt: skip
+                    previous = time
                     planes = _planes(frame, index, time, colour)
                     if len(complaints) > reported or frame.is_corrupt:
                         reported = len(complaints)
@@ -301,8 +329,8 @@ def _folder_meta(folder: Path) -> tuple[float | None, int]:
     try:
         document = json.loads(meta.read_text(encoding="utf-8"))
         rate, first = float(document["fps"]), int(document.get("first_frame", 0))
-    except (ValueError, KeyError, TypeError, OSError) as error:
-        raise FileFormatError(meta, "fps", f"expected a frame rate: {error}") from None
+    except (ValueError, KeyError, TypeError, OverflowError, OSError) as error:  # OverflowError: int(Infinity)
+        raise FileFormatError(meta, "fps", f"expected a frame rate and a whole first_frame: {error}") from None
     if not (math.isfinite(rate) and rate > 0):
         raise FileFormatError(meta, "fps", f"expected a positive frame rate, got {rate}")
     return rate, first

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optiloc._validate import finite, positive
-from optiloc.beacons.map import BeaconMap
+from optiloc.beacons.map import MAX_BEACONS, BeaconMap
 from optiloc.errors import InputError
 
 __all__ = [
@@ -35,7 +35,6 @@ LAYOUTS: tuple[CellLayout, ...] = get_args(CellLayout)
 Area = tuple[float, float, float, float]
 """A rectangle on the floor, ``(x_min, y_min, x_max, y_max)`` [m]."""
 
-_MAX_BEACONS = 1_000_000
 _VERTEX_COUNT = {"triangle": 3, "square": 4, "hexagon": 6}
 # one beacon per a^2: an equilateral triangle holds 1/2 beacon (three 60 deg shares) in sqrt(3)/4 s^2,
 # a regular hexagon 2 (six 120 deg shares) in 3 sqrt(3)/2 s^2; solve each for s
@@ -165,10 +164,10 @@ def tessellation_layout(layout: str, a_m: float, height_m: float, area: Area) ->
     low = np.floor(coefficients.min(axis=0)) - 2
     high = np.ceil(coefficients.max(axis=0)) + 2
     cells = float(np.prod(high - low + 1)) * len(offsets)
-    if cells > _MAX_BEACONS:
+    if cells > MAX_BEACONS:
         raise InputError(
             f"the area {area} holds about {cells:.3g} beacons of the {kind} tessellation with a = {a_m} m; "
-            f"at most {_MAX_BEACONS:.0e} are generated"
+            f"at most {MAX_BEACONS:.0e} are generated"
         )
     i, j = np.meshgrid(np.arange(low[0], high[0] + 1), np.arange(low[1], high[1] + 1), indexing="ij")
     steps = np.column_stack([i.ravel(), j.ravel()]) @ basis

@@ -10,14 +10,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from optiloc._validate import LARGEST_COORDINATE_M, float_array
 from optiloc.errors import InputError
 
-__all__ = ["LARGEST_COORDINATE_M", "BeaconMap", "MapEntryError", "check_map_entries"]
+__all__ = ["LARGEST_COORDINATE_M", "MAX_BEACONS", "BeaconMap", "MapEntryError", "check_map_entries"]
 
 
-LARGEST_COORDINATE_M = 1e5
-"""A beacon coordinate's largest magnitude [m]: 100 km holds any building, and keeps the solvers'
-squares and cross products far from overflow."""
+MAX_BEACONS = 1_000_000
+"""Most beacons a map holds (a map of 10^6 takes 24 MB; generated layouts stop there too)."""
 
 
 class MapEntryError(InputError):
@@ -38,12 +38,14 @@ class MapEntryError(InputError):
 def check_map_entries(ids: Sequence[str], positions: NDArray[np.float64]) -> None:
     """Raise :class:`MapEntryError` for the first thing wrong with a map's ids and positions.
 
-    Checks: at least one beacon, ids are non-empty strings without duplicates, positions have shape
-    ``(n, 3)``, are finite and within :data:`LARGEST_COORDINATE_M` of the origin, and no two beacons
-    share a position.
+    Checks: at least one beacon and at most :data:`MAX_BEACONS`, ids are non-empty strings without
+    duplicates, positions have shape ``(n, 3)``, are finite and within :data:`LARGEST_COORDINATE_M` of
+    the origin, and no two beacons share a position.
     """
     if len(ids) == 0:
         raise MapEntryError(None, "", "the map is empty; at least one beacon is expected")
+    if len(ids) > MAX_BEACONS:
+        raise MapEntryError(None, "", f"{len(ids)} beacons; a map holds at most {MAX_BEACONS:.0e}")
     if positions.shape != (len(ids), 3):
         raise MapEntryError(None, "positions", f"expected shape ({len(ids)}, 3), got {positions.shape}")
     first_seen: dict[str, int] = {}
@@ -111,7 +113,7 @@ class BeaconMap:
         codes: Mapping[str, Mapping[str, Any]] | None = None,
     ) -> None:
         id_tuple = tuple(ids)
-        array = np.array(positions, dtype=np.float64)
+        array = float_array(positions, "beacon map: positions").copy()
         check_map_entries(id_tuple, array)
         code_map = {str(k): dict(v) for k, v in (codes or {}).items()}
         unknown = sorted(set(code_map) - set(id_tuple))

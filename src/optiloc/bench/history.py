@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import datetime
 import json
 import math
-import os
-import platform
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from optiloc import __version__
+from optiloc._files import provenance
 from optiloc.bench.registry import BenchRow
 from optiloc.errors import FileFormatError, OutputError
 
@@ -24,10 +21,7 @@ def run_document(rows: list[BenchRow], repeats: int) -> dict[str, Any]:
     """A run as JSON: its rows, and when, where and with what it was measured."""
     return {
         "format": FORMAT,
-        "optiloc": __version__,
-        "date": datetime.date.today().isoformat(),
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}",
-        "python": platform.python_version(),
+        **provenance(),
         "repeats": repeats,
         "rows": [row.as_dict() for row in rows],
     }

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from optiloc._files import parse_document, read_text, write_text
+from optiloc._validate import MAX_SIDE_PX
 from optiloc.camera import projection
 from optiloc.errors import FieldError, FileFormatError, InputError
 from optiloc.geometry import unit_vectors
@@ -473,8 +474,8 @@ class _CameraFile(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     model: ModelName
-    width_px: int = Field(gt=0)
-    height_px: int = Field(gt=0)
+    width_px: int = Field(gt=0, le=MAX_SIDE_PX)
+    height_px: int = Field(gt=0, le=MAX_SIDE_PX)
     pixel_pitch_m: float = Field(gt=0)
     principal_point_px: tuple[float, float] | None = None
     focal_length_m: float | None = Field(default=None, gt=0)

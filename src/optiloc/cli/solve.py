@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from enum import StrEnum
 from pathlib import Path
@@ -12,6 +13,7 @@ import typer
 from rich.table import Table
 from scipy.spatial.transform import Rotation
 
+from optiloc._files import jsonable, write_text
 from optiloc.beacons import load_beacons
 from optiloc.cli._common import (
     JsonOption,
@@ -324,6 +326,10 @@ def integrity(
     epochs: Annotated[int, typer.Option("--epochs", help="Epochs per case.")] = 2000,
     workers: Annotated[int | None, typer.Option("--workers", help="Processes; default: the CPUs.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    save: Annotated[Path | None, typer.Option("--save", help="Write the run to this JSON file.")] = None,
+    saved: Annotated[
+        list[Path] | None, typer.Option("--from", help="Show saved runs (repeat) instead of running.")
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Integrity Monte Carlo: misleading fixes, blunders caught, good bearings rejected, alarms.
@@ -332,8 +338,14 @@ def integrity(
     1 deg, tilt up to 15 deg), 3-12 beacons each, with 0, 1 or 2 blunders (reflections 0.5-1 m from
     their beacon, or random directions in view); per case and beacon count.
     """
-    from optiloc.integrity import IntegrityCase, integrity_monte_carlo
+    from optiloc.integrity import IntegrityCase, integrity_monte_carlo, load_integrity, run_document
 
+    if saved:
+        documents = [load_integrity(path) for path in saved]
+        rows = [row for _, loaded in documents for row in loaded]
+        shown = {"runs": [{k: v for k, v in d.items() if k != "rows"} for d, _ in documents]}
+        _report_integrity(rows, "saved runs", {**shown, "rows": [row.as_dict() for row in rows]}, as_json)
+        return
     if epochs < 1:
         raise InputError(f"--epochs must be at least 1, got {epochs}")
     if workers is not None and workers < 1:
@@ -349,10 +361,17 @@ def integrity(
         rows = integrity_monte_carlo(
             cases, epochs, seed=seed, workers=workers, on_progress=lambda done, total: step(f"epoch {done}/{total}")
         )
-    document = {"epochs_per_case": epochs, "rows": [row.as_dict() for row in rows]}
+    document = run_document(rows, epochs, seed)
+    if save is not None:
+        write_text(save, json.dumps(jsonable(document), indent=1) + "\n")
+    _report_integrity(rows, f"{epochs} epochs per case", document, as_json)
+
+
+def _report_integrity(rows: list[Any], title: str, document: dict[str, Any], as_json: bool) -> None:
+    """Print integrity rows: a table per case and beacon count, or the JSON ``document``."""
 
     def render() -> None:
-        table = Table(title=f"Integrity: {epochs} epochs per case, counts by beacons in the epoch (all: every count)")
+        table = Table(title=f"Integrity: {title}, counts by beacons in the epoch (all: every count)")
         columns = ("case", "beacons", "epochs", "ok", "unverified", "misleading /1e4", "blunders caught",
                    "gross caught", "good rejected", "alarms")  # fmt: skip
         for column in columns:

@@ -15,6 +15,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from optiloc._validate import MAX_GRID_POINTS
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import InputError
@@ -36,10 +37,7 @@ from optiloc.solve.multistart import (
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["MAX_GRID_POINTS", "GridCore", "adoa", "adoa_batch", "adoa_grid", "adoa_grid_batch"]
-
-MAX_GRID_POINTS = 50_000_000
-"""Largest exhaustive search :func:`adoa_grid` accepts."""
+__all__ = ["GridCore", "adoa", "adoa_batch", "adoa_grid", "adoa_grid_batch"]
 
 
 def adoa(

@@ -20,10 +20,11 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 from scipy.special import chdtri
 
+from optiloc._validate import angular_sigmas
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
 from optiloc.errors import InputError
-from optiloc.geometry import as_vectors
+from optiloc.geometry import as_vectors, unit_vectors
 from optiloc.solve import _kernels
 from optiloc.solve.fix import Fix, FixBatch, FixStatus, no_fix
 from optiloc.solve.protection import exclusion_alternatives, integrity_table
@@ -239,15 +240,12 @@ def problem_from_arrays(
         raise InputError(f"bearings: expected shape (T, {len(positions)}, 3), got {bearings.shape}")
     # unit bearings (the usual input) are kept as they are: normalising them would change nothing
     unit = bearings
-    if not (bearings.size == 0 or np.abs(np.einsum("tni,tni->tn", bearings, bearings) - 1.0).max() < 1e-12):
-        norms = np.linalg.norm(bearings, axis=-1)  # overflow- and underflow-safe, unlike the sum of squares
-        if np.any(norms == 0.0):
-            raise InputError("bearings: zero-length direction")
-        unit = bearings / norms[..., None]
-    sigma = np.asarray(sigma_rad, dtype=np.float64)
-    if np.any(~(sigma > 0.0)):  # written so that NaN fails too
-        raise InputError("bearings: angular sigma must be positive [rad] (inf leaves a bearing out)")
-    weights = np.ascontiguousarray(np.broadcast_to(1.0 / sigma**2, bearings.shape[:2]))
+    with np.errstate(over="ignore"):  # a huge component overflows the check: then the bearing is normalised
+        lengths = np.einsum("tni,tni->tn", bearings, bearings)
+    if not (bearings.size == 0 or np.abs(lengths - 1.0).max() < 1e-12):
+        unit = unit_vectors(bearings, "bearings")
+    sigma = angular_sigmas(sigma_rad, bearings.shape[:2], "bearings: angular sigma [rad]")
+    weights = np.ascontiguousarray(1.0 / sigma**2)
     rotations = None
     if known:
         count = len(bearings)

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from optiloc._validate import LARGEST_COORDINATE_M
 from optiloc.errors import InputError
 from optiloc.geometry import angle_between, as_vectors
 from optiloc.solve import _kernels
@@ -67,11 +68,20 @@ def check_bounds(bounds: Bounds | None) -> Bounds | None:
     """``bounds`` as floats, or :class:`InputError` unless each minimum is below its maximum."""
     if bounds is None:
         return None
-    values = tuple(float(v) for v in bounds)
-    # isfinite first: NaN fails every comparison, so ``>=`` alone would let it through
-    if len(values) != 6 or not all(map(math.isfinite, values)) or any(values[k] >= values[k + 3] for k in range(3)):
+    try:
+        values = tuple(float(v) for v in bounds)
+    except (TypeError, ValueError):
         raise InputError(
-            f"bounds must be (x_min, y_min, z_min, x_max, y_max, z_max), minima below maxima, got {bounds}"
+            f"bounds must be six numbers (x_min, y_min, z_min, x_max, y_max, z_max), got {bounds!r:.80}"
+        ) from None
+    if (
+        len(values) != 6
+        or not all(abs(v) <= LARGEST_COORDINATE_M for v in values)  # NaN fails too
+        or any(values[k] >= values[k + 3] for k in range(3))
+    ):
+        raise InputError(
+            f"bounds must be (x_min, y_min, z_min, x_max, y_max, z_max) within +-{LARGEST_COORDINATE_M:g} m, "
+            f"minima below maxima, got {bounds}"
         )
     return values[0], values[1], values[2], values[3], values[4], values[5]
 
