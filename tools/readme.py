@@ -631,6 +631,13 @@ def cli(command: str) -> tuple[str, ...]:
 DEMO = cli("demo --out {tmp}/demo --json")
 SAVED_BENCH = cli("bench --from {repo}/docs/bench/latest.json --json")
 """The benchmark run `make bench` saved: README's speeds come from it, not from a run of their own."""
+SAVED_INTEGRITY = cli(
+    "integrity " + " ".join(f"--from {{repo}}/docs/integrity/{name}.json" for name in (
+        "aoa_0_reflection", "aoa_1_reflection", "aoa_1_random", "aoa_2_reflection", "aoa_2_random",
+        "pose_0_reflection", "pose_1_reflection", "pose_1_random", "pose_2_reflection", "pose_2_random",
+    )) + " --json"
+)  # fmt: skip
+"""The integrity runs saved in docs/integrity (``optiloc integrity --save``): 10^5 epochs a case take an hour."""
 IMPERFECT_RENDER = cli("render imperfect -o {tmp}/imperfect.mp4 --codec h264 --truth {tmp}/imperfect.csv --json")
 IMPERFECT_METHODS = ("aoa", "aoa-gauss-newton", "adoa", "pose")
 
@@ -876,6 +883,35 @@ def _bench_rss(runs: Sequence[Run]) -> str:
     )
 
 
+def _integrity(runs: Sequence[Run]) -> str:
+    document = runs[0].document
+    rows = document["rows"]
+    header = ["case", "epochs", "ok", "unverified", "misleading per 10^4 (worst beacon count)",
+              "blunders caught (> 5 sigma)", "good rejected", "alarms"]  # fmt: skip
+    body = []
+    for total in (row for row in rows if row["beacons"] == 0):
+        counts = [row for row in rows if row["case"] == total["case"] and row["beacons"] > 0]
+        worst = max(counts, key=lambda row: row["misleading"] / row["epochs"])
+        caught = (
+            "-" if total["blunder_epochs"] == 0
+            else f"{100 * total['blunders_caught_share']:.2f} % ({100 * total['gross_caught_share']:.2f} %)"
+        )  # fmt: skip
+        alarms = "-" if total["blunder_epochs"] else f"{100 * total['alarm_rate']:.3f} %"
+        body.append([
+            total["case"], f"{total['epochs']:,}", f"{100 * total['ok'] / total['epochs']:.1f} %",
+            f"{100 * total['unverified'] / total['epochs']:.1f} %",
+            f"{total['misleading_per_10k']:.2f} ({1e4 * worst['misleading'] / worst['epochs']:.1f} at {worst['beacons']})",
+            caught, f"{100 * total['good_rejected_share']:.2f} %", alarms,
+        ])  # fmt: skip
+    run = document["runs"][0]
+    return table(header, body) + (
+        f"\n\n_`optiloc integrity`, saved in `docs/integrity/` ({run['date']}, {run['machine']}): 3-12 beacons an "
+        "epoch, counted per beacon count; misleading: `ok`, more than 5 sigma and more than the protection level "
+        "off; caught: every blunder rejected, or the fix not `ok`; alarms: clean epochs with a rejection or "
+        "`inconsistent` (the test's false-alarm probability is 0.1 %)._"
+    )
+
+
 def _photodiode_compare(runs: Sequence[Run]) -> str:
     cube, camera = runs[0].document
     walls = runs[1].document[0]
@@ -1071,6 +1107,7 @@ BLOCKS: dict[str, Block] = _blocks(
         _photodiode_compare,
     ),
     Block("bench-rss", (SAVED_BENCH,), _bench_rss),
+    Block("integrity", (SAVED_INTEGRITY,), _integrity),
     Block(
         "tdoa-amplitudes",
         (

@@ -54,12 +54,14 @@ _MIN_PINHOLE_COSINE = 0.05
 _IDENTITY = np.eye(3)
 _MAX_TRIPLES = 20
 """Most triples of bearings whose AP3P solutions are tried when the first starts fail."""
-_EVERY_TRIPLE_UP_TO = 5
-"""Epochs of up to this many bearings start from every triple's AP3P solutions too, in the first
-round: SQPnP gives one start, and a second pose that fits as well is then missed. Measured on 5000
-clean epochs of the integrity Monte Carlo (:mod:`optiloc.integrity`): with four bearings 83 of 579
-fit a second pose (before, 16 of them came out more than 5 sigma off, the wrong pose and no
-alternative; after, 2), with five 6 of 480 (none of them off), with six or more none."""
+_WIDE_TRIPLES_UP_TO = 7
+"""Epochs of up to this many bearings also start from the AP3P solutions of their
+:data:`_WIDE_TRIPLES` widest triples, in the first round: SQPnP gives one start, and a second pose that
+fits as well is then missed. Measured on clean epochs of the integrity Monte Carlo
+(:mod:`optiloc.integrity`): a second fitting pose in 94 of 600 epochs of four bearings, 20 of 600 of
+five, 2 of 600 of six, 1 of 400 of seven, none of 800 of eight or of ten; the two widest triples reach
+93, 20, 2 and 1 of them, every triple 94, 20, 2 and 1, at five times the starts."""
+_WIDE_TRIPLES = 2
 DISTINCT_M = 1e-3
 """Solutions closer than this [m] are the same solution."""
 
@@ -362,6 +364,17 @@ def _triple_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[Floa
     return starts
 
 
+def _wide_triple_starts(beacons: FloatArray, bearings: FloatArray) -> list[tuple[FloatArray, FloatArray]]:
+    """The AP3P solutions of the :data:`_WIDE_TRIPLES` triples of bearings that span the most solid
+    angle (the largest ``|det [u_a u_b u_c]|``): the best-conditioned three-point problems."""
+    triples = np.array(list(itertools.combinations(range(len(beacons)), 3)))
+    volumes = np.abs(np.linalg.det(bearings[triples]))
+    starts: list[tuple[FloatArray, FloatArray]] = []
+    for triple in triples[np.argsort(-volumes, kind="stable")[:_WIDE_TRIPLES]]:
+        starts += pinhole_starts(beacons[triple], bearings[triple])
+    return starts
+
+
 @dataclass(frozen=True)
 class Choice:
     """The candidate chosen for one epoch, the distinct others that explain it as well, and whether
@@ -582,9 +595,9 @@ class MultiStartCore:
         for epoch in np.flatnonzero(enough).tolist():
             beacons, bearings = problem.beacons[used_masks[epoch]], problem.measured[epoch, used_masks[epoch]]
             found = pinhole_starts(beacons, bearings)
-            if len(beacons) <= _EVERY_TRIPLE_UP_TO:
-                # so few bearings may fit a second pose as well: the triples' solutions can reach it
-                found += _triple_starts(beacons, bearings)
+            if 3 < len(beacons) <= _WIDE_TRIPLES_UP_TO:
+                # so few bearings may fit a second pose as well: the widest triples' solutions reach it
+                found += _wide_triple_starts(beacons, bearings)
             starts += [(epoch, position, rotation) for position, rotation in found]
         candidates = self._refine(problem, starts)
         satisfied = np.zeros(len(problem), dtype=bool)
