@@ -892,6 +892,7 @@ def _integrity(runs: Sequence[Run]) -> str:
     for total in (row for row in rows if row["beacons"] == 0):
         counts = [row for row in rows if row["case"] == total["case"] and row["beacons"] > 0]
         worst = max(counts, key=lambda row: row["misleading"] / row["epochs"])
+        worst_rate = 1e4 * worst["misleading"] / worst["epochs"]
         caught = (
             "-" if total["blunder_epochs"] == 0
             else f"{100 * total['blunders_caught_share']:.2f} % ({100 * total['gross_caught_share']:.2f} %)"
@@ -900,7 +901,7 @@ def _integrity(runs: Sequence[Run]) -> str:
         body.append([
             total["case"], f"{total['epochs']:,}", f"{100 * total['ok'] / total['epochs']:.1f} %",
             f"{100 * total['unverified'] / total['epochs']:.1f} %",
-            f"{total['misleading_per_10k']:.2f} ({1e4 * worst['misleading'] / worst['epochs']:.1f} at {worst['beacons']})",
+            f"{total['misleading_per_10k']:.2f} ({worst_rate:.1f} at {worst['beacons']})",
             caught, f"{100 * total['good_rejected_share']:.2f} %", alarms,
         ])  # fmt: skip
     run = document["runs"][0]
