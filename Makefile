@@ -9,7 +9,7 @@ DEMO_DIR ?= demo-output
 
 export MPLBACKEND = Agg
 
-.PHONY: demo test lint typecheck unit bench fuzz readme clean
+.PHONY: demo test lint typecheck unit bench fuzz integrity readme clean
 
 $(BIN)/python:
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "optiloc needs Python >= 3.11; set PYTHON=python3.11 (or newer)")'
@@ -55,6 +55,19 @@ FUZZ_CASES ?= 100000
 
 fuzz: $(STAMP)
 	$(BIN)/python tools/fuzz.py --cases $(FUZZ_CASES)
+
+# the integrity Monte Carlo behind README's integrity table: 10^5 epochs a case, about 2.5 hours on 2 cores
+INTEGRITY_EPOCHS ?= 100000
+INTEGRITY_CASES = aoa:0:reflection aoa:1:reflection aoa:1:random aoa:2:reflection aoa:2:random \
+	pose:0:reflection pose:1:reflection pose:1:random pose:2:reflection pose:2:random
+integrity: $(STAMP)
+	@mkdir -p docs/integrity
+	for case in $(INTEGRITY_CASES); do \
+		set -- $$(echo $$case | tr : ' '); \
+		$(BIN)/optiloc integrity --solver $$1 --blunders $$2 --kind $$3 --epochs $(INTEGRITY_EPOCHS) \
+			--seed $$((2 + $$2)) --save docs/integrity/$$1_$$2_$$3.json || exit 1; \
+	done
+	$(BIN)/python tools/readme.py --write integrity
 
 readme: $(STAMP)
 	$(BIN)/python tools/readme.py --write

@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -21,7 +23,9 @@ def test_bearings_are_normalised_and_read_only():
         (["A"], [[np.nan, 0, 1]], 0.01, "NaN or infinite direction for A"),
         (["A"], [[0, 0, 0]], 0.01, "zero-length direction for A"),
         (["A", "B"], [[0, 0, 1]], 0.01, "2 ids but directions"),
-        (["A"], [[0, 0, 1]], 0.0, "sigma must be positive"),
+        (["A"], [[0, 0, 1]], 0.0, r"angular sigma \[rad\] must be in"),
+        (["A"], [[0, 0, 1]], 1e-320, r"angular sigma \[rad\] must be in"),
+        (["A"], [[0, 0, 1]], math.inf, "angular sigma must be finite"),
     ],
 )
 def test_bad_bearings(ids, directions, sigma, message):

@@ -901,12 +901,12 @@ def _integrity(runs: Sequence[Run]) -> str:
         body.append([
             total["case"], f"{total['epochs']:,}", f"{100 * total['ok'] / total['epochs']:.1f} %",
             f"{100 * total['unverified'] / total['epochs']:.1f} %",
-            f"{total['misleading_per_10k']:.2f} ({worst_rate:.1f} at {worst['beacons']})",
+            f"{total['misleading_per_10k']:.2f} ({worst_rate:.1f} at {worst['beacons']})" if worst_rate else "0",
             caught, f"{100 * total['good_rejected_share']:.2f} %", alarms,
         ])  # fmt: skip
     run = document["runs"][0]
     return table(header, body) + (
-        f"\n\n_`optiloc integrity`, saved in `docs/integrity/` ({run['date']}, {run['machine']}): 3-12 beacons an "
+        f"\n\n_`make integrity`, saved in `docs/integrity/` ({run['date']}, {run['machine']}): 3-12 beacons an "
         "epoch, counted per beacon count; misleading: `ok`, more than 5 sigma and more than the protection level "
         "off; caught: every blunder rejected, or the fix not `ok`; alarms: clean epochs with a rejection or "
         "`inconsistent` (the test's false-alarm probability is 0.1 %)._"

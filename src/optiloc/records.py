@@ -47,6 +47,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from optiloc._files import CsvStream, csv_records, csv_rows, finite_number, read_text, write_text
+from optiloc._validate import SMALLEST_SIGMA_RAD
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import FileFormatError
 from optiloc.geometry import direction_from_azimuth_polar
@@ -439,8 +440,10 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
                 if "sigma_deg" in values
                 else DEFAULT_SIGMA_RAD
             )
-        if sigma <= 0.0:
-            raise FileFormatError(file_path, f"line {line}", f"sigma must be positive, got {sigma!r} rad")
+        if not SMALLEST_SIGMA_RAD <= sigma <= math.pi:
+            raise FileFormatError(
+                file_path, f"line {line}", f"sigma must be in [{SMALLEST_SIGMA_RAD:g}, pi] rad, got {sigma!r} rad"
+            )
         rows = epochs.setdefault(time_s, [])
         if any(row[1] == values["id"] for row in rows):
             raise FileFormatError(file_path, f"line {line}", f"id {values['id']!r} appears twice at t = {time_s:g} s")
