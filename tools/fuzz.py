@@ -358,12 +358,14 @@ def _console_run(argv: Sequence[str]) -> int:
     """Run the CLI with its consoles bound to the redirected streams (rich keeps its own file)."""
     from optiloc.cli import _common
 
-    previous = (_common.stdout.file, _common.stderr.file)
+    # the consoles' own setting, not their ``file``: that resolves an unset one to the sys.stderr of the
+    # moment, and restoring it would bind the console to a stream later replaced (pytest's captures)
+    previous = (_common.stdout._file, _common.stderr._file)
     _common.stdout.file, _common.stderr.file = sys.stdout, sys.stderr
     try:
         return _optiloc(argv)
     finally:
-        _common.stdout.file, _common.stderr.file = previous
+        _common.stdout._file, _common.stderr._file = previous
 
 
 def cases(count: int, seed: int = 0) -> list[Case]:
