@@ -31,6 +31,11 @@ def test_render_locate_evaluate(capsys, tmp_path):
     assert scored["identification"]["rate"] == 1.0 and (tmp_path / "evaluation.png").stat().st_size > 0
     code, out, _ = run(capsys, "evaluate", str(fixes), str(truth))
     assert code == 0 and "static positions" in out
+    strict = run_json(capsys, "locate", str(clip), "--scene", "default", "--alert-limit", "1e-6")
+    assert strict["statuses"] == {"unavailable": 2}
+    assert all(0.0 < row["protection_m"] < 0.1 for row in strict["fixes"])
+    code, _, err = run(capsys, "locate", str(clip), "--scene", "default", "--alert-limit", "0")
+    assert code == 2 and "alert limit must be a positive length" in err
     free = run_json(capsys, "locate", str(clip), "--scene", "default", "--method", "pose")
     assert [row["status"] for row in free["fixes"]] == ["ok", "ok"]
     assert all(not math.isnan(row["qw"]) for row in free["fixes"])

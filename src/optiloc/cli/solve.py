@@ -33,7 +33,7 @@ from optiloc.cli._common import (
 from optiloc.errors import InputError, OptilocError
 from optiloc.records import load_bearings
 from optiloc.solve import BEARING_METHODS, Fix
-from optiloc.solve.fix import apply_alert_limit
+from optiloc.solve.fix import apply_alert_limit, check_alert_limit
 
 __all__ = ["integrity", "montecarlo", "solve_app"]
 
@@ -95,8 +95,7 @@ def solve(
         return
     if beacons is None or bearings is None:
         raise InputError("solve needs --beacons and --bearings (or a subcommand: experiment)")
-    if alert_limit_m is not None and not alert_limit_m > 0.0:
-        raise InputError(f"--alert-limit must be a positive length [m], got {alert_limit_m}")
+    check_alert_limit(alert_limit_m)  # before the work, not after it
     entry = BEARING_METHODS[method_name.value]
     beacon_map = load_beacons(beacons)
     epochs = load_bearings(bearings, None if sigma_deg is None else sigma_option(sigma_deg))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -231,6 +232,10 @@ def locate(
         float | None, typer.Option("--fps", help="Frame rate of an image folder without video.json.")
     ] = None,
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Write the fixes CSV.")] = None,
+    alert_limit_m: Annotated[
+        float | None,
+        typer.Option("--alert-limit", help="Fixes whose protection level exceeds this [m] become 'unavailable'."),
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Positions from a video: spots, tracks, identification, bearings, one fix per window.
@@ -241,8 +246,10 @@ def locate(
     from optiloc.locate import locate_video
     from optiloc.records import FixesWriter, fix_row
     from optiloc.solve import method
+    from optiloc.solve.fix import apply_alert_limit, check_alert_limit
     from optiloc.video import open_video
 
+    check_alert_limit(alert_limit_m)  # before the work, not after it
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
     entry = method(method_name)
     if loaded is not None and loaded.identification.method == "stripes":
@@ -271,6 +278,8 @@ def locate(
                 video, beacon_map, camera_model, plan, method_name=entry.name, hop_s=hop, orientation=rotation,
                 sigma_floor_deg=sigma_deg, fps=fps, mixing=mixing, on_frame=advance,
             ):  # fmt: skip
+                if alert_limit_m is not None:
+                    located = replace(located, fix=apply_alert_limit(located.fix, alert_limit_m))
                 rows.append(fix_row(located))
                 if writer is not None:
                     writer.write(located)

@@ -28,12 +28,23 @@ a misidentified beacon or a reflection                 rejected by RANSAC (singl
                                                        redundancy: ``inconsistent``
 residuals failing the chi-square test                  status ``inconsistent``, position kept
 iteration limit reached                                status ``not_converged``, last iterate
-several poses fit (3 beacons, no orientation)          status ``ambiguous``, the others in
+several poses fit (3-7 beacons, no orientation)        status ``ambiguous``, the others in
                                                        ``alternatives``; ``prior_m`` / ``bounds``
                                                        choose
 the only fitting pose outside ``bounds``               status ``out_of_bounds``, position kept
+beacons on one line (no orientation)                   status ``degenerate_geometry``, no position
+consistent, but a blunder on one or two bearings       status ``unverified``, position kept,
+would not show (AOA: under 4 bearings; without the     ``protection_level_m`` infinite
+orientation: under 5, often 5), or no pose fits
+exactly without redundancy
+a rejected bearing that another exclusion could        status ``unverified``, position kept
+replace
+the protection level above the alert limit             status ``unavailable``, position kept
+(:func:`~optiloc.solve.fix.apply_alert_limit`)
 =====================================================  ==========================================
-"""
+
+Every bearing fix states ``protection_level_m``: the largest error an undetected blunder on one or
+two bearings could cause (:mod:`optiloc.solve.protection`)."""
 
 from collections.abc import Callable
 from dataclasses import dataclass

@@ -14,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from optiloc.errors import InputError
 
-__all__ = ["CONSISTENT_STATUSES", "Fix", "FixBatch", "FixStatus", "apply_alert_limit", "no_fix"]
+__all__ = ["CONSISTENT_STATUSES", "Fix", "FixBatch", "FixStatus", "apply_alert_limit", "check_alert_limit", "no_fix"]
 
 
 class FixStatus(StrEnum):
@@ -271,6 +271,13 @@ class FixBatch:
         )
 
 
+def check_alert_limit(alert_limit_m: float | None) -> float | None:
+    """``alert_limit_m`` [m] as given (``None``: no limit), or :class:`InputError` unless positive."""
+    if alert_limit_m is not None and not alert_limit_m > 0.0:  # written so that NaN fails too
+        raise InputError(f"alert limit must be a positive length [m], got {alert_limit_m}")
+    return alert_limit_m
+
+
 def apply_alert_limit(fix: Fix, alert_limit_m: float | None) -> Fix:
     """``fix`` marked ``UNAVAILABLE`` when it is ``OK`` or ``UNVERIFIED`` and its protection level
     exceeds ``alert_limit_m`` [m] (or is not stated); unchanged without a limit.
@@ -280,10 +287,9 @@ def apply_alert_limit(fix: Fix, alert_limit_m: float | None) -> Fix:
     InputError
         ``alert_limit_m`` is not a positive number.
     """
-    if alert_limit_m is None:
+    if check_alert_limit(alert_limit_m) is None:
         return fix
-    if not alert_limit_m > 0.0:  # written so that NaN fails too
-        raise InputError(f"alert limit must be a positive length [m], got {alert_limit_m}")
+    assert alert_limit_m is not None
     if fix.status not in (FixStatus.OK, FixStatus.UNVERIFIED):
         return fix
     if fix.protection_level_m <= alert_limit_m:
