@@ -111,22 +111,31 @@ def _inverse3(a: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - c
 
 
 @njit(**_COMPILE)
+def _factor(matrix, width, lower, floor):  # pragma: no cover - compiled
+    """Cholesky factor of ``matrix[:width, :width]`` (its lower triangle is read) into
+    ``lower[:width, :width]``; ``False`` as soon as a squared pivot is not above ``floor`` (NaN too)."""
+    for i in range(width):
+        for j in range(i + 1):
+            total = matrix[i, j]
+            for k in range(j):
+                total -= lower[i, k] * lower[j, k]
+            if i == j:
+                if not total > floor:
+                    return False
+                lower[i, i] = math.sqrt(total)
+            else:
+                lower[i, j] = total / lower[j, j]
+    return True
+
+
+@njit(**_COMPILE)
 def _cholesky(normal: np.ndarray) -> tuple[np.ndarray, bool]:  # pragma: no cover - compiled
     """Lower Cholesky factor of a small symmetric positive definite matrix (its lower triangle is
     read); ``False`` when it is not positive definite or too ill-conditioned."""
     size = normal.shape[0]
     lower = np.zeros((size, size))
-    for i in range(size):
-        for j in range(i + 1):
-            total = normal[i, j]
-            for k in range(j):
-                total -= lower[i, k] * lower[j, k]
-            if i == j:
-                if not total > 1e-300:  # also catches NaN
-                    return lower, False
-                lower[i, i] = math.sqrt(total)
-            else:
-                lower[i, j] = total / lower[j, j]
+    if not _factor(normal, size, lower, 1e-300):
+        return lower, False
     diagonal_min, diagonal_max = np.inf, 0.0
     for i in range(size):
         diagonal_min = min(diagonal_min, lower[i, i])
@@ -872,17 +881,8 @@ def _fault_slope_squared(share, moves, width, lower, solved, product):  # pragma
     the largest eigenvalue of ``K M^-1 K^T``; ``inf`` when ``M`` (the fault's share left in the
     residuals, ``share[:width, :width]``) is singular, the fault then partly undetectable.
     ``lower`` (4, 4), ``solved`` (4, 3) and ``product`` (3, 3) are scratch space."""
-    for i in range(width):
-        for j in range(i + 1):
-            total = share[i, j]
-            for k in range(j):
-                total -= lower[i, k] * lower[j, k]
-            if i == j:
-                if not total > _UNDETECTABLE:  # a pivot bounds the smallest eigenvalue from above
-                    return np.inf
-                lower[i, i] = math.sqrt(total)
-            else:
-                lower[i, j] = total / lower[j, j]
+    if not _factor(share, width, lower, _UNDETECTABLE):  # a pivot bounds the smallest eigenvalue from above
+        return np.inf
     # Y = L^-1 K^T (width x 3); K M^-1 K^T = Y^T Y
     for c in range(3):
         for i in range(width):
