@@ -10,7 +10,8 @@ from tests.cli._helpers import run, run_json
 
 def test_epochs_hold_the_blunders_they_say():
     rng = np.random.default_rng(0)
-    for bearings, truth, turn, blunders, size in _epochs(
+    detectable = []
+    for bearings, truth, turn, blunders, seen in _epochs(
         INTEGRITY_ROOM, IntegrityCase("pose", 2, "reflection"), 20, rng
     ):
         assert 3 <= len(bearings.ids) <= 12 and len(blunders) == 2 and blunders <= set(bearings.ids)
@@ -20,7 +21,11 @@ def test_epochs_hold_the_blunders_they_say():
         angles = np.degrees(np.arccos(np.clip(np.sum(predicted * bearings.directions, axis=1), -1.0, 1.0)))
         bad = np.array([beacon in blunders for beacon in bearings.ids])
         assert np.all(angles[~bad] < 6.0)  # 1 deg noise: 6 deg is beyond any of 24 draws
-        assert angles[bad].min() == pytest.approx(size, rel=1e-6)  # in sigma: 1 deg
+        assert angles[bad].min() > 3.0  # reflections 0.5-1 m off their beacon, 1.1-4.3 m away
+        detectable.append(seen)
+        if len(bearings.ids) == 3:  # a pose of three bearings has no redundancy: no fault shows
+            assert not seen
+    assert any(detectable)
 
 
 def test_counts_add_up_and_random_blunders_are_caught():
@@ -65,7 +70,7 @@ def test_a_saved_run_is_shown_again_and_a_foreign_file_refused(capsys, tmp_path)
         capsys, "integrity", "--solver", "aoa", "--blunders", "1", "--kind", "random", "--epochs", "30",
         "--workers", "1", "--save", str(saved),
     )  # fmt: skip
-    assert first["format"] == "optiloc-integrity/1" and first["epochs_per_case"] == 30 and "machine" in first
+    assert first["format"] == "optiloc-integrity/2" and first["epochs_per_case"] == 30 and "machine" in first
     again = run_json(capsys, "integrity", "--from", str(saved), "--from", str(saved))
     assert again["rows"] == first["rows"] * 2
     foreign = tmp_path / "other.json"

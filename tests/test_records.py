@@ -217,6 +217,33 @@ def test_bearings_angle_columns_and_sigma_override(tmp_path):
     assert default.sigma_rad[0] == pytest.approx(math.radians(1.0))
 
 
+def test_a_long_bearings_file_is_read_in_little_more_memory_than_its_size(tmp_path):
+    """Streamed: the text is never held whole, and a row costs a few dozen bytes (it cost about ten
+    times its text when the file was read at once)."""
+    import tracemalloc
+
+    rng = np.random.default_rng(0)
+    directions = rng.normal(size=(4000, 10, 3))
+    ids = [f"H{k:03d}" for k in range(10)]
+    path = save_bearings((Bearings(ids, d, 0.01, t / 60) for t, d in enumerate(directions)), tmp_path / "long.csv")
+    tracemalloc.start()
+    try:
+        epochs = load_bearings(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(epochs) == 4000 and epochs[-1].ids == tuple(ids)
+    assert peak < 3 * path.stat().st_size  # the epochs read take about 1x of it
+
+
+def test_a_file_that_is_not_utf8_is_refused_at_its_line(tmp_path):
+    path = tmp_path / "latin.csv"
+    path.write_bytes(b"t_s,id,ux,uy,uz\n0,A,0,0,1\n0,\xe9,0,0,1\n")
+    with pytest.raises(FileFormatError, match="not UTF-8") as caught:
+        load_bearings(path)
+    assert caught.value.path == str(path) and caught.value.where == "line 3"
+
+
 @pytest.mark.parametrize(
     ("text", "where", "message"),
     [

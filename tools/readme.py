@@ -887,7 +887,7 @@ def _integrity(runs: Sequence[Run]) -> str:
     document = runs[0].document
     rows = document["rows"]
     header = ["case", "epochs", "ok", "unverified", "misleading per 10^4 (worst beacon count)",
-              "blunders caught (> 5 sigma)", "good rejected", "alarms"]  # fmt: skip
+              "blunders caught (detectable)", "good rejected", "alarms"]  # fmt: skip
     body = []
     for total in (row for row in rows if row["beacons"] == 0):
         counts = [row for row in rows if row["case"] == total["case"] and row["beacons"] > 0]
@@ -895,7 +895,7 @@ def _integrity(runs: Sequence[Run]) -> str:
         worst_rate = 1e4 * worst["misleading"] / worst["epochs"]
         caught = (
             "-" if total["blunder_epochs"] == 0
-            else f"{100 * total['blunders_caught_share']:.2f} % ({100 * total['gross_caught_share']:.2f} %)"
+            else f"{100 * total['blunders_caught_share']:.2f} % ({100 * total['detectable_caught_share']:.2f} %)"
         )  # fmt: skip
         alarms = "-" if total["blunder_epochs"] else f"{100 * total['alarm_rate']:.3f} %"
         body.append([
@@ -908,8 +908,10 @@ def _integrity(runs: Sequence[Run]) -> str:
     return table(header, body) + (
         f"\n\n_`make integrity`, saved in `docs/integrity/` ({run['date']}, {run['machine']}): 3-12 beacons an "
         "epoch, counted per beacon count; misleading: `ok`, more than 5 sigma and more than the protection level "
-        "off; caught: every blunder rejected, or the fix not `ok`; alarms: clean epochs with a rejection or "
-        "`inconsistent` (the test's false-alarm probability is 0.1 %)._"
+        "off; caught: every blunder rejected, or the fix not `ok`; detectable: blunders beyond their minimal "
+        "detectable bias (the tests detect them with probability 0.999, linearised at the truth); alarms: clean "
+        "epochs with a rejection or `inconsistent` (the chi-square and the per-bearing tests' false-alarm "
+        "probabilities are 0.1 % each)._"
     )
 
 

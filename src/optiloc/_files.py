@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import datetime
-import io
 import json
 import math
 import os
@@ -22,7 +21,7 @@ __all__ = [
     "MAX_TEXT_BYTES",
     "CsvStream",
     "csv_records",
-    "csv_rows",
+    "csv_stream",
     "finite_number",
     "jsonable",
     "parse_document",
@@ -34,8 +33,8 @@ __all__ = [
 
 MAX_TEXT_BYTES = 256 * 2**20
 """Largest text input optiloc reads (beacon maps, bearings, measurements, scenes, cameras, fixes,
-truth) [bytes]: 256 MiB, a day of 60 Hz bearings to 20 beacons; parsed, it takes up to about ten times
-its size in memory."""
+truth) [bytes]: 256 MiB, a day of 60 Hz bearings to 20 beacons. CSV files are streamed
+(:func:`csv_stream`); a YAML or JSON document, parsed whole, takes up to about ten times its size."""
 
 
 def provenance() -> dict[str, Any]:
@@ -51,14 +50,8 @@ def provenance() -> dict[str, Any]:
     }
 
 
-def read_text(path: Path) -> str:
-    """The file's text (UTF-8; a byte-order mark, as Excel writes, is dropped).
-
-    Raises
-    ------
-    FileFormatError
-        The file is missing, cannot be read, or is larger than :data:`MAX_TEXT_BYTES`.
-    """
+def _check_size(path: Path) -> None:
+    """Refuse a missing file or one larger than :data:`MAX_TEXT_BYTES`, before reading it."""
     try:
         size = path.stat().st_size
     except FileNotFoundError:
@@ -69,6 +62,17 @@ def read_text(path: Path) -> str:
         raise FileFormatError(
             path, "", f"{size / 2**20:.0f} MiB; text inputs are limited to {MAX_TEXT_BYTES // 2**20} MiB"
         )
+
+
+def read_text(path: Path) -> str:
+    """The file's text (UTF-8; a byte-order mark, as Excel writes, is dropped).
+
+    Raises
+    ------
+    FileFormatError
+        The file is missing, cannot be read, or is larger than :data:`MAX_TEXT_BYTES`.
+    """
+    _check_size(path)
     try:
         return path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
@@ -77,40 +81,54 @@ def read_text(path: Path) -> str:
         raise FileFormatError(path, "", f"cannot read the file: {error}") from None
 
 
-def csv_records(text: str, path: str | Path = "") -> Iterator[tuple[int, list[str]]]:
-    """The records of a CSV text with their line numbers, fields stripped; blank lines and lines
-    starting with ``#`` are skipped.
+def csv_stream(path: Path) -> Iterator[tuple[int, list[str]]]:
+    """Every record of a CSV file as the csv module reads it (nothing skipped, nothing stripped),
+    with its (last) line number, read as it is consumed: the file's text is never held whole.
 
     Raises
     ------
     FileFormatError
-        Naming ``path`` and the line: text the csv module cannot read (a NUL, a field over its
-        131,072-character limit, an unclosed quote at the end).
+        As :func:`read_text`; naming the line: text the csv module cannot read (a NUL, a field over
+        its 131,072-character limit, an unclosed quote at the end) or that is not UTF-8.
     """
-    reader = csv.reader(io.StringIO(text))
+    _check_size(path)
     try:
-        for record in reader:
-            if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
-                continue
-            # line_num counts the lines read so far: the record's (last) line, skipped lines included
-            yield reader.line_num, [value.strip() for value in record]
-    except csv.Error as error:
-        raise FileFormatError(path, f"line {reader.line_num + 1}", f"not readable as CSV: {error}") from None
+        # newline="": the csv module handles line ends itself (a quoted field may hold one)
+        with path.open(encoding="utf-8-sig", newline="") as file:
+            reader = csv.reader(file)
+            try:
+                for record in reader:
+                    # line_num counts the lines read so far: the record's (last) line
+                    yield reader.line_num, record
+            except csv.Error as error:
+                raise FileFormatError(path, f"line {reader.line_num + 1}", f"not readable as CSV: {error}") from None
+            except UnicodeDecodeError:
+                raise FileFormatError(path, *_undecodable(path)) from None
+    except FileNotFoundError:
+        raise FileFormatError(path, "", "no such file") from None
+    except OSError as error:
+        raise FileFormatError(path, "", f"cannot read the file: {error}") from None
 
 
-def csv_rows(text: str, path: str | Path = "") -> list[list[str]]:
-    """Every row of a CSV text, as the csv module reads it (nothing skipped, nothing stripped).
-
-    Raises
-    ------
-    FileFormatError
-        As :func:`csv_records`.
-    """
-    reader = csv.reader(io.StringIO(text))
+def _undecodable(path: Path) -> tuple[str, str]:
+    """Where the first byte that is not UTF-8 is, and the message: the decoder reads ahead in
+    blocks, so its own position is not the line's."""
+    data = path.read_bytes()
     try:
-        return list(reader)
-    except csv.Error as error:
-        raise FileFormatError(path, f"line {reader.line_num + 1}", f"not readable as CSV: {error}") from None
+        data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = data.count(b"\n", 0, error.start) + 1
+        return f"line {line}", f"not UTF-8 text (byte {data[error.start]:#04x})"
+    return "", "not UTF-8 text"  # changed while read
+
+
+def csv_records(path: Path) -> Iterator[tuple[int, list[str]]]:
+    """The records of a CSV file with their line numbers, fields stripped; blank lines and lines
+    starting with ``#`` are skipped. Streamed and refused as :func:`csv_stream`."""
+    for line, record in csv_stream(path):
+        if not record or not "".join(record).strip() or record[0].lstrip().startswith("#"):
+            continue
+        yield line, [value.strip() for value in record]
 
 
 def field_path(location: Iterable[int | str]) -> str:

@@ -10,7 +10,9 @@ by the single-epoch solver with blunder rejection, and the fixes are counted by 
 
 * *misleading*: ``ok`` fixes whose error exceeds five times their own sigma (``sqrt(tr C)``) and
   their protection level;
-* blunder epochs whose blunders were all rejected, or whose fix is not ``ok`` (flagged);
+* blunder epochs whose blunders were all rejected, or whose fix is not ``ok`` (flagged), also among
+  those whose blunders exceed their minimal detectable bias (the tests detect them with probability
+  ``1 - p_md``, :func:`optiloc.solve.protection.fault_detectable`);
 * good bearings rejected, and on clean epochs the alarms (a rejection or ``inconsistent``), whose
   rate the chi-square test's false-alarm probability sets.
 """
@@ -37,7 +39,9 @@ from optiloc.errors import FileFormatError, InputError
 from optiloc.geometry import FieldOfView
 from optiloc.simulate import body_directions, perturb_directions, reflection_points, tilted_orientations
 from optiloc.solve import aoa, pose
+from optiloc.solve.core import CONSISTENCY_ALPHA
 from optiloc.solve.fix import Fix, FixStatus
+from optiloc.solve.protection import fault_detectable
 
 __all__ = [
     "BLUNDER_KINDS",
@@ -57,9 +61,7 @@ BLUNDER_KINDS = ("reflection", "random")
 """What a blunder is: the bearing of a reflection near its beacon, or a random direction in view."""
 MISLEADING_SIGMAS = 5.0
 """An ``ok`` fix is misleading when its error exceeds this many of its own sigma (and its protection level)."""
-GROSS_SIGMAS = 5.0
-"""A blunder more than this many sigma off its true bearing is gross."""
-FORMAT = "optiloc-integrity/1"
+FORMAT = "optiloc-integrity/2"
 """The ``format`` of a saved run (:func:`run_document`)."""
 _CHUNK = 500
 """Epochs per task of the worker pool."""
@@ -129,7 +131,7 @@ class IntegrityCase:
 _COUNTERS = (
     "epochs", "ok", "unverified", "ambiguous", "unavailable", "other", "misleading", "ok_beyond_5_sigma",
     "unverified_beyond_5_sigma", "blunder_epochs", "blunders_rejected", "blunders_flagged", "blunders_missed",
-    "missed_beyond_5_sigma", "gross_epochs", "gross_caught", "good_bearings", "good_rejected", "alarms",
+    "missed_beyond_5_sigma", "detectable_epochs", "detectable_caught", "good_bearings", "good_rejected", "alarms",
 )  # fmt: skip
 
 
@@ -153,10 +155,11 @@ class IntegrityRow:
         ``ok``; an ``ok`` fix with a blunder used.
     missed_beyond_5_sigma : int
         Of the missed ones, those whose error exceeds 5 of their sigma.
-    gross_epochs, gross_caught : int
-        Blunder epochs whose every blunder is more than :data:`GROSS_SIGMAS` sigma off its true
-        bearing, and those of them rejected or flagged (a reflection seen nearly along its beacon's
-        line of sight is no blunder a test could see).
+    detectable_epochs, detectable_caught : int
+        Blunder epochs whose blunders the tests detect with probability ``1 - p_md`` (linearised at
+        the truth: :func:`~optiloc.solve.protection.fault_detectable`), and those of them rejected or
+        flagged (a reflection seen nearly along its beacon's line of sight is no blunder a test
+        could see).
     good_bearings, good_rejected : int
         Bearings that are not blunders, and those of them rejected.
     alarms : int
@@ -179,21 +182,23 @@ class IntegrityRow:
     blunders_flagged: int
     blunders_missed: int
     missed_beyond_5_sigma: int
-    gross_epochs: int
-    gross_caught: int
+    detectable_epochs: int
+    detectable_caught: int
     good_bearings: int
     good_rejected: int
     alarms: int
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready dict of the counts, with the rates: ``misleading_per_10k``,
-        ``blunders_caught_share`` (rejected or flagged), ``gross_caught_share``, ``good_rejected_share``,
+        ``blunders_caught_share`` (rejected or flagged), ``detectable_caught_share``, ``good_rejected_share``,
         ``alarm_rate``."""
         document = asdict(self)
         document["misleading_per_10k"] = 1e4 * self.misleading / max(self.epochs, 1)
         caught = self.blunders_rejected + self.blunders_flagged
         document["blunders_caught_share"] = caught / self.blunder_epochs if self.blunder_epochs else math.nan
-        document["gross_caught_share"] = self.gross_caught / self.gross_epochs if self.gross_epochs else math.nan
+        document["detectable_caught_share"] = (
+            self.detectable_caught / self.detectable_epochs if self.detectable_epochs else math.nan
+        )
         document["good_rejected_share"] = self.good_rejected / max(self.good_bearings, 1)
         clean = self.epochs - self.blunder_epochs
         document["alarm_rate"] = self.alarms / clean if clean else math.nan
@@ -211,9 +216,10 @@ def _directions_in_view(fov: FieldOfView, count: int, rng: np.random.Generator) 
 
 def _epochs(
     room: IntegrityRoom, case: IntegrityCase, count: int, rng: np.random.Generator
-) -> Iterator[tuple[Bearings, FloatArray, Rotation, frozenset[str], float]]:
+) -> Iterator[tuple[Bearings, FloatArray, Rotation, frozenset[str], bool]]:
     """``count`` epochs: bearings, true position, true rotation, the ids whose bearings are blunders,
-    and the smallest blunder's angle from its true bearing over sigma (``inf`` without blunders)."""
+    and whether the tests would detect them (:func:`~optiloc.solve.protection.fault_detectable`;
+    false without blunders)."""
     fov = FieldOfView.from_degrees(room.fov_deg)
     sigma = math.radians(room.sigma_deg)
     low, high = np.array(room.low_m), np.array(room.high_m)
@@ -230,16 +236,20 @@ def _epochs(
         rows = np.sort(rng.choice(rows, wanted, replace=False))
         directions = perturb_directions(exact[rows], sigma, rng)
         bad = rng.choice(wanted, case.blunders, replace=False) if case.blunders else np.zeros(0, dtype=np.intp)
+        faulty = exact[rows].copy()  # noise-free, blunders in
         if case.kind == "reflection" and len(bad):
             ghosts = reflection_points(room.beacons.positions[rows[bad]], rng)
-            directions[bad] = perturb_directions(body_directions(point, ghosts, turn), sigma, rng)
+            faulty[bad] = body_directions(point, ghosts, turn)
+            directions[bad] = perturb_directions(faulty[bad], sigma, rng)
         elif len(bad):
-            directions[bad] = _directions_in_view(fov, len(bad), rng)
+            directions[bad] = faulty[bad] = _directions_in_view(fov, len(bad), rng)
         ids = [room.beacons.ids[k] for k in rows]
         drawn += 1
-        cosines = np.clip(np.sum(directions[bad] * exact[rows[bad]], axis=1), -1.0, 1.0)
-        smallest = float(np.arccos(cosines).min()) / sigma if len(bad) else math.inf
-        yield Bearings(ids, directions, sigma), point, turn, frozenset(ids[k] for k in bad), smallest
+        detectable = len(bad) > 0 and fault_detectable(
+            room.beacons.positions[rows], faulty, np.full(wanted, sigma**-2), point, turn.as_matrix(),
+            known=case.solver == "aoa", false_alarm=CONSISTENCY_ALPHA,
+        )  # fmt: skip
+        yield Bearings(ids, directions, sigma), point, turn, frozenset(ids[k] for k in bad), detectable
 
 
 def _count_chunk(room: IntegrityRoom, case: IntegrityCase, count: int, seed: int) -> NDArray[np.int64]:
@@ -248,7 +258,7 @@ def _count_chunk(room: IntegrityRoom, case: IntegrityCase, count: int, seed: int
     solver = INTEGRITY_SOLVERS[case.solver]
     counts = np.zeros((room.beacon_counts[1] + 1, len(_COUNTERS)), dtype=np.int64)
     column = {name: k for k, name in enumerate(_COUNTERS)}
-    for bearings, truth, turn, blunders, size in _epochs(room, case, count, rng):
+    for bearings, truth, turn, blunders, detectable in _epochs(room, case, count, rng):
         fix = solver(bearings, room.beacons, turn)
         row = counts[len(bearings.ids)]
         row[column["epochs"]] += 1
@@ -268,11 +278,10 @@ def _count_chunk(room: IntegrityRoom, case: IntegrityCase, count: int, seed: int
         row[column["good_rejected"]] += len(rejected - blunders)
         if blunders:
             row[column["blunder_epochs"]] += 1
-            gross = size > GROSS_SIGMAS
-            row[column["gross_epochs"]] += gross
+            row[column["detectable_epochs"]] += detectable
             if blunders <= rejected or not fix.ok:
                 row[column["blunders_rejected" if blunders <= rejected else "blunders_flagged"]] += 1
-                row[column["gross_caught"]] += gross
+                row[column["detectable_caught"]] += detectable
             else:
                 row[column["blunders_missed"]] += 1
                 row[column["missed_beyond_5_sigma"]] += beyond

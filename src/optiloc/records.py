@@ -37,6 +37,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from array import array
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from optiloc._files import CsvStream, csv_records, csv_rows, finite_number, read_text, write_text
+from optiloc._files import CsvStream, csv_records, csv_stream, finite_number, write_text
 from optiloc._validate import SMALLEST_SIGMA_RAD
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import FileFormatError
@@ -212,25 +213,25 @@ def load_fixes(path: str | Path) -> Fixes:
         no rows.
     """
     file_path = Path(path)
-    text = read_text(file_path)
-    csv_rows(text, file_path)  # what the csv module cannot read is refused here, naming the file
-    reader = csv.DictReader(text.splitlines())
-    missing = [c for c in _FIX_REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]
+    records = csv_stream(file_path)
+    header = next((record for _, record in records if record), [])
+    missing = [c for c in _FIX_REQUIRED_COLUMNS if c not in header]
     if missing:
         raise FileFormatError(file_path, "line 1", f"missing column(s) {', '.join(missing)}; expected a fixes CSV")
     columns: dict[str, list[Any]] = {name: [] for name in FIX_COLUMNS}
-    for row in reader:
+    for line, record in records:
+        if not record:
+            continue  # a blank line
+        row = dict(zip(header, record, strict=False))  # a missing column or a short row reads as empty
         for name in FIX_COLUMNS:
-            value = row.get(name) or ""  # a missing column (None) or a short row reads as empty
+            value = row.get(name, "")
             if name in _FIX_TEXT_COLUMNS:
                 columns[name].append(value)
                 continue
             try:
                 columns[name].append(float(value) if value != "" else math.nan)
             except ValueError:
-                # line_num: the reader's own count of lines read, right past blank lines it skipped
-                where = f"line {reader.line_num}"
-                raise FileFormatError(file_path, where, f"{name}: expected a number, got {value!r}") from None
+                raise FileFormatError(file_path, f"line {line}", f"{name}: expected a number, got {value!r}") from None
     if not columns["t_s"]:
         raise FileFormatError(file_path, "", "no fixes; expected a header and a row per window")
     number = {name: np.array(columns[name], dtype=np.float64) for name in FIX_COLUMNS if name not in _FIX_TEXT_COLUMNS}
@@ -345,10 +346,10 @@ def load_truth(path: str | Path) -> Truth:
         not a number (its line and column).
     """
     file_path = Path(path)
-    rows = csv_rows(read_text(file_path), file_path)
-    if len(rows) < 2:
+    records = csv_stream(file_path)
+    header = next((record for _, record in records), None)
+    if header is None:
         raise FileFormatError(file_path, "", "no frames; expected a header and a row per frame")
-    header = rows[0]
     per_beacon = len(_TRUTH_BEACON_COLUMNS)
     pose = len(_TRUTH_POSE_COLUMNS)
     # after the pose, whole groups of four columns: one group per beacon
@@ -357,16 +358,18 @@ def load_truth(path: str | Path) -> Truth:
             file_path, "line 1", f"expected the columns {','.join(_TRUTH_POSE_COLUMNS)},<id>_u_px,..."
         )
     ids = tuple(name.removesuffix("_u_px") for name in header[pose::per_beacon])  # each group's first column
-    table = np.empty((len(rows) - 1, len(header)), dtype=np.float64)
-    # each splitlines() entry is one line, so a row's index in ``rows`` is its line number less one
-    for line, row in enumerate(rows[1:], start=2):
+    values = array("d")
+    for line, row in records:
         if len(row) != len(header):
             raise FileFormatError(file_path, f"line {line}", f"expected {len(header)} values, got {len(row)}")
-        for k, (name, value) in enumerate(zip(header, row, strict=True)):
+        for name, value in zip(header, row, strict=True):
             try:
-                table[line - 2, k] = float(value) if value != "" else math.nan  # empty: a spot not drawn
+                values.append(float(value) if value != "" else math.nan)  # empty: a spot not drawn
             except ValueError:
                 raise FileFormatError(file_path, f"line {line}", f"{name}: expected a number, got {value!r}") from None
+    if not values:
+        raise FileFormatError(file_path, "", "no frames; expected a header and a row per frame")
+    table = np.frombuffer(values, dtype=np.float64).reshape(-1, len(header))
     beacons = table[:, pose:].reshape(len(table), len(ids), per_beacon)
     return Truth(
         ids=ids,
@@ -405,11 +408,14 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
         epoch, a zero or NaN direction.
     """
     file_path = Path(path)
-    text = read_text(file_path)
     header: tuple[str, ...] | None = None
-    # a dict keeps insertion order: the epochs come out in the order of their first row
-    epochs: dict[float, list[tuple[int, str, NDArray[np.float64], float]]] = {}
-    for line, fields in csv_records(text, file_path):
+    # a dict keeps insertion order: the epochs come out in the order of their first row; each holds
+    # its rows' indices into flat arrays (a few dozen bytes a row: a long file's text is not kept)
+    epochs: dict[float, list[int]] = {}
+    names: dict[str, str] = {}  # one string per id, however many rows name it
+    row_ids: list[str] = []
+    directions, sigmas = array("d"), array("d")
+    for line, fields in csv_records(file_path):
         if header is None:
             header = tuple(fields)
             base = header[:-1] if header and header[-1] == "sigma_deg" else header
@@ -426,13 +432,13 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
         values = dict(zip(header, fields, strict=True))
         time_s = finite_number(file_path, line, "t_s", values["t_s"])
         if "ux" in values:
-            direction = np.array([finite_number(file_path, line, k, values[k]) for k in ("ux", "uy", "uz")])
-            if not np.any(direction):
+            direction = [finite_number(file_path, line, k, values[k]) for k in ("ux", "uy", "uz")]
+            if not any(direction):
                 raise FileFormatError(file_path, f"line {line}", "the direction (ux, uy, uz) is zero")
         else:
             azimuth = math.radians(finite_number(file_path, line, "azimuth_deg", values["azimuth_deg"]))
             polar = math.radians(finite_number(file_path, line, "polar_deg", values["polar_deg"]))
-            direction = direction_from_azimuth_polar(azimuth, polar)
+            direction = direction_from_azimuth_polar(azimuth, polar).tolist()
         sigma = sigma_rad
         if sigma is None:
             sigma = (
@@ -445,15 +451,21 @@ def load_bearings(path: str | Path, sigma_rad: float | None = None) -> list[Bear
                 file_path, f"line {line}", f"sigma must be in [{SMALLEST_SIGMA_RAD:g}, pi] rad, got {sigma!r} rad"
             )
         rows = epochs.setdefault(time_s, [])
-        if any(row[1] == values["id"] for row in rows):
-            raise FileFormatError(file_path, f"line {line}", f"id {values['id']!r} appears twice at t = {time_s:g} s")
-        rows.append((line, values["id"], direction, sigma))
+        beacon_id = names.setdefault(values["id"], values["id"])
+        if any(row_ids[row] == beacon_id for row in rows):
+            raise FileFormatError(file_path, f"line {line}", f"id {beacon_id!r} appears twice at t = {time_s:g} s")
+        rows.append(len(row_ids))
+        row_ids.append(beacon_id)
+        directions.extend(direction)
+        sigmas.append(sigma)
     if header is None:
         raise FileFormatError(file_path, "", "the file is empty; expected a header such as t_s,id,ux,uy,uz")
     if not epochs:
         raise FileFormatError(file_path, "", "the file holds no bearings")
+    vectors = np.frombuffer(directions, dtype=np.float64).reshape(-1, 3)
+    spreads = np.frombuffer(sigmas, dtype=np.float64)
     return [
-        Bearings([row[1] for row in rows], [row[2] for row in rows], [row[3] for row in rows], time_s)
+        Bearings([row_ids[row] for row in rows], vectors[rows], spreads[rows], time_s)
         for time_s, rows in epochs.items()
     ]
 

@@ -116,3 +116,56 @@ def test_the_scorer_scores_the_consistent_statuses():
 
     # spelled out in optiloc.evaluate, which must not load the solvers
     assert evaluate._CONSISTENT == set(CONSISTENT_STATUSES) == {"ok", "unverified", "unavailable"}
+
+
+@pytest.mark.parametrize("solver", ["aoa", "pose"])
+def test_a_blunder_at_its_minimal_detectable_bias_is_detected_as_often_as_stated(solver):
+    """``fault_detectable``'s boundary and the verdict's tests agree: a fault just above the minimal
+    detectable bias is flagged ``inconsistent`` in at least ``1 - p_md`` of noisy epochs (up to the
+    Monte Carlo's spread), one of half that size far less often."""
+    from optiloc.simulate import perturb_directions
+    from optiloc.solve.protection import MISSED_DETECTION, fault_detectable
+
+    rng = np.random.default_rng(11)
+    clean = exact(TRUTH, TILT).directions
+    known = solver == "aoa"
+    weights = np.full(len(GRID), SIGMA**-2)
+
+    def faulty(size_sigmas):
+        return _turned(clean, [4], [size_sigmas * SIGMA], np.random.default_rng(2))  # one fixed direction
+
+    def detectable(size_sigmas):
+        return fault_detectable(GRID.positions, faulty(size_sigmas), weights, TRUTH, TILT.as_matrix(), known=known,
+                                false_alarm=CONSISTENCY_ALPHA)  # fmt: skip
+
+    low, high = 1.0, 100.0
+    assert not detectable(low) and detectable(high)
+    for _ in range(30):
+        low, high = (low, (low + high) / 2) if detectable((low + high) / 2) else ((low + high) / 2, high)
+
+    def flagged(size_sigmas, epochs=400):
+        count = 0
+        for _ in range(epochs):
+            noisy = Bearings(GRID.ids, perturb_directions(faulty(size_sigmas), SIGMA, rng), SIGMA)
+            fix = (aoa(noisy, GRID, orientation=TILT, reject_blunders=False) if known
+                   else pose(noisy, GRID, reject_blunders=False))  # fmt: skip
+            count += fix.status is FixStatus.INCONSISTENT
+        return count / epochs
+
+    at_bias, at_half = flagged(high), flagged(0.5 * high)
+    assert at_bias >= 1.0 - MISSED_DETECTION - 0.006  # 0.6 %: four binomial sigmas at 400 epochs
+    assert at_half < 0.9
+
+
+def test_a_blunder_that_cannot_be_pinned_down_is_not_rejected():
+    """Three AOA bearings, one of them 10 deg off: every pair fits, so any of the three could be the
+    blunder; the fix stays ``inconsistent`` with nothing rejected. A fourth bearing pins it down."""
+    rng = np.random.default_rng(5)
+    bearings = exact(TRUTH, TILT)
+    faulty = _turned(bearings.directions, [2], [math.radians(10.0)], rng)
+    three = Bearings([bearings.ids[k] for k in (0, 2, 7)], faulty[[0, 2, 7]], SIGMA)
+    fix = aoa(three, GRID, orientation=TILT)
+    assert fix.status is FixStatus.INCONSISTENT and fix.rejected_ids == ()
+    four = Bearings([bearings.ids[k] for k in (0, 2, 6, 7)], faulty[[0, 2, 6, 7]], SIGMA)
+    fix = aoa(four, GRID, orientation=TILT)
+    assert fix.rejected_ids == (bearings.ids[2],) and fix.status.consistent

@@ -94,12 +94,12 @@ def beacons_from_document(document: Any, path: str | Path) -> BeaconMap:
         raise FileFormatError(path, where, problem.message) from None
 
 
-def _from_csv(path: Path, text: str) -> BeaconMap:
+def _from_csv(path: Path) -> BeaconMap:
     header: list[str] | None = None
     ids: list[str] = []
     rows: list[list[float]] = []
     lines: list[int] = []
-    for line, fields in csv_records(text, path):
+    for line, fields in csv_records(path):
         if header is None:
             header = fields
             if tuple(header) != CSV_COLUMNS:
@@ -138,10 +138,9 @@ def load_beacons(path: str | Path) -> BeaconMap:
     """
     file_path = Path(path)
     kind = _file_kind(file_path)
-    text = read_text(file_path)
     if kind == "csv":
-        return _from_csv(file_path, text)
-    return beacons_from_document(parse_document(file_path, text, kind), file_path)
+        return _from_csv(file_path)
+    return beacons_from_document(parse_document(file_path, read_text(file_path), kind), file_path)
 
 
 def _as_document(beacons: BeaconMap) -> dict[str, Any]:

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from optiloc._files import csv_records, finite_number, read_text, write_text
+from optiloc._files import csv_records, finite_number, write_text
 from optiloc.beacons import BeaconMap
 from optiloc.camera.model import CameraModel
 from optiloc.errors import FieldError, FileFormatError, InputError
@@ -77,7 +77,7 @@ def load_observations(path: str | Path) -> Observations:
     header = None
     rows: list[list[float]] = []
     ids: list[str] = []
-    for line, fields in csv_records(read_text(file_path), file_path):
+    for line, fields in csv_records(file_path):
         if header is None:
             header = tuple(fields)
             if header != OBSERVATION_COLUMNS:

@@ -372,12 +372,12 @@ def _report_integrity(rows: list[Any], title: str, document: dict[str, Any], as_
     def render() -> None:
         table = Table(title=f"Integrity: {title}, counts by beacons in the epoch (all: every count)")
         columns = ("case", "beacons", "epochs", "ok", "unverified", "misleading /1e4", "blunders caught",
-                   "gross caught", "good rejected", "alarms")  # fmt: skip
+                   "detectable caught", "good rejected", "alarms")  # fmt: skip
         for column in columns:
             table.add_column(column, justify="right")
         for row in rows:
             values = row.as_dict()
-            caught, gross = values["blunders_caught_share"], values["gross_caught_share"]
+            caught, detectable = values["blunders_caught_share"], values["detectable_caught_share"]
             alarm = values["alarm_rate"]
             table.add_row(
                 row.case,
@@ -387,7 +387,7 @@ def _report_integrity(rows: list[Any], title: str, document: dict[str, Any], as_
                 f"{100 * row.unverified / row.epochs:.1f}%",
                 f"{values['misleading_per_10k']:.1f}",
                 "-" if math.isnan(caught) else f"{100 * caught:.2f}%",
-                "-" if math.isnan(gross) else f"{100 * gross:.2f}%",
+                "-" if math.isnan(detectable) else f"{100 * detectable:.2f}%",
                 f"{100 * values['good_rejected_share']:.2f}%",
                 "-" if math.isnan(alarm) else f"{100 * alarm:.2f}%",
             )

@@ -32,7 +32,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optiloc._files import csv_records, finite_number, read_text, write_text
+from optiloc._files import csv_records, finite_number, write_text
 from optiloc.errors import FileFormatError, InputError
 
 __all__ = ["RssEpoch", "load_rss", "save_rss"]
@@ -169,7 +169,7 @@ def load_rss(path: str | Path) -> list[RssEpoch]:
         LED twice in an epoch, truth or normals that differ within an epoch.
     """
     file_path = Path(path)
-    records = csv_records(read_text(file_path), file_path)
+    records = csv_records(file_path)
     first = next(records, None)
     if first is None:
         raise FileFormatError(file_path, "", "the file is empty; expected a header such as t_s,id,rss")

@@ -25,8 +25,10 @@ non-unit directions                                    normalised
 ids not in the beacon map                              left out, listed in ``unknown_ids``
 a misidentified beacon or a reflection                 rejected by RANSAC (single-epoch forms),
                                                        listed in ``rejected_ids``; without enough
-                                                       redundancy: ``inconsistent``
-residuals failing the chi-square test                  status ``inconsistent``, position kept
+                                                       redundancy, or when another exclusion would
+                                                       explain the epoch as well: ``inconsistent``
+residuals failing the chi-square test, or one          status ``inconsistent``, position kept
+bearing failing its own outlier test
 iteration limit reached                                status ``not_converged``, last iterate
 several poses fit (3-7 beacons, no orientation)        status ``ambiguous``, the others in
                                                        ``alternatives``; ``prior_m`` / ``bounds``
@@ -37,8 +39,6 @@ consistent, but a blunder on one or two bearings       status ``unverified``, po
 would not show (AOA: under 4 bearings; without the     ``protection_level_m`` infinite
 orientation: under 5, often 5), or no pose fits
 exactly without redundancy
-a rejected bearing that another exclusion could        status ``unverified``, position kept
-replace
 the protection level above the alert limit             status ``unavailable``, position kept
 (:func:`~optiloc.solve.fix.apply_alert_limit`)
 =====================================================  ==========================================

@@ -903,14 +903,16 @@ def _fault_slope_squared(share, moves, width, lower, solved, product):  # pragma
 @njit(**_COMPILE)
 def protection_level(beacons, m_body, w, p, rotation, known, bias_factors, noise_factor):  # pragma: no cover
     """Protection level [m] of one solution against undetected blunders on one or two bearings (the
-    method: :func:`optiloc.solve.protection.integrity_table`); ``inf`` when such a fault would not
-    show in the residuals, NaN when the information is singular.
+    method: :func:`optiloc.solve.protection.integrity_table`), and the largest per-bearing outlier
+    statistic ``w_i`` (the same Notes). The level is ``inf`` when
+    such a fault would not show in the residuals (no statistic: 0), NaN when the information is
+    singular.
 
     ``bias_factors[k]`` is ``sqrt(lambda)`` for ``k`` degrees of freedom, ``noise_factor`` the
     multiple of the covariance's largest standard deviation added for the noise.
     """
     n = beacons.shape[0]
-    _, rows = whitened_rows(beacons, m_body, w, p, rotation, known)
+    residuals, rows = whitened_rows(beacons, m_body, w, p, rotation, known)
     size = rows.shape[2]
     normal = np.zeros((size, size))
     used = 0
@@ -924,11 +926,11 @@ def protection_level(beacons, m_body, w, p, rotation, known, bias_factors, noise
                     normal[a, b] += rows[i, k, a] * rows[i, k, b]
     dof = 2 * used - size
     if dof <= 0:
-        return np.inf
+        return np.inf, 0.0
     # N = L L^T, then N^-1 = L^-T L^-1
     lower, regular = _cholesky(normal)
     if not regular:
-        return np.nan
+        return np.nan, 0.0
     inverse_lower = np.zeros((size, size))
     for j in range(size):
         inverse_lower[j, j] = 1.0 / lower[j, j]
@@ -969,7 +971,11 @@ def protection_level(beacons, m_body, w, p, rotation, known, bias_factors, noise
                         total += rows[i, k, a] * gains[j, a, c]
                     coupling[i, j, k, c] = total
                     coupling[j, i, c, k] = total  # J_j G_i = (J_i G_j)^T: N^-1 is symmetric
-    worst = 0.0
+    step = np.zeros(size)  # N^-1 J^T r: zero at a least-squares solution, not at a hypothesis
+    for i in range(n):
+        for a in range(size):
+            step[a] += gains[i, a, 0] * residuals[i, 0] + gains[i, a, 1] * residuals[i, 1]
+    worst, outlier = 0.0, 0.0
     share = np.empty((4, 4))  # M_F = I - J_F G_F of a fault set F of one or two bearings
     moves = np.empty((3, 4))  # K_F, the position rows of G_F
     lower, solved, product = np.zeros((4, 4)), np.zeros((4, 3)), np.zeros((3, 3))
@@ -989,10 +995,16 @@ def protection_level(beacons, m_body, w, p, rotation, known, bias_factors, noise
                     share[x, y] = (1.0 if x == y else 0.0) - coupling[bx, by, kx, ky]
             largest = _fault_slope_squared(share, moves, width, lower, solved, product)
             if largest == np.inf:
-                return np.inf
+                return np.inf, 0.0
             worst = max(worst, largest)
+            if width == 2:  # w_i = e_i^T M_ii^-1 e_i, e = r - J N^-1 J^T r; lower holds M_ii's factor
+                e0 = residuals[i, 0] - (rows[i, 0] @ step)
+                e1 = residuals[i, 1] - (rows[i, 1] @ step)
+                y0 = e0 / lower[0, 0]
+                y1 = (e1 - lower[1, 0] * y0) / lower[1, 1]
+                outlier = max(outlier, y0 * y0 + y1 * y1)
     spread = math.sqrt(max(_largest_eigenvalue3(inverse[:3, :3]), 0.0))
-    return math.sqrt(worst) * bias_factors[dof] + noise_factor * spread
+    return math.sqrt(worst) * bias_factors[dof] + noise_factor * spread, outlier
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -1159,9 +1171,12 @@ def _verdict(
         if w[i] > 0.0 and a[i] >= np.pi / 2:
             behind = True
     limit = limits[0, dof] if dof > 0 else np.inf
+    protection, outlier = np.inf, 0.0  # without a covariance, no protection
+    if not critical:
+        protection, outlier = protection_level(beacons, m_body, w, position, rotation, known, limits[1], limits[2, 0])
     if not converged:
         integers[_STATUS] = Status.NOT_CONVERGED
-    elif behind or statistic > limit:
+    elif behind or statistic > limit or outlier > limits[3, used]:
         integers[_STATUS] = Status.INCONSISTENT
     elif outside:
         integers[_STATUS] = Status.OUT_OF_BOUNDS
@@ -1175,14 +1190,13 @@ def _verdict(
     reals[_RMS] = rms
     for r in range(3):
         reals[_FIXED + r] = position[r]
-    if critical:  # the covariance stays NaN, the protection level unbounded
-        reals[_PROTECTION] = np.inf
+    reals[_PROTECTION] = protection
+    if critical:  # the covariance stays NaN
         return
     for r in range(3):
         for c in range(3):
             reals[_COVARIANCE + 3 * r + c] = covariance[r, c]
     reals[_DOP] = dop
-    reals[_PROTECTION] = protection_level(beacons, m_body, w, position, rotation, known, limits[1], limits[2, 0])
 
 
 def refine_many(
@@ -1247,12 +1261,13 @@ def assess_many(
     """:func:`assess_epoch` over ``T`` epochs, and each fix's :data:`Status`; returns the packed
     arrays (:func:`unpack`, an :class:`Assessment`).
 
-    ``limits`` is the integrity table ``(3, K)`` (:func:`optiloc.solve.core.integrity_table`): row 0 the
-    chi-square limit for ``k`` degrees of freedom (``inf`` for ``k <= 0``), row 1 the protection level's
-    bias factor, row 2 (every column) its noise factor.
+    ``limits`` is the integrity table ``(4, K)`` (:func:`optiloc.solve.protection.integrity_table`): row
+    0 the chi-square limit for ``k`` degrees of freedom (``inf`` for ``k <= 0``), row 1 the protection
+    level's bias factor, row 2 (every column) its noise factor, row 3 the limit of the per-bearing
+    outlier statistic for ``k`` bearings.
     The status is decided in this order: too few bearings, no finite solution or a singular
-    information matrix with redundancy (degenerate), not converged, failed chi-square test or a
-    bearing predicted behind the receiver (inconsistent), outside the bounds, ambiguous, a singular
+    information matrix with redundancy (degenerate), not converged, failed chi-square or outlier test
+    or a bearing predicted behind the receiver (inconsistent), outside the bounds, ambiguous, a singular
     information matrix without redundancy (unverified, no covariance), ok.
     """
     count, n = m_body.shape[0], m_body.shape[1]

@@ -48,7 +48,8 @@ __all__ = [
 ]
 
 CONSISTENCY_ALPHA = 1e-3
-"""False-alarm probability of the chi-square test on a fix's residuals."""
+"""False-alarm probability of the chi-square test on a fix's residuals, and of the per-bearing outlier
+tests together (:func:`optiloc.solve.protection.integrity_table`)."""
 MAX_HYPOTHESES = 300
 """Most subsets a blunder search tries."""
 RANSAC_CONFIDENCE = 0.999
@@ -315,7 +316,9 @@ def finish(
     the 6-DoF bound without one. DOP is the same with unit weights (isotropic convention). A fix is
     ``inconsistent`` when ``sum (angle_i / sigma_i)^2`` exceeds the chi-square quantile
     ``1 - CONSISTENCY_ALPHA`` with ``2 n - 3`` (``2 n - 6`` without the orientation) degrees of freedom,
-    or when a used bearing points more than 90 deg away from its beacon.
+    when one bearing's outlier statistic exceeds its limit (Baarda's data snooping, at
+    ``CONSISTENCY_ALPHA / n`` each: :func:`optiloc.solve.protection.integrity_table`), or when a used
+    bearing points more than 90 deg away from its beacon.
     """
     known = problem.rotations is not None
     count = len(problem)
@@ -486,16 +489,14 @@ def _search_blunders(
     if refit.status[0] not in (FixStatus.OK, FixStatus.UNVERIFIED, FixStatus.AMBIGUOUS):  # out of bounds is no better
         return None
     rejected = ~keep & (full > 0.0)
-    status = refit.status
-    if status[0] is FixStatus.OK:
-        assert refit.rotations is not None
-        rivals = exclusion_alternatives(
-            problem.beacons, problem.measured[0], full, rejected, refit.positions_m[0], refit.rotations[0],
-            known=problem.rotations is not None, false_alarm=CONSISTENCY_ALPHA,
-        )  # fmt: skip
-        if rivals:  # another set of bearings left out explains the epoch as well: the blunder is not pinned down
-            status = np.array([FixStatus.UNVERIFIED], dtype=object)
-    return replace(refit, rejected=rejected[None], status=status)
+    assert refit.rotations is not None
+    rivals = exclusion_alternatives(
+        problem.beacons, problem.measured[0], full, rejected, refit.positions_m[0], refit.rotations[0],
+        known=problem.rotations is not None, false_alarm=CONSISTENCY_ALPHA,
+    )  # fmt: skip
+    if rivals:  # another set of bearings left out explains the epoch as well: the blunder is not pinned down
+        return None
+    return replace(refit, rejected=rejected[None])
 
 
 def solve_epoch(
@@ -510,11 +511,14 @@ def solve_epoch(
     """Run a solver core on one epoch: look the ids up, solve, and reject blunders if needed.
 
     Bearings whose id is not in the map cannot be used and are listed in ``unknown_ids``. With
-    ``reject_blunders``, a fix that fails the chi-square test (or does not converge) is searched for
+    ``reject_blunders``, a fix that fails its tests (or does not converge) is searched for
     the largest subset of bearings one hypothesis explains (RANSAC on pairs for AOA, quadruples
     without the orientation, drawn until a better consensus is unlikely, at most
-    :data:`MAX_HYPOTHESES`); the bearings outside it are rejected when the refit on it passes the test.
-    Finding a blunder needs one bearing more than a hypothesis: 3 for AOA, 5 without the orientation.
+    :data:`MAX_HYPOTHESES`); the bearings outside it are rejected when the refit on it passes the tests
+    and no other exclusion of as many bearings would pass them too
+    (:func:`~optiloc.solve.protection.exclusion_alternatives`); otherwise the fix stays
+    ``inconsistent``, nothing rejected. Finding a blunder needs one bearing more than a hypothesis: 3
+    for AOA, 5 without the orientation; pinning it down, one more.
 
     Notes
     -----

@@ -29,8 +29,9 @@ class FixStatus(StrEnum):
     OUT_OF_BOUNDS = "out_of_bounds"
     """The only solution that explains the bearings lies outside the given bounds."""
     INCONSISTENT = "inconsistent"
-    """Converged, but the residuals fail the chi-square test (single-epoch solvers: even after blunder
-    rejection); the position is the least-squares answer to contradictory bearings."""
+    """Converged, but the residuals fail the chi-square test or a bearing fails its own outlier test
+    (single-epoch solvers: even after blunder rejection, or no single exclusion explains the epoch);
+    the position is the least-squares answer to contradictory bearings."""
     NOT_CONVERGED = "not_converged"
     """The iteration limit was reached; the position is the last iterate."""
     TOO_FEW_BEACONS = "too_few_beacons"
@@ -39,8 +40,7 @@ class FixStatus(StrEnum):
     """The bearings do not fix a point (parallel lines of position, collinear beacons); no position."""
     UNVERIFIED = "unverified"
     """Consistent, but a blunder could hide in it: some bearing's fault would not show in the
-    residuals (too little redundancy; ``protection_level_m`` is infinite), or another set of bearings
-    than ``rejected_ids`` explains the epoch as well when left out."""
+    residuals (too little redundancy; ``protection_level_m`` is infinite)."""
     UNAVAILABLE = "unavailable"
     """Consistent, but the protection level exceeds the alert limit the user set
     (:func:`apply_alert_limit`)."""

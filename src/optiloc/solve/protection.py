@@ -21,7 +21,7 @@ from scipy.special import chdtri, chndtrinc
 
 from optiloc.solve import _kernels
 
-__all__ = ["MISSED_DETECTION", "exclusion_alternatives", "fault_noncentrality", "integrity_table"]
+__all__ = ["MISSED_DETECTION", "exclusion_alternatives", "fault_detectable", "fault_noncentrality", "integrity_table"]
 
 FloatArray = NDArray[np.float64]
 
@@ -46,7 +46,8 @@ def integrity_table(largest_dof: int, false_alarm: float, missed_detection: floa
     """What the compiled verdict tests a fix with, for ``k = 0 .. largest_dof`` degrees of freedom:
     row 0 the chi-square limit at ``false_alarm`` (``inf`` for ``k = 0``), row 1 the protection
     level's bias factor ``sqrt(lambda_k)`` (:func:`fault_noncentrality`), row 2 (every column) its
-    noise factor ``sqrt(chi2_3^-1(1 - p_md))``. Shared and cached: not to be written.
+    noise factor ``sqrt(chi2_3^-1(1 - p_md))``, row 3 the limit of the per-bearing outlier statistic
+    for ``k`` bearings, ``chi2_2^-1(1 - false_alarm / k)``. Shared and cached: not to be written.
 
     Notes
     -----
@@ -62,16 +63,27 @@ def integrity_table(largest_dof: int, false_alarm: float, missed_detection: floa
     undetected fault leaves, plus the noise along the covariance's worst axis. It is infinite when a
     fault on some bearing would not show at all (``det M_i`` about 0: too little redundancy).
 
+    Beside the chi-square test of all residuals, which spreads a blunder's two components over every
+    degree of freedom, each bearing is tested on its own: Baarda's data snooping [2]_ for a fault of
+    two components, ``w_i = e_i^T M_i^-1 e_i`` with ``e`` the residuals projected off the solution's
+    tangent space, chi-square with 2 degrees of freedom when bearing ``i`` is good. Its false-alarm
+    probability ``false_alarm / n`` (Bonferroni over the ``n`` bearings) keeps the two tests together
+    at most ``2 false_alarm``. The protection level assumes the chi-square test alone: the second test
+    only detects more.
+
     References
     ----------
     .. [1] R. G. Brown and G. Y. Chin, "GPS RAIM: calculation of threshold and protection radius using
        chi-square methods - a geometric approach," in *Global Positioning System: Papers published in
        Navigation*, vol. V, The Institute of Navigation, 1998, pp. 155-178.
+    .. [2] W. Baarda, *A testing procedure for use in geodetic networks*, Netherlands Geodetic
+       Commission, Publications on Geodesy, New Series, vol. 2, no. 5, 1968.
     """
-    table = np.empty((3, largest_dof + 1))
+    table = np.empty((4, largest_dof + 1))
     for k in range(largest_dof + 1):
         table[0, k] = math.inf if k == 0 else float(chdtri(k, false_alarm))
         table[1, k] = math.sqrt(fault_noncentrality(k, false_alarm, missed_detection))
+        table[3, k] = math.inf if k == 0 else float(chdtri(2, false_alarm / k))
     table[2] = math.sqrt(float(chdtri(3, missed_detection)))
     return table
 
@@ -144,3 +156,67 @@ def exclusion_alternatives(
             continue  # a fault there would not show: it cannot explain the blunder either
         passing += total - explained <= limit
     return passing
+
+
+def fault_detectable(
+    beacons: FloatArray,
+    faulty: FloatArray,
+    weights: FloatArray,
+    position: FloatArray,
+    rotation: FloatArray,
+    *,
+    known: bool,
+    false_alarm: float,
+    missed_detection: float = MISSED_DETECTION,
+) -> bool:
+    """Whether the verdict's tests (:func:`integrity_table`) detect the faults of one epoch with
+    probability at least ``1 - missed_detection``: the blunder exceeds its minimal detectable bias.
+
+    Parameters
+    ----------
+    beacons, weights
+        ``(n, 3)`` [m] and ``(n,)`` [1/rad^2] (0: not in the epoch).
+    faulty : ndarray, shape (n, 3)
+        Noise-free unit body-frame bearings at the true pose, the faulty ones replaced by what the
+        fault makes of them.
+    position, rotation
+        The true pose [m], body-to-global.
+    known, false_alarm
+        Whether the orientation is known; the tests' false-alarm probability.
+
+    Notes
+    -----
+    Linearised at the truth, the whitened fault ``f`` (the tangent-plane residuals of ``faulty``)
+    gives the chi-square statistic the noncentrality ``f^T M f`` and bearing ``i``'s outlier statistic
+    ``e_i^T M_i^-1 e_i`` with ``e = M f``: Baarda's internal reliability [1]_. Detectable when
+    either reaches the noncentrality its test misses with probability ``missed_detection``
+    (:func:`fault_noncentrality`).
+
+    References
+    ----------
+    .. [1] W. Baarda, *A testing procedure for use in geodetic networks*, Netherlands Geodetic
+       Commission, Publications on Geodesy, New Series, vol. 2, no. 5, 1968.
+    """
+    used = np.flatnonzero(weights > 0.0)
+    residuals, rows = _kernels.whitened_rows(beacons, faulty, weights, position, rotation, known)
+    fault = residuals[used].reshape(-1)
+    jacobian = rows[used].reshape(len(fault), -1)
+    dof = len(fault) - jacobian.shape[1]
+    if dof <= 0:
+        return False
+    try:
+        projector = np.eye(len(fault)) - jacobian @ np.linalg.solve(jacobian.T @ jacobian, jacobian.T)
+    except np.linalg.LinAlgError:
+        return False
+    left = projector @ fault
+    if float(fault @ left) >= fault_noncentrality(dof, false_alarm, missed_detection):
+        return True
+    needed = fault_noncentrality(2, false_alarm / len(used), missed_detection)
+    for k in range(len(used)):
+        block = slice(2 * k, 2 * k + 2)
+        try:
+            if float(left[block] @ np.linalg.solve(projector[block, block], left[block])) >= needed:
+                return True
+        except np.linalg.LinAlgError:
+            continue  # a fault there would not show
+    return False
