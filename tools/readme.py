@@ -448,6 +448,26 @@ def _dop_min_ratio(runs: Sequence[Run]) -> str:
     )
 
 
+def _design_office(runs: Sequence[Run]) -> str:
+    d = runs[0].document
+    best, check, rule = d["design"], d["check"], d["rule_of_thumb"]
+    others = and_list([f"{r['beacon_count']:,} ({r['layout']})" for r in d["runner_ups"]])
+    verdict = "meets it" if d["meets_requirement"] else f"does not meet it ({d['binding']})"
+    return (
+        "For the embedded `office` (a 20 x 10 m open office, 3 m ceiling, receivers at 0.8-1.2 m, 120 deg field "
+        f"of view, 1 deg; `sigma_p` at most {cm(d['requirement']['sigma_p_m'], 0)} cm at "
+        f"{100 * d['requirement']['coverage']:g} % of the floor, {d['requirement']['method'].upper()}), `optiloc "
+        f"design office` installs {best['beacon_count']:,} beacons on a {best['layout']} lattice (a = "
+        f"{best['a_m']:.3f} m, turned {best['rotation_deg']:g} deg), which {verdict}: `sigma_p` "
+        f"{cm(best['sigma_p_at_coverage_m'], 3)} cm at that share of the floor; the other families need {others}. "
+        f"Paper 001's minimum h/a would install {rule['beacon_count']:,} beacons (a = {rule['a_m']:.2f} m) and reach "
+        f"{cm(rule['sigma_p_at_coverage_m'], 2)} cm there. Checked by Monte Carlo with the "
+        f"{d['requirement']['method']} solver ({check['trials']:,} receivers over the floor): the 95th-percentile "
+        f"error is {cm(check['simulated_p95_m'], 3)} cm against {cm(check['predicted_p95_m'], 3)} cm predicted by the "
+        f"Cramer-Rao bound (ratio {check['ratio']:.2f})."
+    )
+
+
 # ---------------------------------------------------------------------------------------------------------
 # solvers
 
@@ -1034,6 +1054,7 @@ BLOCKS: dict[str, Block] = _blocks(
         _dop_isotropic,
     ),
     Block("dop-min-ratio", (cli("dop min-ratio --fov-deg 120 --json"),), _dop_min_ratio),
+    Block("design-office", (cli("design office --json"),), _design_office, slow=True),
     Block("solve-experiment", (cli("solve experiment --json"),), _solve_experiment, slow=True),
     Block(
         "montecarlo",

@@ -10,6 +10,8 @@ from optiloc.beacons.layouts import (
     cell_vertices,
     check_cell_layout,
     grid_layout,
+    lattice_points,
+    ordered_layout,
     tessellation_layout,
 )
 from optiloc.beacons.map import BeaconMap
@@ -26,7 +28,9 @@ __all__ = [
     "cell_vertices",
     "check_cell_layout",
     "grid_layout",
+    "lattice_points",
     "load_beacons",
+    "ordered_layout",
     "save_beacons",
     "tessellation_layout",
 ]

@@ -27,6 +27,8 @@ __all__ = [
     "cell_vertices",
     "check_cell_layout",
     "grid_layout",
+    "lattice_points",
+    "ordered_layout",
     "tessellation_layout",
 ]
 
@@ -135,29 +137,37 @@ def _check_area(area: Area) -> Area:
     return x_min, y_min, x_max, y_max
 
 
-def tessellation_layout(layout: str, a_m: float, height_m: float, area: Area) -> BeaconMap:
-    """The periodic tessellation of an equal-density cell over a rectangular room.
+def lattice_points(
+    layout: str, a_m: float, area: Area, *, origin: tuple[float, float] | None = None, rotation_rad: float = 0.0
+) -> NDArray[np.float64]:
+    """Every vertex of an equal-density tessellation inside a rectangle (edges included), ``(k, 2)``
+    [m], unordered.
 
-    One cell is centred on the room's centre (it is the cell of :func:`cell_layout` translated there);
-    every vertex of the tessellation inside the rectangle (edges included) is a beacon. Ids are
-    ``T001``, ``S001``, ``H001``... ordered by y, then x.
-
-    Notes
-    -----
-    Paper 001 [1]_ section III: "the positioning error distribution of a periodic array of cells can
-    only improve upon that of the single cell": every beacon added to a cell adds a positive
-    semi-definite term to ``H^T H``, so DOP can only fall.
-
-    References
+    Parameters
     ----------
-    .. [1] M. H. Bergen, A. Arafa, X. Jin, R. Klukas, and J. F. Holzman, "Characteristics of angular
-       precision and dilution of precision for optical wireless positioning," *J. Lightw. Technol.*,
-       vol. 33, no. 20, pp. 4253-4260, Oct. 2015 (DOI not verified).
+    layout : {"triangle", "square", "hexagon"}
+    a_m : float
+        The cell's density parameter: one beacon per ``a_m**2`` [m].
+    area : tuple
+        ``(x_min, y_min, x_max, y_max)`` [m].
+    origin : tuple, optional
+        Where one cell is centred (the cell of :func:`cell_layout` translated there) [m]; default the
+        rectangle's centre.
+    rotation_rad : float
+        The tessellation turned about ``origin``, counter-clockwise [rad].
+
+    Raises
+    ------
+    InputError
+        More than :data:`~optiloc.beacons.map.MAX_BEACONS` vertices would be generated, or a bad area.
     """
     kind = check_cell_layout(layout)
     x_min, y_min, x_max, y_max = _check_area(area)
     basis, offsets = _lattice(kind, cell_side_m(kind, a_m))
-    centre = np.array([(x_min + x_max) / 2.0, (y_min + y_max) / 2.0])
+    turn = finite(rotation_rad, "rotation_rad")
+    rotation = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]])
+    basis, offsets = basis @ rotation.T, offsets @ rotation.T
+    centre = np.array([(x_min + x_max) / 2.0, (y_min + y_max) / 2.0] if origin is None else origin, dtype=np.float64)
     corners = np.array([[x_min, y_min], [x_max, y_min], [x_min, y_max], [x_max, y_max]]) - centre
     coefficients = np.linalg.solve(basis.T, corners.T).T  # the room's corners in lattice coordinates
     # two lattice steps of margin: the offsets reach up to a side beyond the translates
@@ -179,16 +189,46 @@ def tessellation_layout(layout: str, a_m: float, height_m: float, area: Area) ->
         & (points[:, 1] >= y_min - tolerance)
         & (points[:, 1] <= y_max + tolerance)
     )
-    points = points[inside]
-    # sort on rounded coordinates: a row of beacons at y = 1e-17 and y = 0 is one row, ordered by x
-    rounded = np.round(points / tolerance) * tolerance
-    order = np.lexsort((rounded[:, 0], rounded[:, 1]))
-    points = points[order]
+    return np.asarray(points[inside])
+
+
+def tessellation_layout(layout: str, a_m: float, height_m: float, area: Area) -> BeaconMap:
+    """The periodic tessellation of an equal-density cell over a rectangular room.
+
+    One cell is centred on the room's centre (it is the cell of :func:`cell_layout` translated there);
+    every vertex of the tessellation inside the rectangle (edges included) is a beacon
+    (:func:`lattice_points`). Ids are ``T001``, ``S001``, ``H001``... ordered by y, then x.
+
+    Notes
+    -----
+    Paper 001 [1]_ section III: "the positioning error distribution of a periodic array of cells can
+    only improve upon that of the single cell": every beacon added to a cell adds a positive
+    semi-definite term to ``H^T H``, so DOP can only fall.
+
+    References
+    ----------
+    .. [1] M. H. Bergen, A. Arafa, X. Jin, R. Klukas, and J. F. Holzman, "Characteristics of angular
+       precision and dilution of precision for optical wireless positioning," *J. Lightw. Technol.*,
+       vol. 33, no. 20, pp. 4253-4260, Oct. 2015 (DOI not verified).
+    """
+    kind = check_cell_layout(layout)
+    points = lattice_points(kind, a_m, area)
     if len(points) == 0:
         raise InputError(f"the area {area} holds no vertex of the {kind} tessellation with a = {a_m} m")
-    prefix = kind[0].upper()
-    ids = [f"{prefix}{k + 1:03d}" for k in range(len(points))]
-    return BeaconMap(ids, _with_height(points, height_m))
+    return ordered_layout(kind, points, height_m)
+
+
+def ordered_layout(layout: str, points: NDArray[np.float64], height_m: float) -> BeaconMap:
+    """Beacons at ``points`` ``(k, 2)`` [m] on a ceiling at ``height_m`` [m], ordered by y, then x,
+    with ids ``T001``, ``S001``, ``H001``... after the layout's name."""
+    kind = check_cell_layout(layout)
+    extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
+    # sort on rounded coordinates: a row of beacons at y = 1e-17 and y = 0 is one row, ordered by x
+    tolerance = 1e-9 * extent if extent > 0.0 else 1.0
+    rounded = np.round(points / tolerance) * tolerance
+    ordered = points[np.lexsort((rounded[:, 0], rounded[:, 1]))]
+    ids = [f"{kind[0].upper()}{k + 1:03d}" for k in range(len(ordered))]
+    return BeaconMap(ids, _with_height(ordered, height_m))
 
 
 def grid_layout(

@@ -1,0 +1,394 @@
+"""The search for the fewest beacons that meet a requirement, and its check by Monte Carlo.
+
+A candidate is a lattice (paper 001's equal-density triangle, square or hexagon cells), its density
+``a`` (one beacon per ``a**2``), a rotation and an offset, clipped to the room's polygon and kept out
+of its keep-out zones. It is judged on the floor grid at the lowest, middle and highest receiver
+height: at each floor point the worst ``sigma_p = sigma_a * DOP`` (paper 001 eq. (1); the
+orientation-free DOP for ``pose``) over the heights, inside the field of view that every allowed
+tilt still sees. The requirement is met where that ``sigma_p`` is at most the required one and at
+least ``min_in_view`` beacons are in view; a candidate meets it when that holds on ``coverage`` of
+the floor.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from optiloc.beacons import BeaconMap, cell_side_m, lattice_points, ordered_layout
+from optiloc.bearings import Bearings
+from optiloc.design.spec import DesignProblem, inside_polygon
+from optiloc.dop import dop, orientation_free_dop
+from optiloc.errors import InputError
+from optiloc.planning import min_height_ratio
+from optiloc.simulate import perturb_directions
+
+__all__ = [
+    "MAX_DESIGN_BEACONS",
+    "Design",
+    "DesignCheck",
+    "DesignResult",
+    "check_design",
+    "design_room",
+    "evaluate_layout",
+]
+
+FloatArray = NDArray[np.float64]
+
+MAX_DESIGN_BEACONS = 5000
+"""Most beacons a candidate may have: the search stops at the density that reaches it."""
+_DENSITY_RATIO = 0.95
+"""Each density tried is this times the one before (``a`` shrinks by 5 %)."""
+_PLACEMENTS_AT = 2
+"""Densities, from the first that meets the requirement upward, at which every placement is tried."""
+_OFFSETS = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5))
+"""Offsets of the lattice from the room's centre, in cell sides along x and y."""
+_ROTATIONS_DEG = {"square": (0.0, 22.5, 45.0), "triangle": (0.0, 15.0, 30.0), "hexagon": (0.0, 15.0, 30.0)}
+"""Rotations tried: a square repeats every 90 deg and is mirror-symmetric, the others every 60 deg."""
+
+
+@dataclass(frozen=True, eq=False)
+class Design:
+    """One candidate and how it does.
+
+    Attributes
+    ----------
+    layout : str
+    a_m : float
+        Density: one beacon per ``a_m**2`` [m].
+    spacing_m : float
+        The cell's side [m].
+    rotation_deg : float
+    offset_m : tuple of float
+        The lattice's shift from the room's centre [m].
+    beacons : BeaconMap
+    coverage : float
+        Fraction of the floor where the requirement is met.
+    sigma_p_at_coverage_m : float
+        The ``sigma_p`` that the required fraction of the floor reaches (its quantile; ``inf`` when
+        that fraction includes points without enough beacons in view) [m].
+    in_view_share : float
+        Fraction of the floor that sees ``min_in_view`` beacons at every height.
+    meets : bool
+    """
+
+    layout: str
+    a_m: float
+    spacing_m: float
+    rotation_deg: float
+    offset_m: tuple[float, float]
+    beacons: BeaconMap
+    coverage: float
+    sigma_p_at_coverage_m: float
+    in_view_share: float
+    meets: bool
+
+    @property
+    def beacon_count(self) -> int:
+        return len(self.beacons)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (the beacons as ``{id, x_m, y_m, z_m}`` entries)."""
+        return {
+            "layout": self.layout, "a_m": self.a_m, "spacing_m": self.spacing_m, "rotation_deg": self.rotation_deg,
+            "offset_m": list(self.offset_m), "beacon_count": self.beacon_count, "coverage": self.coverage,
+            "sigma_p_at_coverage_m": self.sigma_p_at_coverage_m, "in_view_share": self.in_view_share,
+            "meets_requirement": self.meets,
+            "beacons": [{"id": i, "x_m": x, "y_m": y, "z_m": z}
+                        for i, (x, y, z) in zip(self.beacons.ids, self.beacons.positions.tolist(), strict=True)],
+        }  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False)
+class DesignResult:
+    """What :func:`design_room` found.
+
+    Attributes
+    ----------
+    problem : DesignProblem
+    best : Design
+        The fewest beacons that meet the requirement; when nothing does, the best achievable (the
+        smallest ``sigma_p`` at the required coverage).
+    runner_ups : tuple of Design
+        The best of every other layout family, in the order of the problem's layouts.
+    binding : str
+        Empty when the requirement is met; otherwise what stops it (field of view, height, sigma).
+    rule_of_thumb : Design or None
+        What paper 001's minimum ``h/a`` would install in the best design's family (the largest
+        ``a`` at which the highest receiver in a cell's corner still sees the opposite corner), and
+        what it reaches; ``None`` if that ``a`` gives fewer beacons than a fix needs.
+    candidates : int
+        Candidates evaluated.
+    """
+
+    problem: DesignProblem
+    best: Design
+    runner_ups: tuple[Design, ...]
+    binding: str
+    rule_of_thumb: Design | None
+    candidates: int
+
+    @property
+    def meets(self) -> bool:
+        return self.best.meets
+
+
+def _heights(problem: DesignProblem) -> tuple[float, ...]:
+    low, high = problem.heights_m
+    return (low,) if high == low else (low, (low + high) / 2.0, high)
+
+
+def evaluate_layout(
+    problem: DesignProblem, beacons: BeaconMap, floor: FloatArray
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Worst ``sigma_p`` [m] over the receiver heights at each floor point ``(m, 2)`` (``inf`` where a
+    fix is not available), and whether every height sees ``min_in_view`` beacons (module notes)."""
+    heights = np.array(_heights(problem))
+    points = np.concatenate(  # every height in one call: (heights, m, 3)
+        [
+            np.broadcast_to(floor, (len(heights), *floor.shape)),
+            np.broadcast_to(heights[:, None, None], (len(heights), len(floor), 1)),
+        ],
+        axis=-1,
+    )
+    fov = problem.guaranteed_fov
+    if problem.method == "aoa":
+        result = dop(points, beacons, convention="isotropic", fov=fov, min_beacons=problem.min_in_view)
+    else:
+        result = orientation_free_dop(points, beacons, fov=fov, min_beacons=problem.min_in_view)
+    values = np.where(result.available, problem.sigma_rad * result.dop, np.inf)
+    return values.max(axis=0), np.all(result.n_visible >= problem.min_in_view, axis=0)
+
+
+def _candidate(
+    problem: DesignProblem, floor: FloatArray, layout: str, a_m: float, rotation_deg: float, offset: tuple[float, float]
+) -> Design | None:
+    """One lattice placement judged (module notes); ``None`` when it puts fewer beacons in the room
+    than a fix needs."""
+    low, high = problem.polygon_m.min(axis=0), problem.polygon_m.max(axis=0)
+    side = cell_side_m(layout, a_m)
+    shift = (side * offset[0], side * offset[1])
+    origin = ((low[0] + high[0]) / 2.0 + shift[0], (low[1] + high[1]) / 2.0 + shift[1])
+    points = lattice_points(layout, a_m, (low[0], low[1], high[0], high[1]), origin=origin,
+                            rotation_rad=math.radians(rotation_deg))  # fmt: skip
+    keep = inside_polygon(points, problem.polygon_m)
+    for zone in problem.keep_out_m:
+        keep &= ~inside_polygon(points, zone)
+    if np.count_nonzero(keep) < problem.min_in_view:
+        return None
+    beacons = ordered_layout(layout, points[keep], problem.ceiling_m)
+    sigma_p, in_view = evaluate_layout(problem, beacons, floor)
+    met = (sigma_p <= problem.sigma_p_m) & in_view
+    reached = float(np.quantile(np.where(in_view, sigma_p, np.inf), problem.coverage, method="higher"))
+    coverage = float(met.mean())
+    return Design(layout, a_m, side, rotation_deg, shift, beacons, coverage, reached, float(in_view.mean()),
+                  coverage >= problem.coverage)  # fmt: skip
+
+
+def _fewest(designs: list[Design]) -> Design | None:
+    """The meeting design with the fewest beacons (then the smallest ``sigma_p``), or ``None``."""
+    meeting = [d for d in designs if d.meets]
+    return min(meeting, key=lambda d: (d.beacon_count, d.sigma_p_at_coverage_m)) if meeting else None
+
+
+def _best_effort(designs: list[Design]) -> Design:
+    """The design closest to the requirement: the largest coverage, then the smallest ``sigma_p``."""
+    return min(designs, key=lambda d: (-d.coverage, d.sigma_p_at_coverage_m, d.beacon_count))
+
+
+def _densities(problem: DesignProblem) -> FloatArray:
+    """The densities ``a`` [m] tried, largest first: from twice the radius of the guaranteed view's
+    footprint at the highest receiver (sparser, nothing meets) down to :data:`MAX_DESIGN_BEACONS`
+    over the room's bounding box."""
+    depth = problem.ceiling_m - problem.heights_m[1]
+    radius = depth * math.tan(min(problem.guaranteed_fov.max_polar_rad, math.radians(85.0)))
+    extent = problem.polygon_m.max(axis=0) - problem.polygon_m.min(axis=0)
+    largest = max(2.0 * radius, problem.step_m)
+    smallest = math.sqrt(float(np.prod(extent)) / MAX_DESIGN_BEACONS)
+    count = max(int(math.log(smallest / largest) / math.log(_DENSITY_RATIO)) + 1, 1)
+    return np.asarray(largest * _DENSITY_RATIO ** np.arange(count))
+
+
+def design_room(problem: DesignProblem, *, on_progress: Callable[[int, int], None] | None = None) -> DesignResult:
+    """The layout with the fewest beacons that meets the requirement (module notes).
+
+    Per layout family, a bisection over the densities (:func:`_densities`) with the lattice centred
+    and unrotated finds the sparsest density that meets the requirement; at it and the next
+    :data:`_PLACEMENTS_AT` - 1 sparser ones every rotation and offset is tried, since a placement can
+    save the beacons along the walls. The fewest beacons of all is the design, the best of each
+    other family its runner-up.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+    on_progress : callable, optional
+        Called with ``(families done, families)``.
+
+    Returns
+    -------
+    DesignResult
+
+    Notes
+    -----
+    The requirement is paper 001's [1]_ ``sigma_p = sigma_a * DOP`` (eq. (1)) over the floor, with the
+    DOP of eq. (4) in the isotropic convention (or its orientation-free form); the rule of thumb is
+    the paper's minimum ``h/a`` (section IV), computed by :func:`optiloc.planning.min_height_ratio`.
+
+    References
+    ----------
+    .. [1] M. H. Bergen, A. Arafa, X. Jin, R. Klukas, and J. F. Holzman, "Characteristics of angular
+       precision and dilution of precision for optical wireless positioning," *J. Lightw. Technol.*,
+       vol. 33, no. 20, pp. 4253-4260, Oct. 2015 (DOI not verified).
+    """
+    floor = problem.floor_points()
+    densities = _densities(problem)
+    evaluated = 0
+    per_family: list[Design] = []
+    for done, layout in enumerate(problem.layouts):
+        cache: dict[int, Design | None] = {}
+
+        def centred(index: int, family: str = layout, seen: dict[int, Design | None] = cache) -> Design | None:
+            nonlocal evaluated
+            if index not in seen:
+                evaluated += 1
+                seen[index] = _candidate(problem, floor, family, float(densities[index]), 0.0, (0.0, 0.0))
+            return seen[index]
+
+        # bisection for the sparsest centred density that meets: lo fails (or is the sparsest), hi meets
+        lo, hi = 0, len(densities) - 1
+        densest = centred(hi)
+        sparsest = centred(0)
+        tried = [d for d in (sparsest, densest) if d is not None]
+        if sparsest is not None and sparsest.meets:
+            hi = 0
+        if densest is not None and densest.meets:
+            while hi - lo > 1:
+                middle = (lo + hi) // 2
+                found = centred(middle)
+                if found is not None and found.meets:
+                    hi = middle
+                else:
+                    lo = middle
+            tried += [d for d in cache.values() if d is not None]
+            for index in range(hi, max(hi - _PLACEMENTS_AT, -1), -1):
+                for rotation in _ROTATIONS_DEG[layout]:
+                    for offset in _OFFSETS:
+                        evaluated += 1
+                        found = _candidate(problem, floor, layout, float(densities[index]), rotation, offset)
+                        if found is not None:
+                            tried.append(found)
+        if tried:
+            per_family.append(_fewest(tried) or _best_effort(tried))
+        if on_progress is not None:
+            on_progress(done + 1, len(problem.layouts))
+    if not per_family:
+        raise InputError(f"{problem.name}: no layout puts {problem.min_in_view} beacons in the room")
+    best = _fewest(per_family) or _best_effort(per_family)
+    runner_ups = tuple(d for d in per_family if d is not best)
+    return DesignResult(problem, best, runner_ups, "" if best.meets else _binding(problem, best),
+                        _rule_of_thumb(problem, floor, best.layout), evaluated)  # fmt: skip
+
+
+def _binding(problem: DesignProblem, best: Design) -> str:
+    """What keeps ``best`` from the requirement."""
+    share = f"{100 * problem.coverage:g} %"
+    if best.in_view_share < problem.coverage:
+        return (
+            f"field of view and height: even at {best.beacon_count} beacons only {100 * best.in_view_share:.1f} % of "
+            f"the floor sees {problem.min_in_view} beacons inside the view that every tilt keeps, below the {share} "
+            "required"
+        )
+    return (
+        f"angular error: {math.degrees(problem.sigma_rad):g} deg at {problem.ceiling_m - problem.heights_m[1]:g} m "
+        f"below the ceiling reaches sigma_p {100 * best.sigma_p_at_coverage_m:.2f} cm at {share} of the floor with "
+        f"{best.beacon_count} beacons ({100 * problem.sigma_p_m:g} cm asked)"
+    )
+
+
+def _rule_of_thumb(problem: DesignProblem, floor: FloatArray, layout: str) -> Design | None:
+    """Paper 001's minimum ``h/a`` turned into a density, as a candidate."""
+    ratio = min_height_ratio(layout, problem.guaranteed_fov)
+    depth = problem.ceiling_m - problem.heights_m[1]
+    a_m = depth / ratio if ratio > 0.0 else float(_densities(problem)[0])
+    return _candidate(problem, floor, layout, a_m, 0.0, (0.0, 0.0))
+
+
+@dataclass(frozen=True)
+class DesignCheck:
+    """A design checked by Monte Carlo with the real solver.
+
+    Attributes
+    ----------
+    trials : int
+        Receiver positions drawn uniformly over the floor, at heights uniform in the range, level.
+    predicted_p95_m, simulated_p95_m : float
+        95th percentile of the 3D position error [m]: drawn from each trial's Cramer-Rao bound, and
+        the solver's over the same trials (fixes without a consistent position count as infinite).
+    ratio : float
+        Simulated over predicted.
+    consistent_share : float
+        Trials whose fix passed the solver's tests.
+    """
+
+    trials: int
+    predicted_p95_m: float
+    simulated_p95_m: float
+    ratio: float
+    consistent_share: float
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def check_design(problem: DesignProblem, design: Design, trials: int = 1000, seed: int = 0) -> DesignCheck:
+    """Monte Carlo of ``design`` with the real solver (``aoa`` or ``pose``), against its prediction.
+
+    Bearings to the beacons inside the guaranteed field of view, with the problem's angular error;
+    the prediction for each trial is one draw from its Cramer-Rao bound (the covariance the solver
+    states for the exact bearings at the true position), so that predicted and simulated errors are
+    compared as distributions over the same points.
+    """
+    from optiloc.solve import aoa, pose
+
+    rng = np.random.default_rng(seed)
+    low, high = problem.polygon_m.min(axis=0), problem.polygon_m.max(axis=0)
+    level = Rotation.identity()
+    fov = problem.guaranteed_fov
+    predicted: list[float] = []
+    simulated: list[float] = []
+    consistent = 0
+    while len(predicted) < trials:
+        xy = rng.uniform(low, high)
+        if not inside_polygon(xy[None], problem.polygon_m)[0]:
+            continue
+        truth = np.array([xy[0], xy[1], rng.uniform(*problem.heights_m)])
+        offsets = design.beacons.positions - truth
+        directions = offsets / np.linalg.norm(offsets, axis=1, keepdims=True)
+        seen = np.flatnonzero(fov.contains(directions))
+        if len(seen) < problem.min_in_view:
+            continue
+        ids = [design.beacons.ids[k] for k in seen]
+
+        def solve(bearings: Bearings) -> Any:
+            if problem.method == "aoa":
+                return aoa(bearings, design.beacons, orientation=level)
+            return pose(bearings, design.beacons)
+
+        exact = solve(Bearings(ids, directions[seen], problem.sigma_rad))
+        if not exact.status.consistent:
+            continue  # no bound at this point (a critical geometry): not a trial
+        noisy = solve(Bearings(ids, perturb_directions(directions[seen], problem.sigma_rad, rng), problem.sigma_rad))
+        draw = rng.multivariate_normal(np.zeros(3), exact.covariance_m2)
+        predicted.append(float(np.linalg.norm(draw)))
+        good = noisy.status.consistent
+        consistent += good
+        simulated.append(float(np.linalg.norm(noisy.position_m - truth)) if good else math.inf)
+    p_predicted = float(np.quantile(predicted, 0.95))
+    p_simulated = float(np.quantile(simulated, 0.95, method="higher"))
+    return DesignCheck(trials, p_predicted, p_simulated, p_simulated / p_predicted, consistent / trials)

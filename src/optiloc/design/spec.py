@@ -1,0 +1,303 @@
+"""What a designer asks for: a room, a receiver and a requirement, read from YAML and checked.
+
+A design file::
+
+    name: office
+    room:
+      polygon_m: [[0, 0], [20, 0], [20, 10], [0, 10]]   # the floor plan, in order around it
+      keep_out_m: [[[8, 4], [12, 4], [12, 6], [8, 6]]]  # ceiling areas where no beacon may go
+      ceiling_m: 3.0
+    receiver:
+      height_m: [0.8, 1.2]      # lowest and highest receiver
+      max_tilt_deg: 0           # the receiver's axis within this of the vertical
+      fov_deg: 120
+      sigma_deg: 1.0            # angular error of one bearing
+    requirement:
+      sigma_p_m: 0.01           # positioning error sigma_p = sigma_a * DOP ...
+      coverage: 0.95            # ... met at this fraction of the floor
+      method: aoa               # aoa (orientation known) or pose (orientation-free)
+      min_in_view: 2            # beacons in view everywhere it is met (default: what the method needs)
+    search:                     # optional
+      layouts: [triangle, square, hexagon]
+      step_m: 0.25              # floor grid the requirement is checked on
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from optiloc._files import field_path, parse_document, read_text
+from optiloc._validate import LARGEST_COORDINATE_M
+from optiloc.beacons import LAYOUTS, CellLayout
+from optiloc.errors import FileFormatError, InputError
+from optiloc.geometry import FieldOfView
+
+__all__ = [
+    "EMBEDDED_DESIGNS",
+    "MAX_FLOOR_POINTS",
+    "DesignProblem",
+    "design_problem",
+    "inside_polygon",
+    "load_design_problem",
+]
+
+FloatArray = NDArray[np.float64]
+
+EMBEDDED_DESIGNS = {"office": "office_design.yaml"}
+"""Design files that ship with optiloc, by name: ``optiloc design office``."""
+
+MAX_FLOOR_POINTS = 10**6
+"""Most points of the floor grid a design is checked on (``search.step_m`` over the room)."""
+
+Point = tuple[float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+class _Room(_Strict):
+    polygon_m: list[Point] = Field(min_length=3, max_length=1000)
+    keep_out_m: list[list[Point]] = Field(default_factory=list, max_length=1000)
+    ceiling_m: float = Field(gt=0.0, le=LARGEST_COORDINATE_M)
+
+
+class _Receiver(_Strict):
+    height_m: tuple[float, float] = (0.8, 1.2)
+    max_tilt_deg: float = Field(0.0, ge=0.0, lt=90.0)
+    fov_deg: float = Field(120.0, gt=0.0, le=360.0)
+    sigma_deg: float = Field(1.0, gt=0.0, le=180.0)
+
+
+class _Requirement(_Strict):
+    sigma_p_m: float = Field(gt=0.0)
+    coverage: float = Field(0.95, gt=0.0, le=1.0)
+    method: Literal["aoa", "pose"] = "aoa"
+    min_in_view: int | None = Field(None, ge=2, le=1000)
+
+
+class _Search(_Strict):
+    layouts: list[CellLayout] = Field(default_factory=lambda: list(LAYOUTS), min_length=1)
+    step_m: float = Field(0.25, gt=0.0)
+
+
+class _DesignFile(_Strict):
+    name: str = Field("", max_length=200)
+    room: _Room
+    receiver: _Receiver = _Receiver()
+    requirement: _Requirement
+    search: _Search = _Search()
+
+
+@dataclass(frozen=True, eq=False)
+class DesignProblem:
+    """A room, a receiver and a requirement (module notes), checked.
+
+    Attributes
+    ----------
+    name : str
+    polygon_m : ndarray, shape (k, 2)
+        The floor plan [m], a simple polygon.
+    keep_out_m : tuple of ndarray
+        Ceiling areas where no beacon may go, each ``(k, 2)`` [m], inside the room.
+    ceiling_m : float
+        Height of the beacons [m].
+    heights_m : tuple of float
+        Lowest and highest receiver [m], below the ceiling.
+    max_tilt_rad, fov, sigma_rad
+        Largest tilt of the receiver's axis [rad], its field of view, one bearing's angular error [rad].
+    sigma_p_m, coverage : float
+        The requirement: ``sigma_p`` [m] at this fraction of the floor.
+    method : {"aoa", "pose"}
+    min_in_view : int
+        Beacons a floor point must see for the requirement to count as met there.
+    layouts : tuple of str
+    step_m : float
+        Floor grid of the check [m].
+    """
+
+    name: str
+    polygon_m: FloatArray
+    keep_out_m: tuple[FloatArray, ...]
+    ceiling_m: float
+    heights_m: tuple[float, float]
+    max_tilt_rad: float
+    fov: FieldOfView
+    sigma_rad: float
+    sigma_p_m: float
+    coverage: float
+    method: str
+    min_in_view: int
+    layouts: tuple[CellLayout, ...]
+    step_m: float
+
+    @property
+    def guaranteed_fov(self) -> FieldOfView:
+        """The cone every receiver sees, however it tilts within :attr:`max_tilt_rad`: the field of
+        view narrowed by the tilt on each side."""
+        return FieldOfView(self.fov.max_polar_rad - self.max_tilt_rad)
+
+    def floor_points(self) -> FloatArray:
+        """The floor grid ``(m, 2)`` [m]: cell centres of a ``step_m`` grid over the room inside
+        the polygon."""
+        low, high = self.polygon_m.min(axis=0), self.polygon_m.max(axis=0)
+        counts = np.maximum(np.ceil((high - low) / self.step_m).astype(int), 1)
+        xs = low[0] + (np.arange(counts[0]) + 0.5) * (high[0] - low[0]) / counts[0]
+        ys = low[1] + (np.arange(counts[1]) + 0.5) * (high[1] - low[1]) / counts[1]
+        grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
+        return np.asarray(grid[inside_polygon(grid, self.polygon_m)])
+
+
+def inside_polygon(points: FloatArray, polygon: FloatArray) -> NDArray[np.bool_]:
+    """Whether each point ``(m, 2)`` lies inside a simple polygon ``(k, 2)`` (even-odd rule; a point
+    on an edge may fall either way)."""
+    x, y = points[:, 0:1], points[:, 1:2]
+    start, end = polygon, np.roll(polygon, -1, axis=0)
+    crosses = (start[:, 1] > y) != (end[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):  # horizontal edges never cross: masked out
+        at = start[:, 0] + (y - start[:, 1]) * (end[:, 0] - start[:, 0]) / (end[:, 1] - start[:, 1])
+    return np.asarray(np.count_nonzero(crosses & (x < at), axis=1) % 2 == 1)
+
+
+def _segments_cross(polygon: FloatArray) -> tuple[int, int] | None:
+    """The first pair of non-adjacent edges that touch or cross, or ``None`` for a simple polygon."""
+    count = len(polygon)
+    start, end = polygon, np.roll(polygon, -1, axis=0)
+
+    def side(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+        return np.asarray(np.sign((b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1])
+                                  - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])))  # fmt: skip
+
+    for i in range(count):
+        others = np.array([j for j in range(i + 1, count) if j != i + 1 and not (i == 0 and j == count - 1)])
+        if not len(others):
+            continue
+        p, q, r, s = start[i], end[i], start[others], end[others]
+        crossing = (side(p, q, r) * side(p, q, s) <= 0) & (side(r, s, p) * side(r, s, q) <= 0)
+        if crossing.any():
+            return i, int(others[np.argmax(crossing)])
+    return None
+
+
+def _checked_polygon(path: str | Path, where: str, vertices: list[Point]) -> FloatArray:
+    """``vertices`` as an array, refused (naming ``path`` and ``where``) unless a simple polygon of
+    positive area within the coordinate limit."""
+    polygon = np.asarray(vertices, dtype=np.float64)
+    if np.abs(polygon).max() > LARGEST_COORDINATE_M:
+        raise FileFormatError(path, where, f"coordinates must be within +-{LARGEST_COORDINATE_M:g} m")
+    x, y = polygon[:, 0], polygon[:, 1]
+    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    crossing = _segments_cross(polygon) if area > 0.0 else None
+    if crossing is not None:
+        first, second = crossing
+        raise FileFormatError(path, where, f"the polygon crosses itself: edges {first + 1} and {second + 1} meet")
+    if not area > 0.0:
+        raise FileFormatError(path, where, "the polygon encloses no area (or crosses itself)")
+    return polygon
+
+
+def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
+    room, receiver, requirement = parsed.room, parsed.receiver, parsed.requirement
+    polygon = _checked_polygon(path, "room.polygon_m", room.polygon_m)
+    keep_outs = []
+    for index, zone in enumerate(room.keep_out_m):
+        where = f"room.keep_out_m[{index}]"
+        if len(zone) < 3:
+            raise FileFormatError(path, where, "expected a polygon of at least 3 points")
+        shape = _checked_polygon(path, where, zone)
+        if not inside_polygon(shape, polygon).all():
+            raise FileFormatError(path, where, "a keep-out zone must lie inside the room's polygon")
+        keep_outs.append(shape)
+    low, high = receiver.height_m
+    if not (math.isfinite(low) and 0.0 <= low <= high):
+        raise FileFormatError(path, "receiver.height_m", f"expected [lowest, highest] >= 0 m, got {[low, high]}")
+    if high >= room.ceiling_m:
+        raise FileFormatError(
+            path,
+            "receiver.height_m",
+            f"the highest receiver ({high:g} m) must be below the ceiling ({room.ceiling_m:g} m)",
+        )
+    half = math.radians(receiver.fov_deg) / 2.0
+    tilt = math.radians(receiver.max_tilt_deg)
+    if half - tilt <= 0.0:
+        raise FileFormatError(
+            path, "receiver.fov_deg",
+            f"a {receiver.fov_deg:g} deg field of view tilted by up to {receiver.max_tilt_deg:g} deg guarantees no "
+            "direction in view; widen it or tilt less",
+        )  # fmt: skip
+    step = parsed.search.step_m
+    extent = polygon.max(axis=0) - polygon.min(axis=0)
+    if float(np.prod(np.ceil(extent / step))) > MAX_FLOOR_POINTS:
+        raise FileFormatError(
+            path, "search.step_m", f"a {step:g} m grid over this room has more than {MAX_FLOOR_POINTS:.0e} points"
+        )
+    needed = 2 if requirement.method == "aoa" else 3
+    in_view = needed if requirement.min_in_view is None else requirement.min_in_view
+    if in_view < needed:
+        raise FileFormatError(path, "requirement.min_in_view", f"{requirement.method} needs {needed} beacons in view")
+    return DesignProblem(
+        name=parsed.name or Path(str(path)).stem,
+        polygon_m=polygon,
+        keep_out_m=tuple(keep_outs),
+        ceiling_m=room.ceiling_m,
+        heights_m=(low, high),
+        max_tilt_rad=tilt,
+        fov=FieldOfView(min(half, math.pi)),
+        sigma_rad=math.radians(receiver.sigma_deg),
+        sigma_p_m=requirement.sigma_p_m,
+        coverage=requirement.coverage,
+        method=requirement.method,
+        min_in_view=in_view,
+        layouts=tuple(dict.fromkeys(parsed.search.layouts)),
+        step_m=step,
+    )
+
+
+def design_problem(document: Any, path: str | Path) -> DesignProblem:
+    """A design problem from a parsed document (module notes).
+
+    Raises
+    ------
+    FileFormatError
+        Naming ``path``, the field and what was expected: unknown or missing fields, a polygon that
+        crosses itself or encloses nothing, a keep-out zone outside the room, a receiver at or above
+        the ceiling, a field of view that the tilt leaves empty.
+    """
+    if not isinstance(document, dict):
+        raise FileFormatError(path, "", "expected a mapping with room, receiver and requirement")
+    try:
+        parsed = _DesignFile.model_validate(document)
+    except ValidationError as error:
+        first = error.errors()[0]
+        raise FileFormatError(path, field_path(first["loc"]), first["msg"]) from None
+    return _problem(parsed, path)
+
+
+def load_design_problem(path: str | Path) -> DesignProblem:
+    """Read a design file (``.yaml``, ``.yml`` or ``.json``), or an embedded one by name
+    (:data:`EMBEDDED_DESIGNS`).
+
+    Raises
+    ------
+    FileFormatError
+        As :func:`design_problem`, or an unreadable file.
+    InputError
+        Neither a file nor an embedded design's name.
+    """
+    name = str(path)
+    if name in EMBEDDED_DESIGNS:
+        text = resources.files("optiloc").joinpath(f"data/{EMBEDDED_DESIGNS[name]}").read_text(encoding="utf-8")
+        return design_problem(parse_document(Path(name), text, "yaml"), name)
+    file_path = Path(path)
+    if not file_path.exists():
+        raise InputError(f"no design file {name}; expected a path or one of {', '.join(EMBEDDED_DESIGNS)}")
+    kind = "json" if file_path.suffix.lower() == ".json" else "yaml"
+    return design_problem(parse_document(file_path, read_text(file_path), kind), file_path)

@@ -1,0 +1,147 @@
+"""Room design: the design file, the search for the fewest beacons, its check, and the command."""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from optiloc.beacons import load_beacons
+from optiloc.design import (
+    check_design,
+    design_problem,
+    design_room,
+    evaluate_layout,
+    inside_polygon,
+    load_design_problem,
+)
+from optiloc.errors import FileFormatError, InputError
+from tests.cli._helpers import run, run_json
+
+ROOM = {
+    "name": "small",
+    "room": {"polygon_m": [[0, 0], [6, 0], [6, 4], [0, 4]], "ceiling_m": 2.8},
+    "receiver": {"height_m": [0.8, 1.2], "fov_deg": 120, "sigma_deg": 1.0},
+    "requirement": {"sigma_p_m": 0.03, "coverage": 0.9},
+    "search": {"step_m": 0.5},
+}
+
+
+def _problem(**changes):
+    document = {key: dict(value) if isinstance(value, dict) else value for key, value in ROOM.items()}
+    for path, value in changes.items():
+        section, field = path.split("__")
+        document[section][field] = value
+    return design_problem(document, "room.yaml")
+
+
+@pytest.mark.parametrize(
+    ("changes", "where", "message"),
+    [
+        ({"room__polygon_m": [[0, 0], [4, 4], [4, 0], [0, 3]]}, "room.polygon_m", "crosses itself"),
+        ({"room__polygon_m": [[0, 0], [4, 4], [4, 0], [0, 4]]}, "room.polygon_m", "crosses itself"),
+        ({"room__polygon_m": [[0, 0], [1, 1], [2, 2]]}, "room.polygon_m", "no area"),
+        ({"room__keep_out_m": [[[5, 3], [8, 3], [8, 5]]]}, "room.keep_out_m[0]", "inside the room"),
+        ({"receiver__height_m": [0.8, 2.8]}, "receiver.height_m", "below the ceiling"),
+        ({"receiver__fov_deg": 20, "receiver__max_tilt_deg": 15}, "receiver.fov_deg", "guarantees no direction"),
+        ({"requirement__min_in_view": 2, "requirement__method": "pose"}, "requirement.min_in_view", "needs 3"),
+        ({"requirement__sigma_p_m": -1}, "requirement.sigma_p_m", "greater than 0"),
+        ({"room__height_m": 3}, "room.height_m", "Extra inputs"),
+        ({"search__step_m": 1e-4}, "search.step_m", "more than"),
+    ],
+)
+def test_bad_design_files_are_refused_naming_the_field(changes, where, message):
+    with pytest.raises(FileFormatError) as caught:
+        _problem(**changes)
+    assert caught.value.where == where and message in caught.value.message
+
+
+def test_an_unknown_design_is_refused():
+    with pytest.raises(InputError, match="office"):
+        load_design_problem("no-such-room")
+
+
+def test_points_inside_an_l_shaped_room():
+    l_shape = np.array([[0, 0], [4, 0], [4, 1], [1, 1], [1, 3], [0, 3]], dtype=float)
+    points = np.array([[0.5, 0.5], [3.5, 0.5], [0.5, 2.5], [2.0, 2.0], [5.0, 0.5], [-0.1, 1.0]])
+    np.testing.assert_array_equal(inside_polygon(points, l_shape), [True, True, True, False, False, False])
+
+
+@pytest.fixture(scope="module")
+def small():
+    problem = _problem()
+    return problem, design_room(problem)
+
+
+def test_the_design_meets_the_requirement_with_the_fewest_beacons_found(small):
+    problem, result = small
+    best = result.best
+    assert result.meets and best.meets and not result.binding
+    assert {best.layout, *(d.layout for d in result.runner_ups)} == {"triangle", "square", "hexagon"}
+    assert all(best.beacon_count <= d.beacon_count for d in result.runner_ups if d.meets)
+    # the coverage it states is what the DOP says on the floor grid
+    sigma_p, in_view = evaluate_layout(problem, best.beacons, problem.floor_points())
+    met = (sigma_p <= problem.sigma_p_m) & in_view
+    assert met.mean() == pytest.approx(best.coverage) and met.mean() >= 0.9
+    # a sparser lattice of the same family and placement misses
+    from optiloc.design.search import _candidate
+
+    sparser = _candidate(problem, problem.floor_points(), best.layout, best.a_m / 0.8, best.rotation_deg,
+                         (best.offset_m[0] / best.spacing_m, best.offset_m[1] / best.spacing_m))  # fmt: skip
+    assert sparser is not None and not sparser.meets and sparser.beacon_count < best.beacon_count
+    assert result.rule_of_thumb is not None and result.rule_of_thumb.layout == best.layout
+
+
+def test_an_l_shaped_room_with_a_keep_out_zone_gets_a_feasible_design():
+    keep_out = [[2.0, 0.5], [3.0, 0.5], [3.0, 1.5], [2.0, 1.5]]
+    problem = _problem(room__polygon_m=[[0, 0], [6, 0], [6, 2], [2.5, 2], [2.5, 5], [0, 5]],
+                       room__keep_out_m=[keep_out], search__layouts=["hexagon"])  # fmt: skip
+    result = design_room(problem)
+    assert result.meets
+    xy = result.best.beacons.positions[:, :2]
+    assert inside_polygon(xy, problem.polygon_m).all()
+    assert not inside_polygon(xy, np.array(keep_out)).any()
+    assert np.allclose(result.best.beacons.positions[:, 2], 2.8)
+
+
+def test_an_impossible_requirement_says_what_binds_and_the_best_achievable():
+    result = design_room(_problem(requirement__sigma_p_m=0.0005, search__layouts=["square", "hexagon"]))
+    assert not result.meets and "angular error" in result.binding
+    assert result.best.sigma_p_at_coverage_m > 0.0005
+    assert all(result.best.coverage >= d.coverage for d in result.runner_ups)
+    narrow = design_room(
+        _problem(
+            receiver__fov_deg=4, requirement__min_in_view=6, requirement__sigma_p_m=1.0, search__layouts=["square"]
+        )
+    )
+    assert not narrow.meets and "field of view" in narrow.binding
+
+
+def test_the_monte_carlo_check_agrees_with_the_prediction(small):
+    problem, result = small
+    design = result.best
+    check = check_design(problem, design, trials=400, seed=1)
+    assert check.consistent_share > 0.98
+    assert 0.85 < check.ratio < 1.15  # the 95th percentile of 400 draws: about 5 % either way
+    assert check.predicted_p95_m > design.sigma_p_at_coverage_m * 0.5
+
+
+def test_pose_needs_more_beacons_than_aoa():
+    loose = {"requirement__sigma_p_m": 0.05, "search__layouts": ["square"]}
+    aoa = design_room(_problem(**loose)).best
+    pose = design_room(_problem(**loose, requirement__method="pose")).best
+    assert aoa.meets and pose.meets and pose.beacon_count > aoa.beacon_count
+
+
+def test_the_command_writes_the_beacons_and_reports_the_check(capsys, tmp_path):
+    spec = tmp_path / "small.yaml"
+    spec.write_text(yaml.safe_dump(ROOM))
+    document = run_json(capsys, "design", str(spec), "--trials", "100", "-o", str(tmp_path / "beacons.yaml"))
+    for key in ("beacon_count", "layout", "meets_requirement", "predicted_p95_m", "simulated_p95_m", "beacons"):
+        assert key in document
+    assert document["meets_requirement"] and len(document["beacons"]) == document["beacon_count"]
+    assert len(load_beacons(tmp_path / "beacons.yaml")) == document["beacon_count"]
+    assert math.isfinite(document["simulated_p95_m"]) and document["rule_of_thumb"]["layout"] == document["layout"]
+    spec.write_text(yaml.safe_dump({**ROOM, "room": {"polygon_m": [[0, 0], [4, 4], [4, 0], [0, 3]], "ceiling_m": 3}}))
+    code, _, error = run(capsys, "design", str(spec))
+    assert code == 2 and len(error.strip().splitlines()) == 1 and "small.yaml" in error and "crosses itself" in error
