@@ -136,7 +136,11 @@ def test_pose_needs_more_beacons_than_aoa():
 def test_the_command_writes_the_beacons_and_reports_the_check(capsys, tmp_path):
     spec = tmp_path / "small.yaml"
     spec.write_text(yaml.safe_dump(ROOM))
-    document = run_json(capsys, "design", str(spec), "--trials", "100", "-o", str(tmp_path / "beacons.yaml"))
+    document = run_json(
+        capsys, "design", str(spec), "--trials", "100", "-o", str(tmp_path / "beacons.yaml"),
+        "--plot", str(tmp_path / "design.png"),
+    )  # fmt: skip
+    assert (tmp_path / "design.png").stat().st_size > 10_000 and document["plot"].endswith("design.png")
     for key in ("beacon_count", "layout", "meets_requirement", "predicted_p95_m", "simulated_p95_m", "beacons"):
         assert key in document
     assert document["meets_requirement"] and len(document["beacons"]) == document["beacon_count"]

@@ -16,6 +16,7 @@ from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from optiloc.camera import AngularSigma
+from optiloc.design import Design, DesignProblem
 from optiloc.errors import OutputError
 from optiloc.evaluate import Evaluation
 from optiloc.ids.roc import RateRow
@@ -170,6 +171,50 @@ def room_map_figure(room: RoomMap, title: str, width_in: float = 6.4, height_in:
     """A figure of one :func:`plot_room_map` (``width_in`` x ``height_in`` [inch])."""
     figure, (ax,) = new_figure(1, width_in=width_in, height_in=height_in)
     plot_room_map(room, ax, title=title)
+    return figure
+
+
+def plot_design(problem: DesignProblem, design: Design, ax: Axes | None = None) -> Axes:
+    """Heat map of a design's worst ``sigma_p`` [cm] over the floor (:func:`optiloc.design.evaluate_layout`),
+    the requirement's contour, the room, its keep-out zones (hatched) and the beacons (dots); points
+    without enough beacons in view are blank."""
+    from optiloc.design import evaluate_layout
+
+    axes = _axes(ax)
+    xs, ys, inside = problem.floor_grid()
+    sigma_p, in_view = evaluate_layout(problem, design.beacons, problem.floor_points())
+    values = np.full(inside.shape, np.nan)
+    values[inside] = np.where(in_view & np.isfinite(sigma_p), 100.0 * sigma_p, np.nan)
+    masked = np.ma.masked_invalid(values)
+    cmap = mpl.colormaps["viridis"].with_extremes(bad="white")
+    shown = masked.compressed()
+    vmax = float(np.percentile(shown, 99.0)) if shown.size else None
+    image = axes.pcolormesh(xs, ys, masked, shading="nearest", cmap=cmap, vmax=vmax, rasterized=True)
+    if shown.size and shown.min() < 100.0 * problem.sigma_p_m < shown.max():
+        axes.contour(xs, ys, masked, levels=[100.0 * problem.sigma_p_m], colors="white", linewidths=1.0)
+    axes.add_patch(Polygon(problem.polygon_m, closed=True, fill=False, edgecolor="black", linewidth=1.2))
+    for zone in problem.keep_out_m:
+        axes.add_patch(Polygon(zone, closed=True, fill=False, edgecolor="black", hatch="//", linewidth=0.8))
+    positions = design.beacons.positions
+    axes.scatter(positions[:, 0], positions[:, 1], s=6 if len(positions) > 300 else 20, c="black", zorder=3)
+    axes.set_aspect("equal")
+    axes.set_xlabel("x [m]")
+    axes.set_ylabel("y [m]")
+    axes.figure.colorbar(image, ax=axes, shrink=0.85).set_label(r"worst $\sigma_p$ over the heights [cm]")
+    axes.set_title(
+        f"{problem.name}: {design.beacon_count} beacons, {design.layout} (a = {design.a_m:.3f} m)\n"
+        f"sigma_p <= {100 * problem.sigma_p_m:g} cm (white line) on {100 * design.coverage:.1f} % of the floor",
+        fontsize=10,
+    )
+    return axes
+
+
+def design_figure(problem: DesignProblem, design: Design) -> Figure:
+    """A figure of one :func:`plot_design`, sized to the room's aspect."""
+    extent = problem.polygon_m.max(axis=0) - problem.polygon_m.min(axis=0)
+    width = 7.0
+    figure, (ax,) = new_figure(1, width_in=width, height_in=min(max(width * extent[1] / extent[0] + 1.2, 3.0), 9.0))
+    plot_design(problem, design, ax)
     return figure
 
 

@@ -8,7 +8,7 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from optiloc.cli._common import JsonOption, cm, emit, progress_bar, stdout
+from optiloc.cli._common import JsonOption, PlotOption, cm, emit, progress_bar, save_plot, stdout
 from optiloc.errors import InputError
 
 __all__ = ["design"]
@@ -21,6 +21,7 @@ def design(
     ] = None,
     trials: Annotated[int, typer.Option("--trials", help="Monte Carlo trials of the check; 0 skips it.")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="Random seed of the check.")] = 0,
+    plot: PlotOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """Design a room: the lattice (triangle, square, hexagon; density, rotation, offset) with the
@@ -40,6 +41,13 @@ def design(
     elapsed = time.perf_counter() - started
     check = check_design(problem, result.best, trials, seed) if trials else None
     written = str(save_beacons(result.best.beacons, output)) if output is not None else None
+
+    def draw() -> Any:
+        from optiloc.plot import design_figure
+
+        return design_figure(problem, result.best)
+
+    figure = save_plot(plot, draw)
     best = result.best
     document: dict[str, Any] = {
         "name": problem.name,
@@ -64,6 +72,7 @@ def design(
         "candidates": result.candidates,
         "search_s": elapsed,
         "written": written,
+        "plot": figure,
     }
 
     def render() -> None:
@@ -90,8 +99,9 @@ def design(
                 f"{cm(check.simulated_p95_m)} cm simulated, {cm(check.predicted_p95_m)} cm predicted "
                 f"(ratio {check.ratio:.2f})"
             )
-        if written:
-            stdout.print(f"wrote {written}")
+        for path in (written, figure):
+            if path:
+                stdout.print(f"wrote {path}")
 
     emit(as_json, document, render)
 

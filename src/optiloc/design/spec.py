@@ -145,15 +145,22 @@ class DesignProblem:
         view narrowed by the tilt on each side."""
         return FieldOfView(self.fov.max_polar_rad - self.max_tilt_rad)
 
-    def floor_points(self) -> FloatArray:
-        """The floor grid ``(m, 2)`` [m]: cell centres of a ``step_m`` grid over the room inside
-        the polygon."""
+    def floor_grid(self) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """Cell centres ``x (nx,)``, ``y (ny,)`` [m] of a grid of about ``step_m`` over the room's
+        bounding box, and which of them ``(ny, nx)`` lie inside the polygon."""
         low, high = self.polygon_m.min(axis=0), self.polygon_m.max(axis=0)
         counts = np.maximum(np.ceil((high - low) / self.step_m).astype(int), 1)
         xs = low[0] + (np.arange(counts[0]) + 0.5) * (high[0] - low[0]) / counts[0]
         ys = low[1] + (np.arange(counts[1]) + 0.5) * (high[1] - low[1]) / counts[1]
-        grid = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
-        return np.asarray(grid[inside_polygon(grid, self.polygon_m)])
+        grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
+        return xs, ys, inside_polygon(grid, self.polygon_m).reshape(len(ys), len(xs))
+
+    def floor_points(self) -> FloatArray:
+        """The floor points ``(m, 2)`` [m] the requirement is checked on: :meth:`floor_grid`'s inside
+        the polygon, row by row."""
+        xs, ys, inside = self.floor_grid()
+        grid = np.stack(np.meshgrid(xs, ys), axis=-1)
+        return np.asarray(grid[inside])
 
 
 def inside_polygon(points: FloatArray, polygon: FloatArray) -> NDArray[np.bool_]:
