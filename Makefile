@@ -9,7 +9,7 @@ DEMO_DIR ?= demo-output
 
 export MPLBACKEND = Agg
 
-.PHONY: demo test lint typecheck unit bench fuzz integrity readme clean
+.PHONY: demo test lint typecheck unit bench fuzz integrity design readme clean
 
 $(BIN)/python:
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "optiloc needs Python >= 3.11; set PYTHON=python3.11 (or newer)")'
@@ -68,6 +68,12 @@ integrity: $(STAMP)
 			--seed $$((2 + $$2)) --save docs/integrity/$$1_$$2_$$3.json || exit 1; \
 	done
 	$(BIN)/python tools/readme.py --write integrity
+
+# the office design behind README's design block: the search and a 1,000-trial check, about 2 minutes
+design: $(STAMP)
+	@mkdir -p docs/design
+	$(BIN)/optiloc design office --save docs/design/office.json
+	$(BIN)/python tools/readme.py --write design-office
 
 readme: $(STAMP)
 	$(BIN)/python tools/readme.py --write

@@ -149,3 +149,21 @@ def test_the_command_writes_the_beacons_and_reports_the_check(capsys, tmp_path):
     spec.write_text(yaml.safe_dump({**ROOM, "room": {"polygon_m": [[0, 0], [4, 4], [4, 0], [0, 3]], "ceiling_m": 3}}))
     code, _, error = run(capsys, "design", str(spec))
     assert code == 2 and len(error.strip().splitlines()) == 1 and "small.yaml" in error and "crosses itself" in error
+
+
+def test_a_saved_design_is_shown_again_and_a_foreign_file_refused(capsys, tmp_path):
+    spec = tmp_path / "small.yaml"
+    spec.write_text(yaml.safe_dump({**ROOM, "search": {"step_m": 0.5, "layouts": ["square"]}}))
+    saved = tmp_path / "design.json"
+    first = run_json(capsys, "design", str(spec), "--trials", "0", "--save", str(saved))
+    assert first["format"] == "optiloc-design/1" and first["check"] is None and "machine" in first
+    again = run_json(capsys, "design", "--from", str(saved))
+    assert again["design"] == first["design"] and again["beacons"] == first["beacons"]
+    code, out, _ = run(capsys, "design", "--from", str(saved))
+    assert code == 0 and "chosen" in out and "square" in out
+    foreign = tmp_path / "other.json"
+    foreign.write_text('{"format": "optiloc-integrity/2"}')
+    code, _, error = run(capsys, "design", "--from", str(foreign))
+    assert code == 2 and "other.json" in error and "format" in error
+    code, _, error = run(capsys, "design")
+    assert code == 2 and "design file" in error

@@ -464,7 +464,8 @@ def _design_office(runs: Sequence[Run]) -> str:
         f"{cm(rule['sigma_p_at_coverage_m'], 2)} cm there. Checked by Monte Carlo with the "
         f"{d['requirement']['method']} solver ({check['trials']:,} receivers over the floor): the 95th-percentile "
         f"error is {cm(check['simulated_p95_m'], 3)} cm against {cm(check['predicted_p95_m'], 3)} cm predicted by the "
-        f"Cramer-Rao bound (ratio {check['ratio']:.2f})."
+        f"Cramer-Rao bound (ratio {check['ratio']:.2f}). The search took {d['search_s']:.0f} s "
+        f"({d['candidates']} candidates; `make design`, saved in `docs/design/`, {d['date']}, {d['machine']})."
     )
 
 
@@ -658,6 +659,8 @@ SAVED_INTEGRITY = cli(
     )) + " --json"
 )  # fmt: skip
 """The integrity runs saved in docs/integrity (``optiloc integrity --save``): 10^5 epochs a case take an hour."""
+SAVED_DESIGN = cli("design --from {repo}/docs/design/office.json --json")
+"""The office design saved in docs/design (``make design``: the search and its check take minutes)."""
 IMPERFECT_RENDER = cli("render imperfect -o {tmp}/imperfect.mp4 --codec h264 --truth {tmp}/imperfect.csv --json")
 IMPERFECT_METHODS = ("aoa", "aoa-gauss-newton", "adoa", "pose")
 
@@ -1054,7 +1057,7 @@ BLOCKS: dict[str, Block] = _blocks(
         _dop_isotropic,
     ),
     Block("dop-min-ratio", (cli("dop min-ratio --fov-deg 120 --json"),), _dop_min_ratio),
-    Block("design-office", (cli("design office --json"),), _design_office, slow=True),
+    Block("design-office", (SAVED_DESIGN,), _design_office),
     Block("solve-experiment", (cli("solve experiment --json"),), _solve_experiment, slow=True),
     Block(
         "montecarlo",

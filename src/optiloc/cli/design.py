@@ -2,54 +2,83 @@
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.table import Table
 
+from optiloc._files import jsonable, parse_document, provenance, read_text, write_text
 from optiloc.cli._common import JsonOption, PlotOption, cm, emit, progress_bar, save_plot, stdout
-from optiloc.errors import InputError
+from optiloc.errors import FileFormatError, InputError
 
 __all__ = ["design"]
 
 
+FORMAT = "optiloc-design/1"
+"""The ``format`` of a saved design (``optiloc design --save``)."""
+
+
 def design(
-    spec: Annotated[str, typer.Argument(help="Design file (.yaml/.json), or an embedded one: office.")],
+    spec: Annotated[str | None, typer.Argument(help="Design file (.yaml/.json), or an embedded one: office.")] = None,
     output: Annotated[
         Path | None, typer.Option("-o", "--output", help="Write the design's beacon map (.yaml, .json, .csv).")
     ] = None,
     trials: Annotated[int, typer.Option("--trials", help="Monte Carlo trials of the check; 0 skips it.")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="Random seed of the check.")] = 0,
     plot: PlotOption = None,
+    save: Annotated[Path | None, typer.Option("--save", help="Write the result to this JSON file.")] = None,
+    saved: Annotated[Path | None, typer.Option("--from", help="Show a saved result instead of designing.")] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Design a room: the lattice (triangle, square, hexagon; density, rotation, offset) with the
     fewest beacons that meets the requirement, the best of the other families, paper 001's rule of
     thumb, and a Monte Carlo check with the real solver."""
+    if saved is not None:
+        if spec is not None:
+            raise InputError("give a design file or --from a saved result, not both")
+        document = parse_document(saved, read_text(saved), "json")
+        if not isinstance(document, dict) or document.get("format") != FORMAT:
+            raise FileFormatError(saved, "format", f"expected {FORMAT!r}: a file saved by optiloc design --save")
+        emit(as_json, document, lambda: _render(document))
+        return
+    if spec is None:
+        raise InputError("give a design file (or an embedded design: office), or --from a saved result")
+    if trials < 0:
+        raise InputError(f"--trials must be 0 or more, got {trials}")
+    document = _designed(spec, output, trials, seed, plot, not as_json)
+    if save is not None:
+        write_text(save, json.dumps(jsonable(document), indent=1) + "\n")
+    emit(as_json, document, lambda: _render(document))
+
+
+def _designed(spec: str, output: Path | None, trials: int, seed: int, plot: Path | None, bar: bool) -> dict[str, Any]:
+    """Design, check, write what was asked for, and return the result as a JSON-ready document."""
     import time
 
     from optiloc.beacons import save_beacons
     from optiloc.design import check_design, design_room, load_design_problem
 
-    if trials < 0:
-        raise InputError(f"--trials must be 0 or more, got {trials}")
     problem = load_design_problem(spec)
     started = time.perf_counter()
-    with progress_bar("layout families", not as_json) as advance:
+    with progress_bar("layout families", bar) as advance:
         result = design_room(problem, on_progress=advance)
     elapsed = time.perf_counter() - started
-    check = check_design(problem, result.best, trials, seed) if trials else None
-    written = str(save_beacons(result.best.beacons, output)) if output is not None else None
+    best = result.best
+    check = check_design(problem, best, trials, seed) if trials else None
+    written = str(save_beacons(best.beacons, output)) if output is not None else None
 
     def draw() -> Any:
         from optiloc.plot import design_figure
 
-        return design_figure(problem, result.best)
+        return design_figure(problem, best)
 
     figure = save_plot(plot, draw)
-    best = result.best
-    document: dict[str, Any] = {
+    return {
+        "format": FORMAT,
+        **provenance(),
         "name": problem.name,
         "meets_requirement": best.meets,
         "beacon_count": best.beacon_count,
@@ -65,7 +94,7 @@ def design(
         "predicted_p95_m": check.predicted_p95_m if check else None,
         "simulated_p95_m": check.simulated_p95_m if check else None,
         "check": check.as_dict() if check else None,
-        "design": best.as_dict(),
+        "design": _summary(best),
         "beacons": best.as_dict()["beacons"],
         "runner_ups": [_summary(d) for d in result.runner_ups],
         "rule_of_thumb": _summary(result.rule_of_thumb) if result.rule_of_thumb else None,
@@ -75,35 +104,36 @@ def design(
         "plot": figure,
     }
 
-    def render() -> None:
-        title = (f"{problem.name}: sigma_p <= {cm(problem.sigma_p_m)} cm at {100 * problem.coverage:g} % of the floor, "
-                 f"{problem.method}")  # fmt: skip
-        table = Table(title=title)
-        columns = ("design", "layout", "beacons", "a [m]", "rotation [deg]", "coverage", "sigma_p at coverage [cm]")
-        for column in columns:
-            table.add_column(column, justify="right")
-        rows = [("chosen" if best.meets else "best achievable", best)]
-        rows += [("runner-up", d) for d in result.runner_ups]
-        if result.rule_of_thumb is not None:
-            rows.append(("paper 001's min h/a", result.rule_of_thumb))
-        for label, d in rows:
-            table.add_row(label, d.layout, str(d.beacon_count), f"{d.a_m:.3f}", f"{d.rotation_deg:g}",
-                          f"{100 * d.coverage:.1f} %", cm(d.sigma_p_at_coverage_m))  # fmt: skip
-        stdout.print(table)
-        verdict = "meets the requirement" if best.meets else f"does not meet it: {result.binding}"
-        stdout.print(f"{best.beacon_count} beacons ({best.layout}) {verdict}; {result.candidates} candidates in "
-                     f"{elapsed:.1f} s")  # fmt: skip
-        if check is not None:
-            stdout.print(
-                f"Monte Carlo ({check.trials} trials, {problem.method}): 95th percentile error "
-                f"{cm(check.simulated_p95_m)} cm simulated, {cm(check.predicted_p95_m)} cm predicted "
-                f"(ratio {check.ratio:.2f})"
-            )
-        for path in (written, figure):
-            if path:
-                stdout.print(f"wrote {path}")
 
-    emit(as_json, document, render)
+def _render(document: dict[str, Any]) -> None:
+    """Print a design document for humans."""
+    requirement, best, check = document["requirement"], document["design"], document["check"]
+    title = (f"{document['name']}: sigma_p <= {cm(requirement['sigma_p_m'])} cm at "
+             f"{100 * requirement['coverage']:g} % of the floor, {requirement['method']}")  # fmt: skip
+    table = Table(title=title)
+    columns = ("design", "layout", "beacons", "a [m]", "rotation [deg]", "coverage", "sigma_p at coverage [cm]")
+    for column in columns:
+        table.add_column(column, justify="right")
+    rows = [("chosen" if best["meets_requirement"] else "best achievable", best)]
+    rows += [("runner-up", d) for d in document["runner_ups"]]
+    if document["rule_of_thumb"] is not None:
+        rows.append(("paper 001's min h/a", document["rule_of_thumb"]))
+    for label, d in rows:
+        table.add_row(label, d["layout"], str(d["beacon_count"]), f"{d['a_m']:.3f}", f"{d['rotation_deg']:g}",
+                      f"{100 * d['coverage']:.1f} %", cm(d["sigma_p_at_coverage_m"] or math.inf))  # fmt: skip
+    stdout.print(table)
+    verdict = "meets the requirement" if best["meets_requirement"] else f"does not meet it: {document['binding']}"
+    stdout.print(f"{best['beacon_count']} beacons ({best['layout']}) {verdict}; {document['candidates']} candidates "
+                 f"in {document['search_s']:.1f} s")  # fmt: skip
+    if check is not None:
+        stdout.print(
+            f"Monte Carlo ({check['trials']} trials, {requirement['method']}): 95th percentile error "
+            f"{cm(check['simulated_p95_m'] or math.inf)} cm simulated, {cm(check['predicted_p95_m'])} cm predicted "
+            f"(ratio {check['ratio'] or math.inf:.2f})"
+        )
+    for path in (document.get("written"), document.get("plot")):
+        if path:
+            stdout.print(f"wrote {path}")
 
 
 def _summary(design: Any) -> dict[str, Any]:
