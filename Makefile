@@ -38,7 +38,17 @@ PYTEST_SELECT = $(if $(or $(CI),$(SLOW)),,-m "not slow")
 # suite takes 6.7 min instead of 10
 PYTEST_WORKERS ?= auto
 
-unit: $(STAMP)
+# the report's test opens it in a real browser: Debian's chromium, installed once when missing (as root,
+# or through sudo)
+CHROMIUM ?= /usr/bin/chromium
+SUDO = $(if $(filter 0,$(shell id -u)),,sudo)
+APT_INSTALL = $(SUDO) env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium
+
+$(CHROMIUM):
+	@echo "installing Debian's chromium for the report's browser test"
+	$(APT_INSTALL) || { $(SUDO) apt-get update -qq && $(APT_INSTALL); }
+
+unit: $(STAMP) $(CHROMIUM)
 	$(BIN)/pytest -q -n $(PYTEST_WORKERS) --dist worksteal $(PYTEST_SELECT)
 
 test: lint typecheck unit

@@ -16,7 +16,7 @@ from matplotlib.patches import Polygon
 from numpy.typing import NDArray
 
 from optiloc.camera import AngularSigma
-from optiloc.design import Design, DesignProblem
+from optiloc.design import Design, DesignCheck, DesignProblem
 from optiloc.errors import OutputError
 from optiloc.evaluate import Evaluation
 from optiloc.ids.roc import RateRow
@@ -216,6 +216,42 @@ def design_figure(problem: DesignProblem, design: Design) -> Figure:
     figure, (ax,) = new_figure(1, width_in=width, height_in=min(max(width * extent[1] / extent[0] + 1.2, 3.0), 9.0))
     plot_design(problem, design, ax)
     return figure
+
+
+def plot_design_errors(problem: DesignProblem, check: DesignCheck, ax: Axes | None = None) -> Axes:
+    """Distribution (CDF) of the 3D position error [cm] of a design's Monte Carlo check: the real
+    solver's and the draws from each trial's Cramer-Rao bound, their 95th percentiles marked."""
+    axes = _axes(ax)
+    for errors, label, colour, p95 in (
+        (check.simulated_errors_m, f"{problem.method} solver", "C0", check.simulated_p95_m),
+        (check.predicted_errors_m, "Cramer-Rao bound", "C1", check.predicted_p95_m),
+    ):
+        finite = np.sort(errors[np.isfinite(errors)]) * 100.0
+        axes.step(finite, np.arange(1, len(finite) + 1) / len(errors), where="post", color=colour,
+                  label=f"{label}: 95 % within {100 * p95:.2f} cm")  # fmt: skip
+    axes.axhline(0.95, color="grey", linewidth=0.8, linestyle=":")
+    axes.set_xlabel("3D position error [cm]")
+    axes.set_ylabel("share of receivers")
+    axes.set_ylim(0.0, 1.0)
+    axes.legend(loc="lower right", fontsize=8)
+    axes.set_title(f"Monte Carlo check: {check.trials} receivers over the floor", fontsize=10)
+    return axes
+
+
+def design_errors_figure(problem: DesignProblem, check: DesignCheck) -> Figure:
+    """A figure of one :func:`plot_design_errors`."""
+    figure, (ax,) = new_figure(1, width_in=6.0, height_in=4.0)
+    plot_design_errors(problem, check, ax)
+    return figure
+
+
+def figure_png(figure: Figure, dpi: int = 110) -> bytes:
+    """A figure as PNG bytes, for a page that embeds it."""
+    import io
+
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=dpi, bbox_inches="tight", pad_inches=0.05)
+    return buffer.getvalue()
 
 
 def plot_height_ratio_sweep(

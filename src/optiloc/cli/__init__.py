@@ -18,7 +18,7 @@ from optiloc import __version__
 from optiloc.cli._common import JsonOption, cm, emit, progress, progress_bar, stderr, stdout
 from optiloc.cli.beacons import beacons_app
 from optiloc.cli.camera import camera_app
-from optiloc.cli.design import design
+from optiloc.cli.design import design, report
 from optiloc.cli.dop import dop_app, table_i_table
 from optiloc.cli.ids import ids_app
 from optiloc.cli.photodiode import photodiode_app, tdoa_app
@@ -47,6 +47,7 @@ app.add_typer(solve_app, name="solve")
 app.add_typer(camera_app, name="camera")
 app.add_typer(ids_app, name="ids")
 app.command("design")(design)
+app.command("report")(report)
 app.command("montecarlo")(montecarlo)
 app.command("integrity")(integrity)
 app.add_typer(scene_app, name="scene")

@@ -14,7 +14,7 @@ from optiloc._files import jsonable, parse_document, provenance, read_text, writ
 from optiloc.cli._common import JsonOption, PlotOption, cm, emit, progress_bar, save_plot, stdout
 from optiloc.errors import FileFormatError, InputError
 
-__all__ = ["design"]
+__all__ = ["design", "report"]
 
 
 FORMAT = "optiloc-design/1"
@@ -54,11 +54,31 @@ def design(
     emit(as_json, document, lambda: _render(document))
 
 
-def _designed(spec: str, output: Path | None, trials: int, seed: int, plot: Path | None, bar: bool) -> dict[str, Any]:
-    """Design, check, write what was asked for, and return the result as a JSON-ready document."""
+def report(
+    spec: Annotated[str, typer.Argument(help="Design file (.yaml/.json), or an embedded one: office.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The HTML page to write.")] = Path("report.html"),
+    trials: Annotated[int, typer.Option("--trials", help="Monte Carlo trials of the check; 0 skips it.")] = 1000,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed of the check.")] = 0,
+    as_json: JsonOption = False,
+) -> None:
+    """Design a room (as ``optiloc design``) and write one self-contained HTML report: the verdict,
+    the inputs, the designs compared, the room plan with its sigma_p map, the expected error
+    distribution and the beacons."""
+    from optiloc.design.report import write_design_report
+
+    if trials < 0:
+        raise InputError(f"--trials must be 0 or more, got {trials}")
+    result, check, elapsed = _run(spec, trials, seed, not as_json)
+    written = str(write_design_report(result, check, output))
+    document = {"report": written, "meets_requirement": result.meets, "beacon_count": result.best.beacon_count,
+                "layout": result.best.layout, "search_s": elapsed}  # fmt: skip
+    emit(as_json, document, lambda: stdout.print(f"wrote {written}"))
+
+
+def _run(spec: str, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]:
+    """The design of ``spec``, its check (``None`` without trials) and the search's time [s]."""
     import time
 
-    from optiloc.beacons import save_beacons
     from optiloc.design import check_design, design_room, load_design_problem
 
     problem = load_design_problem(spec)
@@ -66,8 +86,16 @@ def _designed(spec: str, output: Path | None, trials: int, seed: int, plot: Path
     with progress_bar("layout families", bar) as advance:
         result = design_room(problem, on_progress=advance)
     elapsed = time.perf_counter() - started
-    best = result.best
-    check = check_design(problem, best, trials, seed) if trials else None
+    check = check_design(problem, result.best, trials, seed) if trials else None
+    return result, check, elapsed
+
+
+def _designed(spec: str, output: Path | None, trials: int, seed: int, plot: Path | None, bar: bool) -> dict[str, Any]:
+    """Design, check, write what was asked for, and return the result as a JSON-ready document."""
+    from optiloc.beacons import save_beacons
+
+    result, check, elapsed = _run(spec, trials, seed, bar)
+    problem, best = result.problem, result.best
     written = str(save_beacons(best.beacons, output)) if output is not None else None
 
     def draw() -> Any:

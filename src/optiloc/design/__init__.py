@@ -14,8 +14,16 @@ from optiloc.design.search import (
     check_design,
     design_room,
     evaluate_layout,
+    receiver_heights,
 )
-from optiloc.design.spec import EMBEDDED_DESIGNS, DesignProblem, design_problem, inside_polygon, load_design_problem
+from optiloc.design.spec import (
+    EMBEDDED_DESIGNS,
+    DesignProblem,
+    design_problem,
+    inside_polygon,
+    load_design_problem,
+    polygon_area,
+)
 
 __all__ = [
     "EMBEDDED_DESIGNS",
@@ -30,4 +38,6 @@ __all__ = [
     "evaluate_layout",
     "inside_polygon",
     "load_design_problem",
+    "polygon_area",
+    "receiver_heights",
 ]

@@ -37,6 +37,7 @@ __all__ = [
     "check_design",
     "design_room",
     "evaluate_layout",
+    "receiver_heights",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -139,7 +140,8 @@ class DesignResult:
         return self.best.meets
 
 
-def _heights(problem: DesignProblem) -> tuple[float, ...]:
+def receiver_heights(problem: DesignProblem) -> tuple[float, ...]:
+    """The receiver heights a design is judged at [m]: the lowest, the middle and the highest."""
     low, high = problem.heights_m
     return (low,) if high == low else (low, (low + high) / 2.0, high)
 
@@ -149,7 +151,7 @@ def evaluate_layout(
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Worst ``sigma_p`` [m] over the receiver heights at each floor point ``(m, 2)`` (``inf`` where a
     fix is not available), and whether every height sees ``min_in_view`` beacons (module notes)."""
-    heights = np.array(_heights(problem))
+    heights = np.array(receiver_heights(problem))
     points = np.concatenate(  # every height in one call: (heights, m, 3)
         [
             np.broadcast_to(floor, (len(heights), *floor.shape)),
@@ -319,7 +321,7 @@ def _rule_of_thumb(problem: DesignProblem, floor: FloatArray, layout: str) -> De
     return _candidate(problem, floor, layout, a_m, 0.0, (0.0, 0.0))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class DesignCheck:
     """A design checked by Monte Carlo with the real solver.
 
@@ -334,6 +336,8 @@ class DesignCheck:
         Simulated over predicted.
     consistent_share : float
         Trials whose fix passed the solver's tests.
+    predicted_errors_m, simulated_errors_m : ndarray, shape (trials,)
+        The errors themselves [m] (``inf``: no consistent fix).
     """
 
     trials: int
@@ -341,9 +345,12 @@ class DesignCheck:
     simulated_p95_m: float
     ratio: float
     consistent_share: float
+    predicted_errors_m: FloatArray
+    simulated_errors_m: FloatArray
 
     def as_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
+        """The figures, without the errors themselves."""
+        return {key: value for key, value in self.__dict__.items() if not key.endswith("errors_m")}
 
 
 def check_design(problem: DesignProblem, design: Design, trials: int = 1000, seed: int = 0) -> DesignCheck:
@@ -391,4 +398,5 @@ def check_design(problem: DesignProblem, design: Design, trials: int = 1000, see
         simulated.append(float(np.linalg.norm(noisy.position_m - truth)) if good else math.inf)
     p_predicted = float(np.quantile(predicted, 0.95))
     p_simulated = float(np.quantile(simulated, 0.95, method="higher"))
-    return DesignCheck(trials, p_predicted, p_simulated, p_simulated / p_predicted, consistent / trials)
+    return DesignCheck(trials, p_predicted, p_simulated, p_simulated / p_predicted, consistent / trials,
+                       np.array(predicted), np.array(simulated))  # fmt: skip

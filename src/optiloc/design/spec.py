@@ -47,6 +47,7 @@ __all__ = [
     "design_problem",
     "inside_polygon",
     "load_design_problem",
+    "polygon_area",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -174,6 +175,12 @@ def inside_polygon(points: FloatArray, polygon: FloatArray) -> NDArray[np.bool_]
     return np.asarray(np.count_nonzero(crosses & (x < at), axis=1) % 2 == 1)
 
 
+def polygon_area(polygon: FloatArray) -> float:
+    """Area [m^2] of a simple polygon ``(k, 2)`` (the shoelace formula)."""
+    x, y = polygon[:, 0], polygon[:, 1]
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
 def _segments_cross(polygon: FloatArray) -> tuple[int, int] | None:
     """The first pair of non-adjacent edges that touch or cross, or ``None`` for a simple polygon."""
     count = len(polygon)
@@ -200,8 +207,7 @@ def _checked_polygon(path: str | Path, where: str, vertices: list[Point]) -> Flo
     polygon = np.asarray(vertices, dtype=np.float64)
     if np.abs(polygon).max() > LARGEST_COORDINATE_M:
         raise FileFormatError(path, where, f"coordinates must be within +-{LARGEST_COORDINATE_M:g} m")
-    x, y = polygon[:, 0], polygon[:, 1]
-    area = 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+    area = polygon_area(polygon)
     crossing = _segments_cross(polygon) if area > 0.0 else None
     if crossing is not None:
         first, second = crossing
