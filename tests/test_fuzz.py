@@ -73,6 +73,7 @@ FOUND = [  # cases the fuzzer found, each a traceback or a refusal too long or u
     ("model.yaml", "rss locate", "drop line", 1312094839),  # an LED without a gain: unnamed
     ("rss-long.csv", "rss calibrate", "deep nesting", 3001675045),
     ("rss-wide.csv", "--fingerprints", "all numbers odd", 1402926236),  # a normal of 1e308s: an overflow warning
+    ("camera.yaml", "dop map", "odd number", 2873804853),  # a distortion coefficient that overflows: warnings
 ]
 
 

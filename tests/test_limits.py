@@ -54,3 +54,19 @@ def test_a_camera_or_a_frame_larger_than_the_largest_side_is_refused(tmp_path):
     cv2.imwrite(str(photo), np.zeros((1, MAX_SIDE_PX + 1), dtype=np.uint8))
     with pytest.raises(VideoError, match=f"at most {MAX_SIDE_PX} px"):
         open_video(photo)
+
+
+def test_a_distortion_that_would_overflow_is_refused_and_a_large_one_warns_of_nothing():
+    import warnings
+
+    from optiloc.camera import angular_sigma
+
+    base = {"model": "opencv", "width_px": 640, "height_px": 480, "pixel_pitch_m": 2e-6,
+            "camera_matrix": [[500.0, 0.0, 320.0], [0.0, 500.0, 240.0], [0.0, 0.0, 1.0]]}  # fmt: skip
+    with pytest.raises(FileFormatError, match="distortion"):
+        camera_from_document({**base, "distortion": [1e300, 0, 0, 0, 0]}, "cam.yaml")
+    camera = camera_from_document({**base, "distortion": [1e6, 0, 0, 0, 1e6]}, "cam.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the fuzzer's finding: overflow warnings on stderr
+        sigma = angular_sigma(camera, np.radians([0.5, 10.0, 30.0]), 0.3)
+    assert sigma.isotropic_rad.shape == (3,)

@@ -398,6 +398,11 @@ def _check_principal_point(camera: Any, point: Sequence[float], field: str) -> N
         )
 
 
+LARGEST_DISTORTION = 1e6
+"""Largest magnitude of a distortion coefficient (calibrated lenses stay below about 10^3; beyond,
+the projection's polynomials overflow)."""
+
+
 def _check_fields(camera: CameraModel) -> None:
     """:class:`FieldError` naming the first of a camera's fields that is wrong."""
     if camera.model not in MODELS:
@@ -458,8 +463,8 @@ def _check_fields(camera: CameraModel) -> None:
             )
     elif camera.distortion_coefficients:
         raise FieldError("distortion", f"the {camera.model} model has none", "camera")
-    if not all(math.isfinite(v) for v in camera.distortion_coefficients):
-        raise FieldError("distortion", "coefficients must be finite", "camera")
+    if not all(math.isfinite(v) and abs(v) <= LARGEST_DISTORTION for v in camera.distortion_coefficients):
+        raise FieldError("distortion", f"coefficients must be finite, within +-{LARGEST_DISTORTION:g}", "camera")
     if camera.fov_deg is not None and not (math.isfinite(camera.fov_deg) and 0 < camera.fov_deg <= 360):
         raise FieldError("fov_deg", f"expected a full angle in (0, 360] deg, got {camera.fov_deg!r}", "camera")
     if not (math.isfinite(camera.min_polar_deg) and camera.min_polar_deg >= 0):

@@ -86,13 +86,17 @@ def _jacobian(camera: CameraModel, directions: FloatArray) -> tuple[FloatArray, 
     """``d pixel / d (angle along e1, e2)`` ``(..., 2, 2)`` by central differences, and the basis."""
     e1, e2 = tangent_basis(directions)
     columns = []
-    for e in (e1, e2):  # the formula itself: a bearing at the edge of the view still has a slope
-        plus = camera.model_pixels(unit_vectors(directions + _STEP_RAD * e))
-        minus = camera.model_pixels(unit_vectors(directions - _STEP_RAD * e))
-        columns.append((plus - minus) / (2.0 * _STEP_RAD))
-    jacobian = np.stack(columns, axis=-1)
-    outside = ~camera.project(directions).in_fov  # NaN, not a slope, where the camera does not see
-    return np.where(outside[..., None, None], np.nan, jacobian), e1, e2
+    # an extreme distortion (a coefficient of 1e300) overflows: that slope is no information, NaN below
+    with np.errstate(over="ignore", invalid="ignore"):
+        for e in (e1, e2):  # the formula itself: a bearing at the edge of the view still has a slope
+            plus = camera.model_pixels(unit_vectors(directions + _STEP_RAD * e))
+            minus = camera.model_pixels(unit_vectors(directions - _STEP_RAD * e))
+            columns.append((plus - minus) / (2.0 * _STEP_RAD))
+        jacobian = np.stack(columns, axis=-1)
+        # products of slopes near the float limit overflow too: no information either
+        usable = np.all(np.isfinite(np.swapaxes(jacobian, -1, -2) @ jacobian), axis=(-1, -2))
+        outside = ~camera.project(directions).in_fov  # NaN, not a slope, where the camera does not see
+    return np.where((outside | ~usable)[..., None, None], np.nan, jacobian), e1, e2
 
 
 def bearing_information(camera: CameraModel, directions: ArrayLike, sigma_px: float) -> FloatArray:
