@@ -1,6 +1,7 @@
 """Room design: the design file, the search for the fewest beacons, its check, and the command."""
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -28,7 +29,7 @@ ROOM = {
 
 
 def _problem(**changes):
-    document = {key: dict(value) if isinstance(value, dict) else value for key, value in ROOM.items()}
+    document: dict[str, Any] = {key: dict(value) if isinstance(value, dict) else value for key, value in ROOM.items()}
     for path, value in changes.items():
         section, field = path.split("__")
         document[section][field] = value

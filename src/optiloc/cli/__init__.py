@@ -24,6 +24,7 @@ from optiloc.cli.ids import ids_app
 from optiloc.cli.photodiode import photodiode_app, tdoa_app
 from optiloc.cli.rss import rss_app
 from optiloc.cli.solve import integrity, montecarlo, solve_app
+from optiloc.cli.sweep import sweep
 from optiloc.cli.video import evaluate, locate, locate_image, render, scene_app
 from optiloc.errors import OptilocError, shorten
 
@@ -48,6 +49,7 @@ app.add_typer(camera_app, name="camera")
 app.add_typer(ids_app, name="ids")
 app.command("design")(design)
 app.command("report")(report)
+app.command("sweep")(sweep)
 app.command("montecarlo")(montecarlo)
 app.command("integrity")(integrity)
 app.add_typer(scene_app, name="scene")
