@@ -168,3 +168,22 @@ def test_a_saved_design_is_shown_again_and_a_foreign_file_refused(capsys, tmp_pa
     assert code == 2 and "other.json" in error and "format" in error
     code, _, error = run(capsys, "design")
     assert code == 2 and "design file" in error
+
+
+def test_codes_differ_wherever_one_view_holds_two_beacons(small):
+    from scipy.spatial.distance import pdist, squareform
+
+    from optiloc.design.identification import code_groups, identification_plan
+
+    problem, result = small
+    positions = result.best.beacons.positions
+    plan = identification_plan(problem, result.best.beacons, 240.0)
+    distances = squareform(pdist(positions[:, :2]))
+    same = plan.groups[:, None] == plan.groups[None, :]
+    np.fill_diagonal(same, False)
+    assert not (same & (distances < plan.reuse_distance_m)).any()
+    assert plan.plan is not None and len(plan.plan.codes) == plan.group_count <= len(positions)
+    # a long corridor reuses codes: beacons 20 m apart share them
+    corridor = np.column_stack([np.arange(0.0, 60.0, 1.0), np.zeros(60), np.full(60, 3.0)])
+    groups = code_groups(corridor, 6.5)  # 1 m apart: seven in any 6.5 m
+    assert groups.max() + 1 == 7 and (groups[:7] != groups[:7, None]).sum() == 42

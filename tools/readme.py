@@ -448,6 +448,16 @@ def _dop_min_ratio(runs: Sequence[Run]) -> str:
     )
 
 
+def _codes(plan: dict[str, Any]) -> str:
+    if not plan["planned"]:
+        return f"Its {plan['groups']} code groups find no frequency plan: {plan['reason']}."
+    return (
+        f"Identified at {plan['fps']:g} fps, it needs {plan['groups']} codes, reused across the room (beacons closer "
+        f"than {plan['reuse_distance_m']:.1f} m, which one receiver can see together, differ): "
+        f"{len(plan['frequencies_hz'])} frequencies in {len(plan['colours'])} colours."
+    )
+
+
 def _design_office(runs: Sequence[Run]) -> str:
     d = runs[0].document
     best, check, rule = d["design"], d["check"], d["rule_of_thumb"]
@@ -464,7 +474,8 @@ def _design_office(runs: Sequence[Run]) -> str:
         f"{cm(rule['sigma_p_at_coverage_m'], 2)} cm there. Checked by Monte Carlo with the "
         f"{d['requirement']['method']} solver ({check['trials']:,} receivers over the floor): the 95th-percentile "
         f"error is {cm(check['simulated_p95_m'], 3)} cm against {cm(check['predicted_p95_m'], 3)} cm predicted by the "
-        f"Cramer-Rao bound (ratio {check['ratio']:.2f}). The search took {d['search_s']:.0f} s "
+        f"Cramer-Rao bound (ratio {check['ratio']:.2f}). {_codes(d['identification'])} "
+        f"The search took {d['search_s']:.0f} s "
         f"({d['candidates']} candidates; `make design`, saved in `docs/design/`, {d['date']}, {d['machine']})."
     )
 

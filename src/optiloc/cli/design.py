@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -76,7 +77,8 @@ def report(
 
 
 def _run(spec: str, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]:
-    """The design of ``spec``, its check (``None`` without trials) and the search's time [s]."""
+    """The design of ``spec`` (with its identification plan when the file asks for one), its check
+    (``None`` without trials) and the search's time [s]."""
     import time
 
     from optiloc.design import check_design, design_room, load_design_problem
@@ -87,6 +89,12 @@ def _run(spec: str, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]
         result = design_room(problem, on_progress=advance)
     elapsed = time.perf_counter() - started
     check = check_design(problem, result.best, trials, seed) if trials else None
+    if problem.fps is not None:
+        from optiloc.design.identification import identification_plan
+
+        plan = identification_plan(problem, result.best.beacons, problem.fps, colours=problem.colours,
+                                   window_s=problem.window_s)  # fmt: skip
+        result = replace(result, identification=plan)
     return result, check, elapsed
 
 
@@ -126,6 +134,7 @@ def _designed(spec: str, output: Path | None, trials: int, seed: int, plot: Path
         "beacons": best.as_dict()["beacons"],
         "runner_ups": [_summary(d) for d in result.runner_ups],
         "rule_of_thumb": _summary(result.rule_of_thumb) if result.rule_of_thumb else None,
+        "identification": result.identification.as_dict() if result.identification else None,
         "candidates": result.candidates,
         "search_s": elapsed,
         "written": written,
@@ -159,9 +168,23 @@ def _render(document: dict[str, Any]) -> None:
             f"{cm(check['simulated_p95_m'] or math.inf)} cm simulated, {cm(check['predicted_p95_m'])} cm predicted "
             f"(ratio {check['ratio'] or math.inf:.2f})"
         )
+    identification = document.get("identification")
+    if identification:
+        stdout.print(_identification_line(identification))
     for path in (document.get("written"), document.get("plot")):
         if path:
             stdout.print(f"wrote {path}")
+
+
+def _identification_line(plan: dict[str, Any]) -> str:
+    """One line on a design's codes (:meth:`optiloc.design.identification.IdentificationPlan.as_dict`)."""
+    head = (f"identification: {plan['groups']} code groups (beacons closer than {plan['reuse_distance_m']:.1f} m "
+            "differ)")  # fmt: skip
+    if not plan["planned"]:
+        return f"{head}; no plan: {plan['reason']}"
+    frequencies = ", ".join(f"{f:g}" for f in plan["frequencies_hz"])
+    count = len(plan["frequencies_hz"])
+    return f"{head}: {count} frequencies ({frequencies} Hz) x {len(plan['colours'])} colours at {plan['fps']:g} fps"
 
 
 def _summary(design: Any) -> dict[str, Any]:

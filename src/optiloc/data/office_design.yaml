@@ -12,3 +12,6 @@ requirement:
   sigma_p_m: 0.01
   coverage: 0.95
   method: aoa
+identification:
+  fps: 240
+  colours: 3

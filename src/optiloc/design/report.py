@@ -53,6 +53,7 @@ def design_report(result: DesignResult, check: DesignCheck | None) -> str:
         rows=rows,
         figures=figures,
         check=check,
+        identification=result.identification,
         candidates=result.candidates,
         heights=receiver_heights(problem),
         area_m2=polygon_area(problem.polygon_m),

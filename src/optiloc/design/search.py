@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from optiloc.beacons import BeaconMap, cell_side_m, lattice_points, ordered_layout
 from optiloc.bearings import Bearings
+from optiloc.design.identification import IdentificationPlan
 from optiloc.design.spec import DesignProblem, inside_polygon
 from optiloc.dop import dop, orientation_free_dop
 from optiloc.errors import InputError
@@ -126,6 +127,9 @@ class DesignResult:
         what it reaches; ``None`` if that ``a`` gives fewer beacons than a fix needs.
     candidates : int
         Candidates evaluated.
+    identification : IdentificationPlan or None
+        The best design's codes (:func:`optiloc.design.identification.identification_plan`), when
+        planned.
     """
 
     problem: DesignProblem
@@ -134,6 +138,7 @@ class DesignResult:
     binding: str
     rule_of_thumb: Design | None
     candidates: int
+    identification: IdentificationPlan | None = None
 
     @property
     def meets(self) -> bool:

@@ -20,6 +20,10 @@ A design file::
     search:                     # optional
       layouts: [triangle, square, hexagon]
       step_m: 0.25              # floor grid the requirement is checked on
+    identification:             # optional: plan the beacons' codes for this camera
+      fps: 240
+      colours: 3
+      window_s: 0.5
 """
 
 from __future__ import annotations
@@ -85,6 +89,12 @@ class _Requirement(_Strict):
     min_in_view: int | None = Field(None, ge=2, le=1000)
 
 
+class _Identification(_Strict):
+    fps: float = Field(gt=0.0, le=1e5)
+    colours: int = Field(3, ge=1, le=3)
+    window_s: float = Field(0.5, gt=0.0, le=60.0)
+
+
 class _Search(_Strict):
     layouts: list[CellLayout] = Field(default_factory=lambda: list(LAYOUTS), min_length=1)
     step_m: float = Field(0.25, gt=0.0)
@@ -96,6 +106,7 @@ class _DesignFile(_Strict):
     receiver: _Receiver = _Receiver()
     requirement: _Requirement
     search: _Search = _Search()
+    identification: _Identification | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,6 +134,9 @@ class DesignProblem:
     layouts : tuple of str
     step_m : float
         Floor grid of the check [m].
+    fps, colours, window_s
+        The camera's frame rate [Hz], colour channels and decoder window [s] that the codes are
+        planned for (:mod:`optiloc.design.identification`); ``fps`` ``None``: no plan.
     """
 
     name: str
@@ -139,6 +153,9 @@ class DesignProblem:
     min_in_view: int
     layouts: tuple[CellLayout, ...]
     step_m: float
+    fps: float | None = None
+    colours: int = 3
+    window_s: float = 0.5
 
     @property
     def guaranteed_fov(self) -> FieldOfView:
@@ -271,6 +288,9 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         min_in_view=in_view,
         layouts=tuple(dict.fromkeys(parsed.search.layouts)),
         step_m=step,
+        fps=parsed.identification.fps if parsed.identification else None,
+        colours=parsed.identification.colours if parsed.identification else 3,
+        window_s=parsed.identification.window_s if parsed.identification else 0.5,
     )
 
 

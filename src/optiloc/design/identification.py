@@ -1,0 +1,89 @@
+"""Identifying a design's beacons: codes reused across the room, distinct wherever one view holds two.
+
+A camera identifies a beacon by its code (:func:`optiloc.ids.plan_frequencies`); a large room needs
+no more codes than the most beacons any receiver sees together. Two beacons can share a code when no
+receiver can see both: when they are more than twice the radius of the widest view's footprint
+apart (the lowest receiver, tilted as far as allowed). A greedy colouring of the graph of beacons
+closer than that (largest degree first) gives every beacon a code group; the planner then chooses
+codes for that many groups.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from optiloc.beacons import BeaconMap
+from optiloc.design.spec import DesignProblem
+from optiloc.ids.planner import Plan, PlanError, plan_frequencies
+
+__all__ = ["IdentificationPlan", "code_groups", "identification_plan"]
+
+
+@dataclass(frozen=True, eq=False)
+class IdentificationPlan:
+    """Codes for a design.
+
+    Attributes
+    ----------
+    groups : ndarray of int, shape (n,)
+        Each beacon's code group; beacons of one group share a code.
+    group_count : int
+    reuse_distance_m : float
+        Beacons closer than this have distinct groups [m].
+    plan : Plan or None
+        The planner's codes for the groups; ``None`` when it cannot give that many (``reason`` says why).
+    reason : str
+    """
+
+    groups: NDArray[np.int64]
+    group_count: int
+    reuse_distance_m: float
+    plan: Plan | None
+    reason: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (the frequencies and codes when there is a plan)."""
+        document: dict[str, Any] = {"groups": self.group_count, "reuse_distance_m": self.reuse_distance_m,
+                                    "planned": self.plan is not None, "reason": self.reason}  # fmt: skip
+        if self.plan is not None:
+            document.update(fps=self.plan.fps, frequencies_hz=list(self.plan.frequencies),
+                            colours=list(self.plan.colours), codes=len(self.plan.codes))  # fmt: skip
+        return document
+
+
+def code_groups(positions: NDArray[np.float64], distance_m: float) -> NDArray[np.int64]:
+    """Greedy colouring (largest degree first) of the beacons ``(n, 3)`` closer than ``distance_m``
+    [m] to each other: the smallest group not used by a neighbour, for each beacon in turn."""
+    pairs = cKDTree(positions[:, :2]).query_pairs(distance_m, output_type="ndarray")
+    neighbours: list[list[int]] = [[] for _ in range(len(positions))]
+    for a, b in pairs.tolist():
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+    groups = np.full(len(positions), -1, dtype=np.int64)
+    for beacon in sorted(range(len(positions)), key=lambda k: -len(neighbours[k])):
+        taken = {int(groups[k]) for k in neighbours[beacon] if groups[k] >= 0}
+        groups[beacon] = next(g for g in range(len(taken) + 1) if g not in taken)
+    return groups
+
+
+def identification_plan(
+    problem: DesignProblem, beacons: BeaconMap, fps: float, *, colours: int = 3, window_s: float = 0.5
+) -> IdentificationPlan:
+    """Code groups for ``beacons`` (module notes) and the frequency plan for them at ``fps`` [Hz]."""
+    depth = problem.ceiling_m - problem.heights_m[0]
+    widest = min(problem.fov.max_polar_rad + problem.max_tilt_rad, math.radians(89.0))
+    distance = 2.0 * depth * math.tan(widest)
+    groups = code_groups(beacons.positions, distance)
+    count = int(groups.max()) + 1 if len(groups) else 0
+    try:
+        plan = plan_frequencies(fps, count, colours=colours, window_s=window_s)
+        reason = ""
+    except PlanError as error:
+        plan, reason = None, str(error)
+    return IdentificationPlan(groups, count, distance, plan, reason)
