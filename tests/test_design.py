@@ -187,3 +187,32 @@ def test_codes_differ_wherever_one_view_holds_two_beacons(small):
     corridor = np.column_stack([np.arange(0.0, 60.0, 1.0), np.zeros(60), np.full(60, 3.0)])
     groups = code_groups(corridor, 6.5)  # 1 m apart: seven in any 6.5 m
     assert groups.max() + 1 == 7 and (groups[:7] != groups[:7, None]).sum() == 42
+
+
+def test_a_building_gets_a_row_per_room_the_same_on_a_two_worker_cluster(capsys, tmp_path):
+    from optiloc.design import load_building
+
+    building = tmp_path / "building.yaml"
+    defaults = {key: ROOM[key] for key in ("receiver", "requirement")}
+    rooms = [{"name": "lab", "room": ROOM["room"], "search": {"step_m": 0.5, "layouts": ["square"]}},
+             {"name": "hall", "room": {"polygon_m": [[0, 0], [8, 0], [8, 3], [0, 3]], "ceiling_m": 3.0},
+              "search": {"step_m": 0.5, "layouts": ["hexagon"]}, "requirement": {"sigma_p_m": 0.04}}]  # fmt: skip
+    building.write_text(yaml.safe_dump({"defaults": defaults, "rooms": rooms}))
+    problems = load_building(building)
+    assert [p.name for p in problems] == ["lab", "hall"] and problems[1].sigma_p_m == 0.04
+    assert problems[1].coverage == 0.9  # the defaults' other fields stay
+    serial = run_json(capsys, "design", str(building), "--table", str(tmp_path / "serial.csv"))
+    parallel = run_json(capsys, "design", str(building), "--workers", "2", "--table", str(tmp_path / "dask.csv"))
+    assert serial["rooms"] == parallel["rooms"] and [r["room"] for r in serial["rooms"]] == ["lab", "hall"]
+    assert (tmp_path / "serial.csv").read_text() == (tmp_path / "dask.csv").read_text()
+    assert serial["beacon_count"] == sum(r["beacon_count"] for r in serial["rooms"])
+    # a folder of room files is a building too; a bad room is named
+    folder = tmp_path / "rooms"
+    folder.mkdir()
+    for room in rooms:
+        (folder / f"{room['name']}.yaml").write_text(yaml.safe_dump({**defaults, **room}))
+    assert [p.name for p in load_building(folder)] == ["hall", "lab"]
+    rooms[1]["room"] = {"polygon_m": [[0, 0], [1, 1], [2, 2]], "ceiling_m": 3.0}
+    building.write_text(yaml.safe_dump({"defaults": defaults, "rooms": rooms}))
+    code, _, error = run(capsys, "design", str(building))
+    assert code == 2 and "rooms[1].room.polygon_m" in error

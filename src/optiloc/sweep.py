@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from optiloc._parallel import run_tasks
 from optiloc.beacons import check_cell_layout, tessellation_layout
 from optiloc.bearings import Bearings
 from optiloc.errors import InputError
@@ -31,8 +32,6 @@ SWEEP_COLUMNS = (
     "p95_sigma_p_m", "trials", "rmse_m", "p95_error_m",
 )  # fmt: skip
 """The columns of a sweep's table, in order."""
-_CONNECT_S = 5.0
-"""Seconds a scheduler address has to answer."""
 
 
 @dataclass(frozen=True)
@@ -198,49 +197,17 @@ def run_sweep(
 
     Notes
     -----
-    Dask's distributed scheduler [1]_: a ``LocalCluster`` of ``workers`` single-threaded processes (the
-    solvers' compiled loops keep their own threads out of the way), or the cluster behind
-    ``scheduler``; each point is one task.
-
-    References
-    ----------
-    .. [1] Dask Development Team, *Dask: Library for dynamic task scheduling*, 2016.
-       https://dask.org
+    Each point is one task of :func:`optiloc._parallel.run_tasks` (Dask's distributed scheduler).
     """
     todo = list(points)
-    if workers < 1:
-        raise InputError(f"workers must be at least 1, got {workers}")
-    rows: dict[int, dict[str, Any]] = {}
+    done = 0
 
-    def finished(row: dict[str, Any]) -> None:
-        rows[row["index"]] = row
+    def finished(index: int, row: dict[str, Any]) -> None:
+        nonlocal done
+        done += 1
         if on_row is not None:
             on_row(row)
         if on_progress is not None:
-            on_progress(len(rows), len(todo))
+            on_progress(done, len(todo))
 
-    if scheduler is None and workers == 1:
-        for point in todo:
-            finished(evaluate_point(point))
-    else:
-        from distributed import Client, LocalCluster, as_completed
-
-        cluster = None
-        try:
-            if scheduler is None:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=":0")  # fmt: skip
-                client = Client(cluster)
-            else:
-                client = Client(scheduler, timeout=_CONNECT_S)
-        except (OSError, TimeoutError) as error:
-            raise InputError(f"no Dask scheduler answers at {scheduler} within {_CONNECT_S:g} s: {error}") from None
-        try:
-            futures = client.map(evaluate_point, todo, pure=False)
-            for future in as_completed(futures):
-                finished(future.result())
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    return [rows[point.index] for point in todo]
+    return run_tasks(evaluate_point, todo, workers=workers, scheduler=scheduler, on_result=finished)

@@ -32,11 +32,19 @@ def design(
     plot: PlotOption = None,
     save: Annotated[Path | None, typer.Option("--save", help="Write the result to this JSON file.")] = None,
     saved: Annotated[Path | None, typer.Option("--from", help="Show a saved result instead of designing.")] = None,
+    table: Annotated[
+        Path | None, typer.Option("--table", help="A building (several rooms): write its table (CSV).")
+    ] = None,
+    workers: Annotated[int, typer.Option("--workers", help="A building: processes of a local Dask cluster.")] = 1,
+    scheduler: Annotated[
+        str | None, typer.Option("--scheduler", help="A building: address of a running Dask scheduler.")
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Design a room: the lattice (triangle, square, hexagon; density, rotation, offset) with the
     fewest beacons that meets the requirement, the best of the other families, paper 001's rule of
-    thumb, and a Monte Carlo check with the real solver."""
+    thumb, and a Monte Carlo check with the real solver. A building (a file listing rooms, or a
+    folder of design files) gets one row per room, on Dask with --workers or --scheduler."""
     if saved is not None:
         if spec is not None:
             raise InputError("give a design file or --from a saved result, not both")
@@ -47,12 +55,60 @@ def design(
         return
     if spec is None:
         raise InputError("give a design file (or an embedded design: office), or --from a saved result")
+    from optiloc.design import load_building
+
+    rooms = load_building(spec)
+    if len(rooms) > 1:
+        if output is not None or plot is not None or save is not None:
+            raise InputError("a building writes its table (--table); -o, --plot and --save are for one room")
+        _building(rooms, table, workers, scheduler, as_json)
+        return
     if trials < 0:
         raise InputError(f"--trials must be 0 or more, got {trials}")
     document = _designed(spec, output, trials, seed, plot, not as_json)
     if save is not None:
         write_text(save, json.dumps(jsonable(document), indent=1) + "\n")
     emit(as_json, document, lambda: _render(document))
+
+
+def _building(rooms: list[Any], table: Path | None, workers: int, scheduler: str | None, as_json: bool) -> None:
+    """Design every room (on Dask when asked), write the table, print it."""
+    from optiloc._files import CsvStream
+    from optiloc._parallel import run_tasks
+    from optiloc.design import ROOM_COLUMNS, room_row
+
+    with progress_bar("rooms", not as_json) as advance:
+        if table is None:
+            rows = run_tasks(room_row, rooms, workers=workers, scheduler=scheduler,
+                             on_result=lambda index, row: advance(index + 1, len(rooms)))  # fmt: skip
+        else:
+            with CsvStream(table, ROOM_COLUMNS) as stream:  # rows as they finish: an interruption keeps them
+
+                def finished(index: int, row: dict[str, Any]) -> None:
+                    stream.write_row(row[c] for c in ROOM_COLUMNS)
+                    advance(index + 1, len(rooms))
+
+                rows = run_tasks(room_row, rooms, workers=workers, scheduler=scheduler, on_result=finished)
+            with CsvStream(table, ROOM_COLUMNS) as stream:
+                for row in rows:
+                    stream.write_row(row[c] for c in ROOM_COLUMNS)
+    document = {"rooms": rows, "beacon_count": sum(row["beacon_count"] for row in rows),
+                "meets_requirement": all(row["meets_requirement"] for row in rows),
+                "table": str(table) if table else None}  # fmt: skip
+
+    def render() -> None:
+        listing = Table(title=f"Building: {len(rows)} rooms, {document['beacon_count']} beacons")
+        for column in ("room", "meets", "beacons", "layout", "a [m]", "coverage", "sigma_p at coverage [cm]"):
+            listing.add_column(column, justify="right")
+        for row in rows:
+            listing.add_row(row["room"], "yes" if row["meets_requirement"] else "no", str(row["beacon_count"]),
+                            row["layout"], f"{row['a_m']:.3f}", f"{100 * row['coverage']:.1f} %",
+                            cm(row["sigma_p_at_coverage_m"]))  # fmt: skip
+        stdout.print(listing)
+        if table:
+            stdout.print(f"wrote {table}")
+
+    emit(as_json, document, render)
 
 
 def report(

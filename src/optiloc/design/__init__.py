@@ -8,6 +8,7 @@ beacons that meet it, and :func:`check_design` checks the answer by Monte Carlo 
 
 from optiloc.design.search import (
     MAX_DESIGN_BEACONS,
+    ROOM_COLUMNS,
     Design,
     DesignCheck,
     DesignResult,
@@ -15,12 +16,14 @@ from optiloc.design.search import (
     design_room,
     evaluate_layout,
     receiver_heights,
+    room_row,
 )
 from optiloc.design.spec import (
     EMBEDDED_DESIGNS,
     DesignProblem,
     design_problem,
     inside_polygon,
+    load_building,
     load_design_problem,
     polygon_area,
 )
@@ -28,6 +31,7 @@ from optiloc.design.spec import (
 __all__ = [
     "EMBEDDED_DESIGNS",
     "MAX_DESIGN_BEACONS",
+    "ROOM_COLUMNS",
     "Design",
     "DesignCheck",
     "DesignProblem",
@@ -37,7 +41,9 @@ __all__ = [
     "design_room",
     "evaluate_layout",
     "inside_polygon",
+    "load_building",
     "load_design_problem",
     "polygon_area",
     "receiver_heights",
+    "room_row",
 ]

@@ -32,6 +32,7 @@ from optiloc.simulate import perturb_directions
 
 __all__ = [
     "MAX_DESIGN_BEACONS",
+    "ROOM_COLUMNS",
     "Design",
     "DesignCheck",
     "DesignResult",
@@ -39,6 +40,7 @@ __all__ = [
     "design_room",
     "evaluate_layout",
     "receiver_heights",
+    "room_row",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -149,6 +151,22 @@ def receiver_heights(problem: DesignProblem) -> tuple[float, ...]:
     """The receiver heights a design is judged at [m]: the lowest, the middle and the highest."""
     low, high = problem.heights_m
     return (low,) if high == low else (low, (low + high) / 2.0, high)
+
+
+ROOM_COLUMNS = ("room", "meets_requirement", "beacon_count", "layout", "a_m", "rotation_deg", "coverage",
+                "sigma_p_at_coverage_m", "candidates", "binding")  # fmt: skip
+"""The columns of a building's table (:func:`room_row`)."""
+
+
+def room_row(problem: DesignProblem) -> dict[str, Any]:
+    """One room of a building designed (:func:`design_room`), as a row of :data:`ROOM_COLUMNS`; a task
+    that Dask can run."""
+    result = design_room(problem)
+    best = result.best
+    return {"room": problem.name, "meets_requirement": best.meets, "beacon_count": best.beacon_count,
+            "layout": best.layout, "a_m": best.a_m, "rotation_deg": best.rotation_deg, "coverage": best.coverage,
+            "sigma_p_at_coverage_m": best.sigma_p_at_coverage_m, "candidates": result.candidates,
+            "binding": result.binding}  # fmt: skip
 
 
 def evaluate_layout(

@@ -50,6 +50,7 @@ __all__ = [
     "DesignProblem",
     "design_problem",
     "inside_polygon",
+    "load_building",
     "load_design_problem",
     "polygon_area",
 ]
@@ -312,6 +313,55 @@ def design_problem(document: Any, path: str | Path) -> DesignProblem:
         first = error.errors()[0]
         raise FileFormatError(path, field_path(first["loc"]), first["msg"]) from None
     return _problem(parsed, path)
+
+
+def load_building(path: str | Path) -> list[DesignProblem]:
+    """The rooms of a building: every design file in a folder (``.yaml``, ``.yml``, ``.json``, by
+    name), a file whose ``rooms`` lists design documents (each taking the sections of ``defaults``
+    it does not give, field by field), or one design file or embedded design.
+
+    Raises
+    ------
+    FileFormatError
+        As :func:`design_problem`, naming ``rooms[i]`` and the field; two rooms of one name.
+    InputError
+        An empty folder, or neither a file nor an embedded design.
+    """
+    folder = Path(path)
+    if folder.is_dir():
+        files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".yaml", ".yml", ".json"))
+        if not files:
+            raise InputError(f"{folder}: no design files (.yaml, .yml, .json) in the folder")
+        problems = [load_design_problem(file) for file in files]
+    elif str(path) not in EMBEDDED_DESIGNS and folder.is_file():
+        kind = "json" if folder.suffix.lower() == ".json" else "yaml"
+        document = parse_document(folder, read_text(folder), kind)
+        if not (isinstance(document, dict) and "rooms" in document):
+            return [design_problem(document, folder)]
+        rooms, defaults = document["rooms"], document.get("defaults", {})
+        if not isinstance(rooms, list) or not rooms or not isinstance(defaults, dict):
+            raise FileFormatError(folder, "rooms", "expected a list of design documents (and defaults a mapping)")
+        problems = []
+        for index, room in enumerate(rooms):
+            if not isinstance(room, dict):
+                raise FileFormatError(folder, f"rooms[{index}]", "expected a design document")
+            merged = {**defaults, **room}
+            for key, value in defaults.items():
+                if isinstance(value, dict) and isinstance(room.get(key), dict):
+                    merged[key] = {**value, **room[key]}
+            merged.setdefault("name", f"room {index + 1}")
+            try:
+                problems.append(design_problem(merged, folder))
+            except FileFormatError as error:
+                where = f"rooms[{index}]" + (f".{error.where}" if error.where else "")
+                raise FileFormatError(folder, where, error.message) from None
+    else:
+        problems = [load_design_problem(path)]
+    names = [problem.name for problem in problems]
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise FileFormatError(str(path), "name", f"two rooms are called {repeated[0]!r}; names must differ")
+    return problems
 
 
 def load_design_problem(path: str | Path) -> DesignProblem:

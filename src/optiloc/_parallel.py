@@ -1,0 +1,88 @@
+"""Independent tasks run serially or on Dask: a local cluster started for them, or a running one."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+from optiloc.errors import InputError
+
+__all__ = ["CONNECT_S", "run_tasks"]
+
+Item = TypeVar("Item")
+CONNECT_S = 5.0
+"""Seconds a scheduler address has to answer."""
+
+
+def run_tasks(
+    function: Callable[[Item], Any],
+    items: Sequence[Item],
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    on_result: Callable[[int, Any], None] | None = None,
+) -> list[Any]:
+    """``function`` of every item, in the items' order; ``on_result(index, result)`` as each finishes.
+
+    Parameters
+    ----------
+    function : callable
+        Picklable (a module-level function) when it runs on Dask.
+    items : sequence
+    workers : int
+        Processes of a local Dask cluster started for these tasks; 1 runs them in this process.
+    scheduler : str, optional
+        The address of a running Dask scheduler (``tcp://host:8786``) to use instead.
+    on_result : callable, optional
+        Called in the order the tasks finish: what it was handed survives an interruption.
+
+    Raises
+    ------
+    InputError
+        ``workers`` below 1, or no scheduler answering at ``scheduler`` within :data:`CONNECT_S`.
+
+    Notes
+    -----
+    Dask's distributed scheduler [1]_: a ``LocalCluster`` of ``workers`` single-threaded processes (the
+    solvers' compiled loops keep their own threads out of the way), or the cluster behind
+    ``scheduler``; each item is one task.
+
+    References
+    ----------
+    .. [1] Dask Development Team, *Dask: Library for dynamic task scheduling*, 2016.
+       https://dask.org
+    """
+    if workers < 1:
+        raise InputError(f"workers must be at least 1, got {workers}")
+    results: dict[int, Any] = {}
+
+    def finished(index: int, result: Any) -> None:
+        results[index] = result
+        if on_result is not None:
+            on_result(index, result)
+
+    if scheduler is None and workers == 1:
+        for index, item in enumerate(items):
+            finished(index, function(item))
+        return [results[index] for index in range(len(items))]
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout=CONNECT_S)
+    except (OSError, TimeoutError) as error:
+        raise InputError(f"no Dask scheduler answers at {scheduler} within {CONNECT_S:g} s: {error}") from None
+    try:
+        futures = client.map(function, list(items), pure=False)
+        index_of = {future.key: index for index, future in enumerate(futures)}
+        for future in as_completed(futures):
+            finished(index_of[future.key], future.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return [results[index] for index in range(len(items))]
