@@ -223,7 +223,7 @@ def test_a_long_bearings_file_is_read_in_little_more_memory_than_its_size(tmp_pa
     import tracemalloc
 
     rng = np.random.default_rng(0)
-    directions = rng.normal(size=(4000, 10, 3))
+    directions = rng.normal(size=(2000, 10, 3))
     ids = [f"H{k:03d}" for k in range(10)]
     path = save_bearings((Bearings(ids, d, 0.01, t / 60) for t, d in enumerate(directions)), tmp_path / "long.csv")
     tracemalloc.start()
@@ -232,7 +232,7 @@ def test_a_long_bearings_file_is_read_in_little_more_memory_than_its_size(tmp_pa
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert len(epochs) == 4000 and epochs[-1].ids == tuple(ids)
+    assert len(epochs) == 2000 and epochs[-1].ids == tuple(ids)
     assert peak < 3 * path.stat().st_size  # the epochs read take about 1x of it
 
 

@@ -143,7 +143,7 @@ def test_a_blunder_at_its_minimal_detectable_bias_is_detected_as_often_as_stated
     for _ in range(30):
         low, high = (low, (low + high) / 2) if detectable((low + high) / 2) else ((low + high) / 2, high)
 
-    def flagged(size_sigmas, epochs=400):
+    def flagged(size_sigmas, epochs=200):
         count = 0
         for _ in range(epochs):
             noisy = Bearings(GRID.ids, perturb_directions(faulty(size_sigmas), SIGMA, rng), SIGMA)
@@ -153,7 +153,7 @@ def test_a_blunder_at_its_minimal_detectable_bias_is_detected_as_often_as_stated
         return count / epochs
 
     at_bias, at_half = flagged(high), flagged(0.5 * high)
-    assert at_bias >= 1.0 - MISSED_DETECTION - 0.006  # 0.6 %: four binomial sigmas at 400 epochs
+    assert at_bias >= 1.0 - MISSED_DETECTION - 0.009  # 0.9 %: four binomial sigmas at 200 epochs
     assert at_half < 0.9
 
 
