@@ -122,6 +122,7 @@ def test_the_monte_carlo_check_agrees_with_the_prediction(small):
     problem, result = small
     design = result.best
     check = check_design(problem, design, trials=400, seed=1)
+    assert check is not None and check.trials == 400
     assert check.consistent_share > 0.98
     assert 0.85 < check.ratio < 1.15  # the 95th percentile of 400 draws: about 5 % either way
     assert check.predicted_p95_m > design.sigma_p_at_coverage_m * 0.5
@@ -216,3 +217,26 @@ def test_a_building_gets_a_row_per_room_the_same_on_a_two_worker_cluster(capsys,
     building.write_text(yaml.safe_dump({"defaults": defaults, "rooms": rooms}))
     code, _, error = run(capsys, "design", str(building))
     assert code == 2 and "rooms[1].room.polygon_m" in error
+
+
+def test_rooms_that_are_valid_though_awkward_are_accepted():
+    u_shape = [[0, 0], [3, 0], [3, 2], [2, 2], [2, 1], [1, 1], [1, 2], [0, 2]]  # collinear edges that do not meet
+    assert len(_problem(room__polygon_m=u_shape, search__step_m=0.25).polygon_m) == 8
+    touching = _problem(room__keep_out_m=[[[5, 1], [6, 1], [6, 2], [5, 2]]])  # a keep-out along the wall
+    assert len(touching.keep_out_m) == 1
+    with pytest.raises(FileFormatError, match="no point inside") as caught:
+        _problem(room__polygon_m=[[0, 0], [10, 0], [10, 0.3], [0.3, 0.3], [0.3, 10], [0, 10]], search__step_m=5.0)
+    assert caught.value.where == "search.step_m"
+
+
+def test_a_building_of_one_room_and_a_check_that_finds_no_receiver(capsys, tmp_path):
+    one = tmp_path / "one.yaml"
+    one.write_text(yaml.safe_dump({"rooms": [{**ROOM, "search": {"step_m": 0.5, "layouts": ["square"]}}]}))
+    document = run_json(capsys, "design", str(one), "--trials", "0")
+    assert document["name"] == "small" and document["meets_requirement"]
+    problem = _problem(search__layouts=["square"])
+    design = design_room(problem).best
+    blind = _problem(receiver__fov_deg=2, requirement__min_in_view=5, search__layouts=["square"])
+    assert check_design(blind, design, trials=5) is None  # no receiver sees 5 beacons in a 2 deg view
+    code, _, error = run(capsys, "design", str(one), "--seed", "-1")
+    assert code == 2 and "--seed" in error

@@ -89,3 +89,13 @@ def test_the_command_writes_the_table_and_refuses_a_silent_scheduler(capsys, tmp
     assert time.monotonic() - started < 30
     code, _, error = run(capsys, "sweep", "--a", "1:x:2")
     assert code == 2 and "--a" in error
+
+
+def test_a_sweep_refuses_what_it_cannot_run():
+    with pytest.raises(InputError, match="seed"):
+        _grid(seed=-1)
+    (dense,) = sweep_grid(["square"], [0.001], [2.8], [120.0], [1.0], area=AREA)
+    with pytest.raises(InputError, match="at most"):
+        evaluate_point(dense)  # 2.4e7 beacons: refused, not a silent empty row
+    with pytest.raises(InputError, match="scheduler"):
+        run_sweep(_grid(trials=1), scheduler="no-port")

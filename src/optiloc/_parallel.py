@@ -74,7 +74,9 @@ def run_tasks(
             client = Client(cluster)
         else:
             client = Client(scheduler, timeout=CONNECT_S)
-    except (OSError, TimeoutError) as error:
+    except (OSError, TimeoutError, ValueError) as error:
+        if scheduler is None:
+            raise InputError(f"a local Dask cluster of {workers} workers did not start: {error}") from None
         raise InputError(f"no Dask scheduler answers at {scheduler} within {CONNECT_S:g} s: {error}") from None
     try:
         futures = client.map(function, list(items), pure=False)

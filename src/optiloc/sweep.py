@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from optiloc._parallel import run_tasks
-from optiloc.beacons import check_cell_layout, tessellation_layout
+from optiloc.beacons import check_cell_layout, lattice_points, ordered_layout
 from optiloc.bearings import Bearings
 from optiloc.errors import InputError
 from optiloc.geometry import FieldOfView
@@ -104,8 +104,8 @@ def sweep_grid(
         raise InputError(f"fields of view must be in (0, 360] deg, got {list(fovs_deg)}")
     if not all(math.isfinite(h) and h > receiver_m for h in heights_m):
         raise InputError(f"ceiling heights must be above the receiver ({receiver_m:g} m), got {list(heights_m)}")
-    if trials < 0:
-        raise InputError(f"trials must be 0 or more, got {trials}")
+    if trials < 0 or seed < 0:
+        raise InputError(f"trials and the seed must be 0 or more, got {trials} and {seed}")
     combinations = itertools.product(layouts, densities_m, heights_m, fovs_deg, sigmas_deg)
     return [
         SweepPoint(index, layout, float(a), float(h), float(f), float(s), area, receiver_m, step_m, trials, seed)
@@ -124,13 +124,11 @@ def evaluate_point(point: SweepPoint) -> dict[str, Any]:
     row: dict[str, Any] = {key: value for key, value in asdict(point).items() if key in SWEEP_COLUMNS}
     row.update(beacons=0, coverage=0.0, mean_sigma_p_m=math.nan, p95_sigma_p_m=math.nan, trials=point.trials,
                rmse_m=math.nan, p95_error_m=math.nan)  # fmt: skip
-    try:
-        beacons = tessellation_layout(point.layout, point.a_m, point.height_m, point.area)
-    except InputError:  # no vertex in the room
+    points = lattice_points(point.layout, point.a_m, point.area)  # more than a map holds: refused
+    row["beacons"] = len(points)
+    if len(points) < 2:
         return row
-    row["beacons"] = len(beacons)
-    if len(beacons) < 2:
-        return row
+    beacons = ordered_layout(point.layout, points, point.height_m)
     x_min, y_min, x_max, y_max = point.area
     xs = np.arange(x_min + point.step_m / 2, x_max, point.step_m)
     ys = np.arange(y_min + point.step_m / 2, y_max, point.step_m)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
@@ -63,9 +64,8 @@ def design(
             raise InputError("a building writes its table (--table); -o, --plot and --save are for one room")
         _building(rooms, table, workers, scheduler, as_json)
         return
-    if trials < 0:
-        raise InputError(f"--trials must be 0 or more, got {trials}")
-    document = _designed(spec, output, trials, seed, plot, not as_json)
+    _check_run(trials, seed)
+    document = _designed(rooms[0], output, trials, seed, plot, not as_json)
     if save is not None:
         write_text(save, json.dumps(jsonable(document), indent=1) + "\n")
     emit(as_json, document, lambda: _render(document))
@@ -77,21 +77,23 @@ def _building(rooms: list[Any], table: Path | None, workers: int, scheduler: str
     from optiloc._parallel import run_tasks
     from optiloc.design import ROOM_COLUMNS, room_row
 
-    with progress_bar("rooms", not as_json) as advance:
-        if table is None:
-            rows = run_tasks(room_row, rooms, workers=workers, scheduler=scheduler,
-                             on_result=lambda index, row: advance(index + 1, len(rooms)))  # fmt: skip
-        else:
-            with CsvStream(table, ROOM_COLUMNS) as stream:  # rows as they finish: an interruption keeps them
+    done: list[int] = []  # rooms finished, in the order they finished
+    with (
+        progress_bar("rooms", not as_json) as advance,
+        CsvStream(table, ROOM_COLUMNS) if table is not None else nullcontext() as stream,
+    ):  # rows as they finish: an interruption keeps them
 
-                def finished(index: int, row: dict[str, Any]) -> None:
-                    stream.write_row(row[c] for c in ROOM_COLUMNS)
-                    advance(index + 1, len(rooms))
+        def finished(index: int, row: dict[str, Any]) -> None:
+            if stream is not None:
+                stream.write_row(row[c] for c in ROOM_COLUMNS)
+            done.append(index)
+            advance(len(done), len(rooms))
 
-                rows = run_tasks(room_row, rooms, workers=workers, scheduler=scheduler, on_result=finished)
-            with CsvStream(table, ROOM_COLUMNS) as stream:
-                for row in rows:
-                    stream.write_row(row[c] for c in ROOM_COLUMNS)
+        rows = run_tasks(room_row, rooms, workers=workers, scheduler=scheduler, on_result=finished)
+    if table is not None:  # then the whole table, in the rooms' order
+        with CsvStream(table, ROOM_COLUMNS) as ordered:
+            for row in rows:
+                ordered.write_row(row[c] for c in ROOM_COLUMNS)
     document = {"rooms": rows, "beacon_count": sum(row["beacon_count"] for row in rows),
                 "meets_requirement": all(row["meets_requirement"] for row in rows),
                 "table": str(table) if table else None}  # fmt: skip
@@ -121,25 +123,31 @@ def report(
     """Design a room (as ``optiloc design``) and write one self-contained HTML report: the verdict,
     the inputs, the designs compared, the room plan with its sigma_p map, the expected error
     distribution and the beacons."""
+    from optiloc.design import load_design_problem
     from optiloc.design.report import write_design_report
 
-    if trials < 0:
-        raise InputError(f"--trials must be 0 or more, got {trials}")
-    result, check, elapsed = _run(spec, trials, seed, not as_json)
+    _check_run(trials, seed)
+    result, check, elapsed = _run(load_design_problem(spec), trials, seed, not as_json)
     written = str(write_design_report(result, check, output))
     document = {"report": written, "meets_requirement": result.meets, "beacon_count": result.best.beacon_count,
                 "layout": result.best.layout, "search_s": elapsed}  # fmt: skip
     emit(as_json, document, lambda: stdout.print(f"wrote {written}"))
 
 
-def _run(spec: str, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]:
-    """The design of ``spec`` (with its identification plan when the file asks for one), its check
-    (``None`` without trials) and the search's time [s]."""
+def _check_run(trials: int, seed: int) -> None:
+    if trials < 0:
+        raise InputError(f"--trials must be 0 or more, got {trials}")
+    if seed < 0:
+        raise InputError(f"--seed must be 0 or more, got {seed}")
+
+
+def _run(problem: Any, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]:
+    """The design of ``problem`` (with its identification plan when the file asks for one), its check
+    (``None`` without trials, or when no receiver could be drawn) and the search's time [s]."""
     import time
 
-    from optiloc.design import check_design, design_room, load_design_problem
+    from optiloc.design import check_design, design_room
 
-    problem = load_design_problem(spec)
     started = time.perf_counter()
     with progress_bar("layout families", bar) as advance:
         result = design_room(problem, on_progress=advance)
@@ -154,11 +162,13 @@ def _run(spec: str, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]
     return result, check, elapsed
 
 
-def _designed(spec: str, output: Path | None, trials: int, seed: int, plot: Path | None, bar: bool) -> dict[str, Any]:
+def _designed(
+    problem: Any, output: Path | None, trials: int, seed: int, plot: Path | None, bar: bool
+) -> dict[str, Any]:
     """Design, check, write what was asked for, and return the result as a JSON-ready document."""
     from optiloc.beacons import save_beacons
 
-    result, check, elapsed = _run(spec, trials, seed, bar)
+    result, check, elapsed = _run(problem, trials, seed, bar)
     problem, best = result.problem, result.best
     written = str(save_beacons(best.beacons, output)) if output is not None else None
 

@@ -77,9 +77,13 @@ def identification_plan(
 ) -> IdentificationPlan:
     """Code groups for ``beacons`` (module notes) and the frequency plan for them at ``fps`` [Hz]."""
     depth = problem.ceiling_m - problem.heights_m[0]
-    widest = min(problem.fov.max_polar_rad + problem.max_tilt_rad, math.radians(89.0))
-    distance = 2.0 * depth * math.tan(widest)
-    groups = code_groups(beacons.positions, distance)
+    widest = problem.fov.max_polar_rad + problem.max_tilt_rad
+    if widest < math.radians(89.0):
+        distance = 2.0 * depth * math.tan(widest)
+        groups = code_groups(beacons.positions, distance)
+    else:  # a view to the horizon holds every beacon: no code is reused
+        distance = math.inf
+        groups = np.arange(len(beacons), dtype=np.int64)
     count = int(groups.max()) + 1 if len(groups) else 0
     try:
         plan = plan_frequencies(fps, count, colours=colours, window_s=window_s)

@@ -20,7 +20,7 @@ __all__ = ["design_report", "write_design_report"]
 
 def design_report(result: DesignResult, check: DesignCheck | None) -> str:
     """The HTML page of a design (module notes)."""
-    from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
+    from jinja2 import Environment, PackageLoader, StrictUndefined
 
     from optiloc import __version__
     from optiloc.plot import design_errors_figure, design_figure, figure_png
@@ -44,7 +44,7 @@ def design_report(result: DesignResult, check: DesignCheck | None) -> str:
     if result.rule_of_thumb is not None:
         rows.append(("paper 001's minimum h/a", result.rule_of_thumb))
     environment = Environment(
-        loader=PackageLoader("optiloc", "data/templates"), autoescape=select_autoescape(), undefined=StrictUndefined
+        loader=PackageLoader("optiloc", "data/templates"), autoescape=True, undefined=StrictUndefined
     )
     return environment.get_template("design_report.html.j2").render(
         problem=problem,

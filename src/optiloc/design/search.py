@@ -183,12 +183,19 @@ def evaluate_layout(
         axis=-1,
     )
     fov = problem.guaranteed_fov
+    flat = points.reshape(-1, 3)
     if problem.method == "aoa":
-        result = dop(points, beacons, convention="isotropic", fov=fov, min_beacons=problem.min_in_view)
-    else:
-        result = orientation_free_dop(points, beacons, fov=fov, min_beacons=problem.min_in_view)
-    values = np.where(result.available, problem.sigma_rad * result.dop, np.inf)
-    return values.max(axis=0), np.all(result.n_visible >= problem.min_in_view, axis=0)
+        result = dop(flat, beacons, convention="isotropic", fov=fov, min_beacons=problem.min_in_view)
+        available, values, visible = result.available, result.dop, result.n_visible
+    else:  # the orientation-free DOP holds (points, beacons, 3, 3) arrays: in blocks of about 10^6 pairs
+        block = max(1, 1_000_000 // len(beacons))
+        parts = [orientation_free_dop(flat[k : k + block], beacons, fov=fov, min_beacons=problem.min_in_view)
+                 for k in range(0, len(flat), block)]  # fmt: skip
+        available = np.concatenate([part.available for part in parts])
+        values = np.concatenate([part.dop for part in parts])
+        visible = np.concatenate([part.n_visible for part in parts])
+    sigma_p = np.where(available, problem.sigma_rad * values, np.inf).reshape(points.shape[:2])
+    return sigma_p.max(axis=0), np.all(visible.reshape(points.shape[:2]) >= problem.min_in_view, axis=0)
 
 
 def _candidate(
@@ -228,14 +235,15 @@ def _best_effort(designs: list[Design]) -> Design:
 
 
 def _densities(problem: DesignProblem) -> FloatArray:
-    """The densities ``a`` [m] tried, largest first: from twice the radius of the guaranteed view's
-    footprint at the highest receiver (sparser, nothing meets) down to :data:`MAX_DESIGN_BEACONS`
-    over the room's bounding box."""
+    """The densities ``a`` [m] tried, largest first: from four times the radius of the guaranteed
+    view's footprint at the highest receiver (so sparse that a receiver sees one or two beacons:
+    when even that meets the requirement, it is the answer) down to :data:`MAX_DESIGN_BEACONS` over
+    the room's bounding box; only that one when the room is too large for more."""
     depth = problem.ceiling_m - problem.heights_m[1]
     radius = depth * math.tan(min(problem.guaranteed_fov.max_polar_rad, math.radians(85.0)))
     extent = problem.polygon_m.max(axis=0) - problem.polygon_m.min(axis=0)
-    largest = max(2.0 * radius, problem.step_m)
     smallest = math.sqrt(float(np.prod(extent)) / MAX_DESIGN_BEACONS)
+    largest = max(4.0 * radius, problem.step_m, smallest)
     count = max(int(math.log(smallest / largest) / math.log(_DENSITY_RATIO)) + 1, 1)
     return np.asarray(largest * _DENSITY_RATIO ** np.arange(count))
 
@@ -340,7 +348,10 @@ def _rule_of_thumb(problem: DesignProblem, floor: FloatArray, layout: str) -> De
     """Paper 001's minimum ``h/a`` turned into a density, as a candidate."""
     ratio = min_height_ratio(layout, problem.guaranteed_fov)
     depth = problem.ceiling_m - problem.heights_m[1]
-    a_m = depth / ratio if ratio > 0.0 else float(_densities(problem)[0])
+    densities = _densities(problem)
+    a_m = depth / ratio if ratio > 0.0 else float(densities[0])
+    if a_m < densities[-1]:  # denser than any design searched: more beacons than it considers
+        return None
     return _candidate(problem, floor, layout, a_m, 0.0, (0.0, 0.0))
 
 
@@ -376,16 +387,19 @@ class DesignCheck:
         return {key: value for key, value in self.__dict__.items() if not key.endswith("errors_m")}
 
 
-def check_design(problem: DesignProblem, design: Design, trials: int = 1000, seed: int = 0) -> DesignCheck:
+def check_design(problem: DesignProblem, design: Design, trials: int = 1000, seed: int = 0) -> DesignCheck | None:
     """Monte Carlo of ``design`` with the real solver (``aoa`` or ``pose``), against its prediction.
 
     Bearings to the beacons inside the guaranteed field of view, with the problem's angular error;
     the prediction for each trial is one draw from its Cramer-Rao bound (the covariance the solver
     states for the exact bearings at the true position), so that predicted and simulated errors are
-    compared as distributions over the same points.
+    compared as distributions over the same points. At most ``50 trials`` positions are drawn: where
+    few of them see ``min_in_view`` beacons the check has fewer trials (``None`` when it has none).
     """
     from optiloc.solve import aoa, pose
 
+    if seed < 0 or trials < 1:
+        raise InputError(f"a check needs trials >= 1 and a seed >= 0, got {trials} and {seed}")
     rng = np.random.default_rng(seed)
     low, high = problem.polygon_m.min(axis=0), problem.polygon_m.max(axis=0)
     level = Rotation.identity()
@@ -393,7 +407,9 @@ def check_design(problem: DesignProblem, design: Design, trials: int = 1000, see
     predicted: list[float] = []
     simulated: list[float] = []
     consistent = 0
-    while len(predicted) < trials:
+    for _ in range(50 * trials):  # bounded: a design that few points see with enough beacons gives fewer trials
+        if len(predicted) == trials:
+            break
         xy = rng.uniform(low, high)
         if not inside_polygon(xy[None], problem.polygon_m)[0]:
             continue
@@ -419,7 +435,10 @@ def check_design(problem: DesignProblem, design: Design, trials: int = 1000, see
         good = noisy.status.consistent
         consistent += good
         simulated.append(float(np.linalg.norm(noisy.position_m - truth)) if good else math.inf)
+    if not predicted:
+        return None
     p_predicted = float(np.quantile(predicted, 0.95))
     p_simulated = float(np.quantile(simulated, 0.95, method="higher"))
-    return DesignCheck(trials, p_predicted, p_simulated, p_simulated / p_predicted, consistent / trials,
+    drawn = len(predicted)
+    return DesignCheck(drawn, p_predicted, p_simulated, p_simulated / p_predicted, consistent / drawn,
                        np.array(predicted), np.array(simulated))  # fmt: skip

@@ -52,6 +52,7 @@ __all__ = [
     "inside_polygon",
     "load_building",
     "load_design_problem",
+    "on_boundary",
     "polygon_area",
 ]
 
@@ -182,6 +183,16 @@ class DesignProblem:
         return np.asarray(grid[inside])
 
 
+def on_boundary(points: FloatArray, polygon: FloatArray, tolerance_m: float = 1e-9) -> NDArray[np.bool_]:
+    """Whether each point ``(m, 2)`` lies on an edge of the polygon ``(k, 2)``, to ``tolerance_m`` [m]."""
+    start, end = polygon[None], np.roll(polygon, -1, axis=0)[None]
+    edge = end - start
+    length2 = np.maximum(np.sum(edge**2, axis=-1), 1e-300)
+    t = np.clip(np.sum((points[:, None] - start) * edge, axis=-1) / length2, 0.0, 1.0)
+    nearest = start + t[..., None] * edge
+    return np.asarray(np.min(np.linalg.norm(points[:, None] - nearest, axis=-1), axis=1) <= tolerance_m)
+
+
 def inside_polygon(points: FloatArray, polygon: FloatArray) -> NDArray[np.bool_]:
     """Whether each point ``(m, 2)`` lies inside a simple polygon ``(k, 2)`` (even-odd rule; a point
     on an edge may fall either way)."""
@@ -214,6 +225,12 @@ def _segments_cross(polygon: FloatArray) -> tuple[int, int] | None:
             continue
         p, q, r, s = start[i], end[i], start[others], end[others]
         crossing = (side(p, q, r) * side(p, q, s) <= 0) & (side(r, s, p) * side(r, s, q) <= 0)
+        # edges on one line meet only where their extents along it overlap
+        collinear = (side(p, q, r) == 0) & (side(p, q, s) == 0)
+        axis = q - p
+        t_r, t_s = (r - p) @ axis, (s - p) @ axis
+        overlap = (np.maximum(t_r, t_s) >= 0.0) & (np.minimum(t_r, t_s) <= float(axis @ axis))
+        crossing &= ~collinear | overlap
         if crossing.any():
             return i, int(others[np.argmax(crossing)])
     return None
@@ -244,7 +261,7 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         if len(zone) < 3:
             raise FileFormatError(path, where, "expected a polygon of at least 3 points")
         shape = _checked_polygon(path, where, zone)
-        if not inside_polygon(shape, polygon).all():
+        if not (inside_polygon(shape, polygon) | on_boundary(shape, polygon, 1e-9 * LARGEST_COORDINATE_M)).all():
             raise FileFormatError(path, where, "a keep-out zone must lie inside the room's polygon")
         keep_outs.append(shape)
     low, high = receiver.height_m
@@ -274,7 +291,7 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
     in_view = needed if requirement.min_in_view is None else requirement.min_in_view
     if in_view < needed:
         raise FileFormatError(path, "requirement.min_in_view", f"{requirement.method} needs {needed} beacons in view")
-    return DesignProblem(
+    problem = DesignProblem(
         name=parsed.name or Path(str(path)).stem,
         polygon_m=polygon,
         keep_out_m=tuple(keep_outs),
@@ -293,6 +310,11 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         colours=parsed.identification.colours if parsed.identification else 3,
         window_s=parsed.identification.window_s if parsed.identification else 0.5,
     )
+    if not len(problem.floor_points()):
+        raise FileFormatError(
+            path, "search.step_m", f"a {step:g} m grid puts no point inside the room; use a finer step"
+        )
+    return problem
 
 
 def design_problem(document: Any, path: str | Path) -> DesignProblem:
