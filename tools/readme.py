@@ -470,8 +470,13 @@ def _design_office(runs: Sequence[Run]) -> str:
         f"design office` installs {best['beacon_count']:,} beacons on a {best['layout']} lattice (a = "
         f"{best['a_m']:.3f} m, turned {best['rotation_deg']:g} deg), which {verdict}: `sigma_p` "
         f"{cm(best['sigma_p_at_coverage_m'], 3)} cm at that share of the floor; the other families need {others}. "
-        f"Paper 001's minimum h/a would install {rule['beacon_count']:,} beacons (a = {rule['a_m']:.2f} m) and reach "
-        f"{cm(rule['sigma_p_at_coverage_m'], 2)} cm there. Checked by Monte Carlo with the "
+        f"Paper 001's minimum h/a would install {rule['beacon_count']:,} beacons (a = {rule['a_m']:.2f} m) and "
+        + (
+            f"reach {cm(rule['sigma_p_at_coverage_m'], 2)} cm there."
+            if rule["sigma_p_at_coverage_m"] is not None
+            else f"leave {100 * (1 - rule['in_view_share']):.0f} % of the floor with too few beacons in view."
+        )
+        + " Checked by Monte Carlo with the "
         f"{d['requirement']['method']} solver ({check['trials']:,} receivers over the floor): the 95th-percentile "
         f"error is {cm(check['simulated_p95_m'], 3)} cm against {cm(check['predicted_p95_m'], 3)} cm predicted by the "
         f"Cramer-Rao bound (ratio {check['ratio']:.2f}). {_codes(d['identification'])} "

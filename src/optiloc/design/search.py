@@ -47,9 +47,9 @@ FloatArray = NDArray[np.float64]
 
 MAX_DESIGN_BEACONS = 5000
 """Most beacons a candidate may have: the search stops at the density that reaches it."""
-_DENSITY_RATIO = 0.95
-"""Each density tried is this times the one before (``a`` shrinks by 5 %)."""
-_PLACEMENTS_AT = 2
+_DENSITY_RATIO = 0.98
+"""Each density tried is this times the one before (``a`` shrinks by 2 %)."""
+_PLACEMENTS_AT = 3
 """Densities, from the first that meets the requirement upward, at which every placement is tried."""
 _OFFSETS = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5))
 """Offsets of the lattice from the room's centre, in cell sides along x and y."""
