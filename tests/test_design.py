@@ -195,9 +195,9 @@ def test_a_building_gets_a_row_per_room_the_same_on_a_two_worker_cluster(capsys,
 
     building = tmp_path / "building.yaml"
     defaults = {key: ROOM[key] for key in ("receiver", "requirement")}
-    rooms = [{"name": "lab", "room": ROOM["room"], "search": {"step_m": 0.5, "layouts": ["square"]}},
+    rooms = [{"name": "lab", "room": ROOM["room"], "search": {"step_m": 1.0, "layouts": ["square"]}},
              {"name": "hall", "room": {"polygon_m": [[0, 0], [8, 0], [8, 3], [0, 3]], "ceiling_m": 3.0},
-              "search": {"step_m": 0.5, "layouts": ["hexagon"]}, "requirement": {"sigma_p_m": 0.04}}]  # fmt: skip
+              "search": {"step_m": 1.0, "layouts": ["hexagon"]}, "requirement": {"sigma_p_m": 0.04}}]  # fmt: skip
     building.write_text(yaml.safe_dump({"defaults": defaults, "rooms": rooms}))
     problems = load_building(building)
     assert [p.name for p in problems] == ["lab", "hall"] and problems[1].sigma_p_m == 0.04

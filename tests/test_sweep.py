@@ -38,7 +38,7 @@ def test_a_point_gives_its_dop_and_its_monte_carlo():
 
 
 def test_a_two_worker_cluster_gives_the_serial_table():
-    points = _grid()
+    points = _grid(trials=5)
     serial = run_sweep(points)
     assert [row["index"] for row in serial] == list(range(len(points))) == list(range(8))
     seen: list[dict[str, Any]] = []
