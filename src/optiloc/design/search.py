@@ -284,40 +284,10 @@ def design_room(problem: DesignProblem, *, on_progress: Callable[[int, int], Non
     evaluated = 0
     per_family: list[Design] = []
     for done, layout in enumerate(problem.layouts):
-        cache: dict[int, Design | None] = {}
-
-        def centred(index: int, family: str = layout, seen: dict[int, Design | None] = cache) -> Design | None:
-            nonlocal evaluated
-            if index not in seen:
-                evaluated += 1
-                seen[index] = _candidate(problem, floor, family, float(densities[index]), 0.0, (0.0, 0.0))
-            return seen[index]
-
-        # bisection for the sparsest centred density that meets: lo fails (or is the sparsest), hi meets
-        lo, hi = 0, len(densities) - 1
-        densest = centred(hi)
-        sparsest = centred(0)
-        tried = [d for d in (sparsest, densest) if d is not None]
-        if sparsest is not None and sparsest.meets:
-            hi = 0
-        if densest is not None and densest.meets:
-            while hi - lo > 1:
-                middle = (lo + hi) // 2
-                found = centred(middle)
-                if found is not None and found.meets:
-                    hi = middle
-                else:
-                    lo = middle
-            tried += [d for d in cache.values() if d is not None]
-            for index in range(hi, max(hi - _PLACEMENTS_AT, -1), -1):
-                for rotation in _ROTATIONS_DEG[layout]:
-                    for offset in _OFFSETS:
-                        evaluated += 1
-                        found = _candidate(problem, floor, layout, float(densities[index]), rotation, offset)
-                        if found is not None:
-                            tried.append(found)
-        if tried:
-            per_family.append(_fewest(tried) or _best_effort(tried))
+        found, count = _best_of_family(problem, floor, densities, layout)
+        evaluated += count
+        if found is not None:
+            per_family.append(found)
         if on_progress is not None:
             on_progress(done + 1, len(problem.layouts))
     if not per_family:
@@ -326,6 +296,39 @@ def design_room(problem: DesignProblem, *, on_progress: Callable[[int, int], Non
     runner_ups = tuple(d for d in per_family if d is not best)
     return DesignResult(problem, best, runner_ups, "" if best.meets else _binding(problem, best),
                         _rule_of_thumb(problem, floor, best.layout), evaluated)  # fmt: skip
+
+
+def _best_of_family(
+    problem: DesignProblem, floor: FloatArray, densities: FloatArray, layout: str
+) -> tuple[Design | None, int]:
+    """One family's best design (:func:`design_room`'s search) and the candidates it evaluated."""
+    centred: dict[int, Design | None] = {}  # by density index: the lattice centred and unrotated
+
+    def at(index: int) -> Design | None:
+        if index not in centred:
+            centred[index] = _candidate(problem, floor, layout, float(densities[index]), 0.0, (0.0, 0.0))
+        return centred[index]
+
+    # bisection for the sparsest centred density that meets: lo fails (or is the sparsest), hi meets
+    lo, hi = 0, len(densities) - 1
+    densest, sparsest = at(hi), at(0)
+    if sparsest is not None and sparsest.meets:
+        hi = 0
+    placed: list[Design | None] = []
+    if densest is not None and densest.meets:
+        while hi - lo > 1:
+            middle = (lo + hi) // 2
+            found = at(middle)
+            lo, hi = (lo, middle) if found is not None and found.meets else (middle, hi)
+        placed = [
+            _candidate(problem, floor, layout, float(densities[index]), rotation, offset)
+            for index in range(hi, max(hi - _PLACEMENTS_AT, -1), -1)
+            for rotation in _ROTATIONS_DEG[layout]
+            for offset in _OFFSETS
+        ]
+    tried = [d for d in (*centred.values(), *placed) if d is not None]
+    best = (_fewest(tried) or _best_effort(tried)) if tried else None
+    return best, len(centred) + len(placed)
 
 
 def _binding(problem: DesignProblem, best: Design) -> str:
