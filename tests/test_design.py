@@ -1,5 +1,6 @@
 """Room design: the design file, the search for the fewest beacons, its check, and the command."""
 
+import copy
 import math
 from typing import Any
 
@@ -43,7 +44,20 @@ def _problem(**changes):
         ({"room__polygon_m": [[0, 0], [4, 4], [4, 0], [0, 4]]}, "room.polygon_m", "crosses itself"),
         ({"room__polygon_m": [[0, 0], [1, 1], [2, 2]]}, "room.polygon_m", "no area"),
         ({"room__keep_out_m": [[[5, 3], [8, 3], [8, 5]]]}, "room.keep_out_m[0]", "inside the room"),
-        ({"receiver__height_m": [0.8, 2.8]}, "receiver.height_m", "below the ceiling"),
+        ({"receiver__height_m": [0.8, 2.8]}, "room.ceiling_m", "above the highest receiver"),
+        (
+            {"room__zones": [{"polygon_m": [[0, 0], [2, 0], [2, 2]], "ceiling_m": 1.0}]},
+            "room.zones[0].ceiling_m",
+            "above the highest receiver",
+        ),
+        (
+            {"room__zones": [{"polygon_m": [[0, 0], [9, 0], [9, 2]], "ceiling_m": 3.0}]},
+            "room.zones[0].polygon_m",
+            "inside the room",
+        ),
+        ({"room__fixtures_m": [[1, 1], [7, 1]]}, "room.fixtures_m[1]", "inside the room"),
+        ({"room__fixtures_m": [[1, 1, 1.0]]}, "room.fixtures_m[0]", "not above the highest receiver"),
+        ({"requirement__p95_error_m": 0.05}, "requirement", "one of sigma_p_m and p95_error_m"),
         ({"receiver__fov_deg": 20, "receiver__max_tilt_deg": 15}, "receiver.fov_deg", "guarantees no direction"),
         ({"requirement__min_in_view": 2, "requirement__method": "pose"}, "requirement.min_in_view", "needs 3"),
         ({"requirement__sigma_p_m": -1}, "requirement.sigma_p_m", "greater than 0"),
@@ -78,19 +92,28 @@ def test_the_design_meets_the_requirement_with_the_fewest_beacons_found(small):
     problem, result = small
     best = result.best
     assert result.meets and best.meets and not result.binding
-    assert {best.layout, *(d.layout for d in result.runner_ups)} == {"triangle", "square", "hexagon"}
+    assert {best.layout, *(d.layout for d in result.runner_ups)} == {"triangle", "square", "hexagon", "free"}
+    assert best.layout == "free"  # pruned below the best lattice
     assert all(best.beacon_count <= d.beacon_count for d in result.runner_ups if d.meets)
     # the coverage it states is what the DOP says on the floor grid
     sigma_p, in_view = evaluate_layout(problem, best.beacons, problem.floor_points())
-    met = (sigma_p <= problem.sigma_p_m) & in_view
+    met = (sigma_p <= problem.required_m) & in_view
     assert met.mean() == pytest.approx(best.coverage) and met.mean() >= 0.9
     # a sparser lattice of the same family and placement misses
     from optiloc.design.search import _candidate
 
-    sparser = _candidate(problem, problem.floor_points(), best.layout, best.a_m / 0.8, best.rotation_deg,
-                         (best.offset_m[0] / best.spacing_m, best.offset_m[1] / best.spacing_m))  # fmt: skip
-    assert sparser is not None and not sparser.meets and sparser.beacon_count < best.beacon_count
-    assert result.rule_of_thumb is not None and result.rule_of_thumb.layout == best.layout
+    lattice = _lattice(result)
+    offset = (lattice.offset_m[0] / lattice.spacing_m, lattice.offset_m[1] / lattice.spacing_m)
+    sparser = _candidate(problem, problem.floor_points(), lattice.layout, lattice.a_m / 0.8, lattice.rotation_deg,
+                         offset)  # fmt: skip
+    assert sparser is not None and not sparser.meets and sparser.beacon_count < lattice.beacon_count
+    assert result.rule_of_thumb is not None and result.rule_of_thumb.layout == lattice.layout
+
+
+def _lattice(result):
+    """The best lattice design of a result (the design itself, or what it was pruned from)."""
+    lattices = [d for d in (result.best, *result.runner_ups) if d.layout != "free" and d.meets]
+    return min(lattices, key=lambda d: d.beacon_count)
 
 
 def test_an_l_shaped_room_with_a_keep_out_zone_gets_a_feasible_design():
@@ -108,7 +131,7 @@ def test_an_l_shaped_room_with_a_keep_out_zone_gets_a_feasible_design():
 def test_an_impossible_requirement_says_what_binds_and_the_best_achievable():
     result = design_room(_problem(requirement__sigma_p_m=0.0005, search__layouts=["square", "hexagon"]))
     assert not result.meets and "angular error" in result.binding
-    assert result.best.sigma_p_at_coverage_m > 0.0005
+    assert result.best.error_at_coverage_m > 0.0005
     assert all(result.best.coverage >= d.coverage for d in result.runner_ups)
     narrow = design_room(
         _problem(
@@ -125,7 +148,7 @@ def test_the_monte_carlo_check_agrees_with_the_prediction(small):
     assert check is not None and check.trials == 400
     assert check.consistent_share > 0.98
     assert 0.85 < check.ratio < 1.15  # the 95th percentile of 400 draws: about 5 % either way
-    assert check.predicted_p95_m > design.sigma_p_at_coverage_m * 0.5
+    assert check.predicted_p95_m > design.error_at_coverage_m * 0.5
 
 
 def test_pose_needs_more_beacons_than_aoa():
@@ -147,7 +170,10 @@ def test_the_command_writes_the_beacons_and_reports_the_check(capsys, tmp_path):
         assert key in document
     assert document["meets_requirement"] and len(document["beacons"]) == document["beacon_count"]
     assert len(load_beacons(tmp_path / "beacons.yaml")) == document["beacon_count"]
-    assert math.isfinite(document["simulated_p95_m"]) and document["rule_of_thumb"]["layout"] == document["layout"]
+    lattices = [d for d in (document["design"], *document["runner_ups"]) if d["layout"] != "free"]
+    assert math.isfinite(document["simulated_p95_m"]) and document["rule_of_thumb"]["layout"] in {
+        d["layout"] for d in lattices
+    }
     spec.write_text(yaml.safe_dump({**ROOM, "room": {"polygon_m": [[0, 0], [4, 4], [4, 0], [0, 3]], "ceiling_m": 3}}))
     code, _, error = run(capsys, "design", str(spec))
     assert code == 2 and len(error.strip().splitlines()) == 1 and "small.yaml" in error and "crosses itself" in error
@@ -158,7 +184,7 @@ def test_a_saved_design_is_shown_again_and_a_foreign_file_refused(capsys, tmp_pa
     spec.write_text(yaml.safe_dump({**ROOM, "search": {"step_m": 0.5, "layouts": ["square"]}}))
     saved = tmp_path / "design.json"
     first = run_json(capsys, "design", str(spec), "--trials", "0", "--save", str(saved))
-    assert first["format"] == "optiloc-design/1" and first["check"] is None and "machine" in first
+    assert first["format"] == "optiloc-design/2" and first["check"] is None and "machine" in first
     again = run_json(capsys, "design", "--from", str(saved))
     assert again["design"] == first["design"] and again["beacons"] == first["beacons"]
     code, out, _ = run(capsys, "design", "--from", str(saved))
@@ -200,7 +226,7 @@ def test_a_building_gets_a_row_per_room_the_same_on_a_two_worker_cluster(capsys,
               "search": {"step_m": 1.0, "layouts": ["hexagon"]}, "requirement": {"sigma_p_m": 0.04}}]  # fmt: skip
     building.write_text(yaml.safe_dump({"defaults": defaults, "rooms": rooms}))
     problems = load_building(building)
-    assert [p.name for p in problems] == ["lab", "hall"] and problems[1].sigma_p_m == 0.04
+    assert [p.name for p in problems] == ["lab", "hall"] and problems[1].required_m == 0.04
     assert problems[1].coverage == 0.9  # the defaults' other fields stay
     serial = run_json(capsys, "design", str(building), "--table", str(tmp_path / "serial.csv"))
     parallel = run_json(capsys, "design", str(building), "--workers", "2", "--table", str(tmp_path / "dask.csv"))
@@ -240,3 +266,89 @@ def test_a_building_of_one_room_and_a_check_that_finds_no_receiver(capsys, tmp_p
     assert check_design(blind, design, trials=5) is None  # no receiver sees 5 beacons in a 2 deg view
     code, _, error = run(capsys, "design", str(one), "--seed", "-1")
     assert code == 2 and "--seed" in error
+
+
+def test_the_design_error_model_agrees_with_the_dop_maps_and_a_monte_carlo():
+    from optiloc.design.information import floor_information, floor_sums, point_errors
+    from optiloc.dop import dop, orientation_free_dop
+    from optiloc.geometry import FieldOfView
+
+    rng = np.random.default_rng(3)
+    beacons = np.column_stack([rng.uniform(0, 6, 30), rng.uniform(0, 4, 30), rng.uniform(2.6, 3.0, 30)])
+    points = np.column_stack([rng.uniform(0, 6, 200), rng.uniform(0, 4, 200), rng.choice([0.5, 1.0], 200)])
+    fov = FieldOfView.from_degrees(100)
+    pairs = floor_information("aoa", points, beacons, fov)
+    compiled, n_visible = floor_sums("aoa", points, beacons, fov)
+    np.testing.assert_allclose(pairs.sums, compiled, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(pairs.n_visible, n_visible)
+    sigma = math.radians(1.0)
+    expected = dop(points, beacons, convention="isotropic", fov=fov, min_beacons=2)
+    errors = point_errors("aoa", compiled, n_visible, 2, sigma, "sigma_p")
+    np.testing.assert_array_equal(np.isfinite(errors), expected.available)
+    np.testing.assert_allclose(errors[expected.available], sigma * expected.dop[expected.available], rtol=1e-10)
+    pose = floor_information("pose", points, beacons, fov)
+    free = orientation_free_dop(points, beacons, fov=fov, min_beacons=3)
+    errors = point_errors("pose", pose.sums, pose.n_visible, 3, sigma, "sigma_p")
+    np.testing.assert_array_equal(np.isfinite(errors), free.available)
+    np.testing.assert_allclose(errors[free.available], sigma * free.dop[free.available], rtol=1e-8)
+    # the 95th percentile of the 3D error against draws from the covariance it comes from
+    p95 = point_errors("aoa", compiled, n_visible, 2, sigma, "p95")
+    for k in np.flatnonzero(np.isfinite(p95))[:4]:
+        xx, yy, zz, xy, xz, yz = compiled[k]
+        covariance = sigma**2 * np.linalg.inv([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        draws = rng.multivariate_normal(np.zeros(3), covariance, 200_000)
+        assert p95[k] == pytest.approx(np.quantile(np.linalg.norm(draws, axis=1), 0.95), rel=0.015)
+
+
+def test_free_placement_prunes_the_lattice_and_still_meets_the_requirement(small):
+    problem, result = small
+    lattice = _lattice(result)
+    from optiloc.design.prune import prune_design
+    from optiloc.design.search import _candidate
+
+    offset = (lattice.offset_m[0] / lattice.spacing_m, lattice.offset_m[1] / lattice.spacing_m)
+    start = _candidate(problem, problem.floor_points(), lattice.layout, lattice.a_m * 0.98**12, lattice.rotation_deg,
+                       offset)  # fmt: skip
+    assert start is not None and start.meets
+    free = prune_design(problem, problem.floor_points(), start)
+    assert free.layout == "free" and free.meets and free.beacon_count < lattice.beacon_count < start.beacon_count
+    assert set(free.beacons.ids) < set(start.beacons.ids)
+    # the pruning's running state is what judging the pruned layout from scratch gives
+    errors, in_view = evaluate_layout(problem, free.beacons, problem.floor_points())
+    met = (errors <= problem.required_m) & in_view
+    assert met.mean() == pytest.approx(free.coverage) and free.coverage >= problem.coverage
+    assert result.best.beacon_count == min(free.beacon_count, lattice.beacon_count)
+    # a requirement nothing meets is not pruned
+    loose = _problem(requirement__sigma_p_m=0.0005, search__layouts=["square"])
+    missed = design_room(loose).best
+    assert prune_design(loose, loose.floor_points(), missed) is missed
+
+
+def test_fixtures_stay_zones_set_the_height_and_a_95_percent_error_needs_more_beacons(capsys, tmp_path):
+    zone = [[0, 0], [3, 0], [3, 4], [0, 4]]
+    problem = _problem(room__fixtures_m=[[1.0, 1.0], [5.0, 3.0, 2.7]],
+                       room__zones=[{"polygon_m": zone, "ceiling_m": 3.2}], search__layouts=["square"])  # fmt: skip
+    assert problem.fixtures_m.tolist() == [[1.0, 1.0, 3.2], [5.0, 3.0, 2.7]]
+    result = design_room(problem)
+    best = result.best
+    assert best.meets and best.fixtures == 2 and best.new_beacons == best.beacon_count - 2
+    assert best.beacons.ids[:2] == ("F001", "F002") and np.allclose(best.beacons.positions[:2], problem.fixtures_m)
+    new = best.beacons.positions[2:]
+    in_zone = inside_polygon(new[:, :2], np.array(zone, dtype=float))
+    assert in_zone.any() and (~in_zone).any()
+    assert np.allclose(new[in_zone, 2], 3.2) and np.allclose(new[~in_zone, 2], 2.8)
+    gaps = np.linalg.norm(new[:, None, :2] - problem.fixtures_m[None, :, :2], axis=-1)
+    assert gaps.min() >= best.spacing_m / 2 - 1e-9  # the grid's, pruned or not
+    sigma_p = design_room(_problem(search__layouts=["square"], search__free=False)).best
+    p95 = design_room(_problem(requirement__sigma_p_m=None, requirement__p95_error_m=0.03,
+                               search__layouts=["square"], search__free=False)).best  # fmt: skip
+    assert p95.meets and p95.error_at_coverage_m <= 0.03 and p95.beacon_count > sigma_p.beacon_count
+    spec = tmp_path / "costed.yaml"
+    costed: dict[str, Any] = copy.deepcopy(ROOM)
+    costed["room"]["fixtures_m"] = [[1.0, 1.0]]
+    spec.write_text(yaml.safe_dump({**costed, "cost_per_beacon": 40.0}))
+    document = run_json(capsys, "design", str(spec), "--trials", "0")
+    assert document["new_beacons"] == document["beacon_count"] - 1
+    assert document["cost"] == 40.0 * document["new_beacons"]
+    code, out, _ = run(capsys, "design", str(spec), "--trials", "0")
+    assert code == 0 and "1 installed" in out and "cost" in out

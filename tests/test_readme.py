@@ -19,19 +19,57 @@ readme = load_tool("readme")
 BLOCKS: dict[str, Any] = readme.BLOCKS
 
 
-def _param(name: str) -> Any:
-    return pytest.param(name, id=name, marks=[pytest.mark.slow] if BLOCKS[name].slow else [])
-
-
-CHECKED = [name for name, block in BLOCKS.items() if not (block.measured and block.slow)]
+CHECKED = [name for name, block in BLOCKS.items() if not (block.measured and block.slow) and name != "e2e-default"]
 """Every block but the slow measured ones (the video and solver benchmarks, the demo's time): their
-numbers belong to the machine, their time to the benchmark; ``make readme`` regenerates them."""
+numbers belong to the machine, their time to the benchmark; ``make readme`` regenerates them. The
+demo's block is checked with the demo's own test."""
 
 
-@pytest.mark.parametrize("name", [_param(name) for name in CHECKED])
-def test_block_matches_its_commands(name: str) -> None:
+def _groups(names: list[str]) -> list[tuple[str, ...]]:
+    """``names`` grouped so that blocks sharing a command are checked in one test (one process runs
+    each command once)."""
+    groups: list[tuple[set[tuple[str, ...]], list[str]]] = []
+    for name in names:
+        commands = set(BLOCKS[name].commands)
+        joined = [group for group in groups if group[0] & commands]
+        for group in joined:
+            groups.remove(group)
+            commands |= group[0]
+        groups.append((commands, [n for group in joined for n in group[1]] + [name]))
+    return [tuple(members) for _, members in groups]
+
+
+def _group_param(names: tuple[str, ...]) -> Any:
+    slow = any(BLOCKS[name].slow for name in names)
+    return pytest.param(names, id="+".join(names), marks=[pytest.mark.slow] if slow else [])
+
+
+def _check(name: str) -> None:
     problem = readme.check(name)
     assert problem is None, f"README.md's block {name!r} is not what its commands print; run `make readme`:\n{problem}"
+
+
+@pytest.mark.parametrize("names", [_group_param(names) for names in _groups(CHECKED)])
+def test_block_matches_its_commands(names: tuple[str, ...]) -> None:
+    for name in names:
+        _check(name)
+
+
+def test_the_demo_runs_the_main_job_and_readme_says_what_it_prints() -> None:
+    """``make demo``: the default scene rendered, located (AOA and pose) and scored, under the targets;
+    README's block on it is what it prints."""
+    document = readme.optiloc(readme.DEMO).document
+    names = sorted(path.rsplit("/", 1)[-1] for path in document["files"])
+    assert names == sorted(
+        ["clip.mp4", "truth.csv", "frame.png", "fixes_aoa.csv", "evaluation_aoa.png", "fixes_pose.csv",
+         "evaluation_pose.png", "summary.json"]
+    )  # fmt: skip
+    for method in ("aoa", "pose"):
+        result = document["methods"][method]
+        assert result["identification"]["rate"] == 1.0
+        assert result["static"]["count"] >= 24 and result["static"]["mean_m"] < 3e-3
+        assert result["moving"]["count"] >= 6 and result["moving"]["mean_m"] < 3e-3
+    _check("e2e-default")
 
 
 def test_readme_holds_every_block_and_only_those() -> None:

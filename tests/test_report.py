@@ -63,7 +63,7 @@ def test_chromium_renders_the_report_with_every_figure_and_no_error(page_html, t
     assert all(url.startswith(("file:", "data:")) for url in requests), requests
     assert len(images) == 2 and all(done and width > 300 and height > 200 for done, width, height in images)
     assert "Requirement met" in verdict
-    assert rows == 1 + 1 + 1 + 1  # header, chosen, the other family, the rule of thumb
+    assert rows == 1 + 1 + 2 + 1  # header, the chosen (pruned) design, the two lattices, the rule of thumb
     assert len(shot) > 50_000  # a page with two figures, not a blank one
 
 

@@ -461,19 +461,28 @@ def _codes(plan: dict[str, Any]) -> str:
 def _design_office(runs: Sequence[Run]) -> str:
     d = runs[0].document
     best, check, rule = d["design"], d["check"], d["rule_of_thumb"]
-    others = and_list([f"{r['beacon_count']:,} ({r['layout']})" for r in d["runner_ups"]])
+    lattices = [r for r in d["runner_ups"] if r["layout"] != "free"]
+    lattice = min(lattices, key=lambda r: r["beacon_count"]) if best["layout"] == "free" else best
+    others = and_list([f"{r['beacon_count']:,} ({r['layout']})" for r in lattices if r is not lattice])
     verdict = "meets it" if d["meets_requirement"] else f"does not meet it ({d['binding']})"
+    placement = (
+        f"{best['beacon_count']:,} beacons, pruned beacon by beacon from the best lattice ({lattice['beacon_count']:,} "
+        f"on a {lattice['layout']} lattice, a = {lattice['a_m']:.3f} m, turned {lattice['rotation_deg']:g} deg)"
+        if best["layout"] == "free"
+        else f"{best['beacon_count']:,} beacons on a {best['layout']} lattice (a = {best['a_m']:.3f} m, turned "
+        f"{best['rotation_deg']:g} deg)"
+    )
     return (
         "For the embedded `office` (a 20 x 10 m open office, 3 m ceiling, receivers at 0.8-1.2 m, 120 deg field "
-        f"of view, 1 deg; `sigma_p` at most {cm(d['requirement']['sigma_p_m'], 0)} cm at "
+        f"of view, 1 deg; `{d['requirement']['label']}` at "
         f"{100 * d['requirement']['coverage']:g} % of the floor, {d['requirement']['method'].upper()}), `optiloc "
-        f"design office` installs {best['beacon_count']:,} beacons on a {best['layout']} lattice (a = "
-        f"{best['a_m']:.3f} m, turned {best['rotation_deg']:g} deg), which {verdict}: `sigma_p` "
-        f"{cm(best['sigma_p_at_coverage_m'], 3)} cm at that share of the floor; the other families need {others}. "
-        f"Paper 001's minimum h/a would install {rule['beacon_count']:,} beacons (a = {rule['a_m']:.2f} m) and "
+        f"design office` installs {placement}, which {verdict}: "
+        f"{cm(best['error_at_coverage_m'], 3)} cm at that share of the floor; the other lattice families need "
+        f"{others}. Paper 001's minimum h/a would install {rule['beacon_count']:,} beacons (a = {rule['a_m']:.2f} m) "
+        "and "
         + (
-            f"reach {cm(rule['sigma_p_at_coverage_m'], 2)} cm there."
-            if rule["sigma_p_at_coverage_m"] is not None
+            f"reach {cm(rule['error_at_coverage_m'], 2)} cm there."
+            if rule["error_at_coverage_m"] is not None
             else f"leave {100 * (1 - rule['in_view_share']):.0f} % of the floor with too few beacons in view."
         )
         + " Checked by Monte Carlo with the "

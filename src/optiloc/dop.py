@@ -57,6 +57,7 @@ __all__ = [
     "dop",
     "dop_per_point_loop",
     "information_matrix",
+    "isotropic_information_sums",
     "orientation_free_dop",
 ]
 
@@ -315,6 +316,16 @@ def information_matrix(
     xx, yy, zz, xy, xz, yz = sums.T
     matrix = np.stack([xx, xy, xz, xy, yy, yz, xz, yz, zz], axis=-1).reshape(*p.shape[:-1], 3, 3)
     return np.asarray(matrix)
+
+
+def isotropic_information_sums(
+    points: FloatArray, beacons: FloatArray, fov: FieldOfView
+) -> tuple[FloatArray, NDArray[np.int64]]:
+    """The six upper entries (xx, yy, zz, xy, xz, yz) of the isotropic ``H^T H`` [1/m^2] of level
+    receivers at ``points`` ``(P, 3)`` [m] from the ``beacons`` ``(n, 3)`` [m] inside ``fov``, and how
+    many beacons each point sees; compiled (:func:`_information_blocks`)."""
+    sums, n_used, _ = _information_blocks(points, beacons, Convention.ISOTROPIC, fov, None)
+    return sums, n_used
 
 
 @dataclass(frozen=True)

@@ -175,9 +175,10 @@ def room_map_figure(room: RoomMap, title: str, width_in: float = 6.4, height_in:
 
 
 def plot_design(problem: DesignProblem, design: Design, ax: Axes | None = None) -> Axes:
-    """Heat map of a design's worst ``sigma_p`` [cm] over the floor (:func:`optiloc.design.evaluate_layout`),
-    the requirement's contour, the room, its keep-out zones (hatched) and the beacons (dots); points
-    without enough beacons in view are blank."""
+    """Heat map of a design's worst error [cm] (the requirement's measure) over the floor
+    (:func:`optiloc.design.evaluate_layout`), the requirement's contour, the room, its ceiling zones
+    (dashed), keep-out zones (hatched), the new beacons (dots) and the installed fixtures (red
+    squares); points without enough beacons in view are blank."""
     from optiloc.design import evaluate_layout
 
     axes = _axes(ax)
@@ -190,20 +191,27 @@ def plot_design(problem: DesignProblem, design: Design, ax: Axes | None = None) 
     shown = masked.compressed()
     vmax = float(np.percentile(shown, 99.0)) if shown.size else None
     image = axes.pcolormesh(xs, ys, masked, shading="nearest", cmap=cmap, vmax=vmax, rasterized=True)
-    if shown.size and shown.min() < 100.0 * problem.sigma_p_m < shown.max():
-        axes.contour(xs, ys, masked, levels=[100.0 * problem.sigma_p_m], colors="white", linewidths=1.0)
+    if shown.size and shown.min() < 100.0 * problem.required_m < shown.max():
+        axes.contour(xs, ys, masked, levels=[100.0 * problem.required_m], colors="white", linewidths=1.0)
     axes.add_patch(Polygon(problem.polygon_m, closed=True, fill=False, edgecolor="black", linewidth=1.2))
     for zone in problem.keep_out_m:
         axes.add_patch(Polygon(zone, closed=True, fill=False, edgecolor="black", hatch="//", linewidth=0.8))
+    for zone, _ in problem.zones:
+        axes.add_patch(Polygon(zone, closed=True, fill=False, edgecolor="black", linestyle="--", linewidth=0.8))
     positions = design.beacons.positions
-    axes.scatter(positions[:, 0], positions[:, 1], s=6 if len(positions) > 300 else 20, c="black", zorder=3)
+    size = 6 if len(positions) > 300 else 20
+    new, installed = positions[design.fixtures :], positions[: design.fixtures]
+    axes.scatter(new[:, 0], new[:, 1], s=size, c="black", zorder=3)
+    if len(installed):
+        axes.scatter(installed[:, 0], installed[:, 1], s=2 * size, c="red", marker="s", zorder=4)
     axes.set_aspect("equal")
     axes.set_xlabel("x [m]")
     axes.set_ylabel("y [m]")
-    axes.figure.colorbar(image, ax=axes, shrink=0.85).set_label(r"worst $\sigma_p$ over the heights [cm]")
+    measure = r"$\sigma_p$" if problem.measure == "sigma_p" else "95 % error"
+    axes.figure.colorbar(image, ax=axes, shrink=0.85).set_label(f"worst {measure} over the heights [cm]")
     axes.set_title(
         f"{problem.name}: {design.beacon_count} beacons, {design.layout} (a = {design.a_m:.3f} m)\n"
-        f"sigma_p <= {100 * problem.sigma_p_m:g} cm (white line) on {100 * design.coverage:.1f} % of the floor",
+        f"{problem.requirement_label} (white line) on {100 * design.coverage:.1f} % of the floor",
         fontsize=10,
     )
     return axes

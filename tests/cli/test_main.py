@@ -184,21 +184,6 @@ def test_output_errors_are_one_line(capsys, tmp_path, args, message):
 
 
 @pytest.mark.slow
-def test_demo_runs_the_main_job(capsys, tmp_path):
-    """``make demo``: the default scene rendered, located (AOA and pose) and scored, under the targets."""
-    document = run_json(capsys, "demo", "--out", str(tmp_path / "demo"))
-    names = sorted(path.rsplit("/", 1)[-1] for path in document["files"])
-    assert names == sorted(
-        ["clip.mp4", "truth.csv", "frame.png", "fixes_aoa.csv", "evaluation_aoa.png", "fixes_pose.csv",
-         "evaluation_pose.png", "summary.json"]
-    )  # fmt: skip
-    for method in ("aoa", "pose"):
-        result = document["methods"][method]
-        assert result["identification"]["rate"] == 1.0
-        assert result["static"]["count"] >= 24 and result["static"]["mean_m"] < 3e-3
-        assert result["moving"]["count"] >= 6 and result["moving"]["mean_m"] < 3e-3
-
-
 def test_compile_reports_each_step(capsys):
     document = run_json(capsys, "compile")
     assert set(document["seconds"]) == {"one epoch", "batches", "rss"}

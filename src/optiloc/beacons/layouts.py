@@ -93,8 +93,13 @@ def cell_vertices(layout: str, a_m: float) -> NDArray[np.float64]:
     return np.asarray(vertices, dtype=np.float64)
 
 
-def _with_height(xy: NDArray[np.float64], height_m: float) -> NDArray[np.float64]:
-    return np.column_stack([xy, np.full(len(xy), finite(height_m, "height_m"))])
+def _with_height(xy: NDArray[np.float64], height_m: float | NDArray[np.float64]) -> NDArray[np.float64]:
+    if np.ndim(height_m):
+        heights = np.asarray(height_m, dtype=np.float64)
+        if heights.shape != (len(xy),) or not np.isfinite(heights).all():
+            raise InputError(f"height_m: expected {len(xy)} finite heights, got shape {heights.shape}")
+        return np.column_stack([xy, heights])
+    return np.column_stack([xy, np.full(len(xy), finite(float(height_m), "height_m"))])
 
 
 def cell_layout(layout: str, a_m: float = 1.0, height_m: float = 1.0) -> BeaconMap:
@@ -218,17 +223,21 @@ def tessellation_layout(layout: str, a_m: float, height_m: float, area: Area) ->
     return ordered_layout(kind, points, height_m)
 
 
-def ordered_layout(layout: str, points: NDArray[np.float64], height_m: float) -> BeaconMap:
-    """Beacons at ``points`` ``(k, 2)`` [m] on a ceiling at ``height_m`` [m], ordered by y, then x,
-    with ids ``T001``, ``S001``, ``H001``... after the layout's name."""
+def ordered_layout(
+    layout: str, points: NDArray[np.float64], height_m: float | NDArray[np.float64], prefix: str = ""
+) -> BeaconMap:
+    """Beacons at ``points`` ``(k, 2)`` [m] on a ceiling at ``height_m`` [m] (one, or one per point),
+    ordered by y, then x, with ids ``T001``, ``S001``, ``H001``... after the layout's name (or
+    ``prefix``)."""
     kind = check_cell_layout(layout)
     extent = float(np.ptp(points, axis=0).max()) if len(points) else 0.0
     # sort on rounded coordinates: a row of beacons at y = 1e-17 and y = 0 is one row, ordered by x
     tolerance = 1e-9 * extent if extent > 0.0 else 1.0
     rounded = np.round(points / tolerance) * tolerance
-    ordered = points[np.lexsort((rounded[:, 0], rounded[:, 1]))]
-    ids = [f"{kind[0].upper()}{k + 1:03d}" for k in range(len(ordered))]
-    return BeaconMap(ids, _with_height(ordered, height_m))
+    order = np.lexsort((rounded[:, 0], rounded[:, 1]))
+    ids = [f"{prefix or kind[0].upper()}{k + 1:03d}" for k in range(len(order))]
+    heights = np.asarray(height_m, dtype=np.float64)[order] if np.ndim(height_m) else height_m
+    return BeaconMap(ids, _with_height(points[order], heights))
 
 
 def grid_layout(

@@ -19,7 +19,7 @@ from optiloc.errors import FileFormatError, InputError
 __all__ = ["design", "report"]
 
 
-FORMAT = "optiloc-design/1"
+FORMAT = "optiloc-design/2"
 """The ``format`` of a saved design (``optiloc design --save``)."""
 
 
@@ -100,12 +100,12 @@ def _building(rooms: list[Any], table: Path | None, workers: int, scheduler: str
 
     def render() -> None:
         listing = Table(title=f"Building: {len(rows)} rooms, {document['beacon_count']} beacons")
-        for column in ("room", "meets", "beacons", "layout", "a [m]", "coverage", "sigma_p at coverage [cm]"):
+        for column in ("room", "meets", "beacons", "new", "layout", "a [m]", "coverage", "error at coverage [cm]"):
             listing.add_column(column, justify="right")
         for row in rows:
             listing.add_row(row["room"], "yes" if row["meets_requirement"] else "no", str(row["beacon_count"]),
-                            row["layout"], f"{row['a_m']:.3f}", f"{100 * row['coverage']:.1f} %",
-                            cm(row["sigma_p_at_coverage_m"]))  # fmt: skip
+                            str(row["new_beacons"]), row["layout"], f"{row['a_m']:.3f}",
+                            f"{100 * row['coverage']:.1f} %", cm(row["error_at_coverage_m"]))  # fmt: skip
         stdout.print(listing)
         if table:
             stdout.print(f"wrote {table}")
@@ -187,12 +187,16 @@ def _designed(
         "layout": best.layout,
         "binding": result.binding,
         "requirement": {
-            "sigma_p_m": problem.sigma_p_m,
+            "measure": problem.measure,
+            "required_m": problem.required_m,
+            "label": problem.requirement_label,
             "coverage": problem.coverage,
             "method": problem.method,
             "min_in_view": problem.min_in_view,
         },
-        "predicted_sigma_p_m": best.sigma_p_at_coverage_m,
+        "new_beacons": best.new_beacons,
+        "cost": None if problem.cost_per_beacon is None else problem.cost_per_beacon * best.new_beacons,
+        "predicted_error_m": best.error_at_coverage_m,
         "predicted_p95_m": check.predicted_p95_m if check else None,
         "simulated_p95_m": check.simulated_p95_m if check else None,
         "check": check.as_dict() if check else None,
@@ -211,10 +215,10 @@ def _designed(
 def _render(document: dict[str, Any]) -> None:
     """Print a design document for humans."""
     requirement, best, check = document["requirement"], document["design"], document["check"]
-    title = (f"{document['name']}: sigma_p <= {cm(requirement['sigma_p_m'])} cm at "
-             f"{100 * requirement['coverage']:g} % of the floor, {requirement['method']}")  # fmt: skip
+    title = (f"{document['name']}: {requirement['label']} at {100 * requirement['coverage']:g} % of the floor, "
+             f"{requirement['method']}")  # fmt: skip
     table = Table(title=title)
-    columns = ("design", "layout", "beacons", "a [m]", "rotation [deg]", "coverage", "sigma_p at coverage [cm]")
+    columns = ("design", "layout", "beacons", "a [m]", "rotation [deg]", "coverage", "error at coverage [cm]")
     for column in columns:
         table.add_column(column, justify="right")
     rows = [("chosen" if best["meets_requirement"] else "best achievable", best)]
@@ -223,10 +227,15 @@ def _render(document: dict[str, Any]) -> None:
         rows.append(("paper 001's min h/a", document["rule_of_thumb"]))
     for label, d in rows:
         table.add_row(label, d["layout"], str(d["beacon_count"]), f"{d['a_m']:.3f}", f"{d['rotation_deg']:g}",
-                      f"{100 * d['coverage']:.1f} %", cm(d["sigma_p_at_coverage_m"] or math.inf))  # fmt: skip
+                      f"{100 * d['coverage']:.1f} %", cm(d["error_at_coverage_m"] or math.inf))  # fmt: skip
     stdout.print(table)
     verdict = "meets the requirement" if best["meets_requirement"] else f"does not meet it: {document['binding']}"
-    stdout.print(f"{best['beacon_count']} beacons ({best['layout']}) {verdict}; {document['candidates']} candidates "
+    installed = best["beacon_count"] - best["new_beacons"]
+    count = f"{best['beacon_count']} beacons" + (
+        f" ({best['new_beacons']} new, {installed} installed)" if installed else ""
+    )
+    cost = f", cost {document['cost']:,.2f}" if document.get("cost") is not None else ""
+    stdout.print(f"{count} ({best['layout']}) {verdict}{cost}; {document['candidates']} candidates "
                  f"in {document['search_s']:.1f} s")  # fmt: skip
     if check is not None:
         stdout.print(

@@ -2,12 +2,14 @@
 
 A candidate is a lattice (paper 001's equal-density triangle, square or hexagon cells), its density
 ``a`` (one beacon per ``a**2``), a rotation and an offset, clipped to the room's polygon and kept out
-of its keep-out zones. It is judged on the floor grid at the lowest, middle and highest receiver
-height: at each floor point the worst ``sigma_p = sigma_a * DOP`` (paper 001 eq. (1); the
-orientation-free DOP for ``pose``) over the heights, inside the field of view that every allowed
-tilt still sees. The requirement is met where that ``sigma_p`` is at most the required one and at
-least ``min_in_view`` beacons are in view; a candidate meets it when that holds on ``coverage`` of
-the floor.
+of its keep-out zones, each beacon on the ceiling above it (its zone's height); the installed
+fixtures join every candidate, and lattice points within half a cell side of one are left out. It is
+judged on the floor grid at the lowest, middle and highest receiver height: at each floor point the
+worst error over the heights (``sigma_p = sigma_a * DOP``, paper 001 eq. (1), or the 95th
+percentile of the 3D error; orientation-free for ``pose``: :mod:`optiloc.design.information`),
+inside the field of view that every allowed tilt still sees. The requirement is met where that
+error is at most the required one and at least ``min_in_view`` beacons are in view; a candidate
+meets it when that holds on ``coverage`` of the floor.
 """
 
 from __future__ import annotations
@@ -24,8 +26,8 @@ from scipy.spatial.transform import Rotation
 from optiloc.beacons import BeaconMap, cell_side_m, lattice_points, ordered_layout
 from optiloc.bearings import Bearings
 from optiloc.design.identification import IdentificationPlan
+from optiloc.design.information import floor_sums, point_errors
 from optiloc.design.spec import DesignProblem, inside_polygon
-from optiloc.dop import dop, orientation_free_dop
 from optiloc.errors import InputError
 from optiloc.planning import min_height_ratio
 from optiloc.simulate import perturb_directions
@@ -53,6 +55,9 @@ _PLACEMENTS_AT = 3
 """Densities, from the first that meets the requirement upward, at which every placement is tried."""
 _OFFSETS = ((0.0, 0.0), (0.5, 0.0), (0.0, 0.5), (0.5, 0.5))
 """Offsets of the lattice from the room's centre, in cell sides along x and y."""
+_PRUNE_FROM_STEPS = (6, 12)
+"""Denser starts of the free placement, in density steps beyond the best lattice (besides that
+lattice itself): the greedy pruning is not monotone in its start."""
 _ROTATIONS_DEG = {"square": (0.0, 22.5, 45.0), "triangle": (0.0, 15.0, 30.0), "hexagon": (0.0, 15.0, 30.0)}
 """Rotations tried: a square repeats every 90 deg and is mirror-symmetric, the others every 60 deg."""
 
@@ -72,14 +77,17 @@ class Design:
     offset_m : tuple of float
         The lattice's shift from the room's centre [m].
     beacons : BeaconMap
+        The installed fixtures (ids ``F001``...) first, then the new beacons.
     coverage : float
         Fraction of the floor where the requirement is met.
-    sigma_p_at_coverage_m : float
-        The ``sigma_p`` that the required fraction of the floor reaches (its quantile; ``inf`` when
-        that fraction includes points without enough beacons in view) [m].
+    error_at_coverage_m : float
+        The error (the requirement's measure) that the required fraction of the floor reaches (its
+        quantile; ``inf`` when that fraction includes points without enough beacons in view) [m].
     in_view_share : float
         Fraction of the floor that sees ``min_in_view`` beacons at every height.
     meets : bool
+    fixtures : int
+        How many of :attr:`beacons` were installed already.
     """
 
     layout: str
@@ -89,20 +97,27 @@ class Design:
     offset_m: tuple[float, float]
     beacons: BeaconMap
     coverage: float
-    sigma_p_at_coverage_m: float
+    error_at_coverage_m: float
     in_view_share: float
     meets: bool
+    fixtures: int = 0
 
     @property
     def beacon_count(self) -> int:
         return len(self.beacons)
 
+    @property
+    def new_beacons(self) -> int:
+        """Beacons to install: all but the fixtures."""
+        return len(self.beacons) - self.fixtures
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (the beacons as ``{id, x_m, y_m, z_m}`` entries)."""
         return {
             "layout": self.layout, "a_m": self.a_m, "spacing_m": self.spacing_m, "rotation_deg": self.rotation_deg,
-            "offset_m": list(self.offset_m), "beacon_count": self.beacon_count, "coverage": self.coverage,
-            "sigma_p_at_coverage_m": self.sigma_p_at_coverage_m, "in_view_share": self.in_view_share,
+            "offset_m": list(self.offset_m), "beacon_count": self.beacon_count, "new_beacons": self.new_beacons,
+            "coverage": self.coverage, "error_at_coverage_m": self.error_at_coverage_m,
+            "in_view_share": self.in_view_share,
             "meets_requirement": self.meets,
             "beacons": [{"id": i, "x_m": x, "y_m": y, "z_m": z}
                         for i, (x, y, z) in zip(self.beacons.ids, self.beacons.positions.tolist(), strict=True)],
@@ -118,7 +133,7 @@ class DesignResult:
     problem : DesignProblem
     best : Design
         The fewest beacons that meet the requirement; when nothing does, the best achievable (the
-        smallest ``sigma_p`` at the required coverage).
+        largest coverage, then the smallest error at the required coverage).
     runner_ups : tuple of Design
         The best of every other layout family, in the order of the problem's layouts.
     binding : str
@@ -153,8 +168,8 @@ def receiver_heights(problem: DesignProblem) -> tuple[float, ...]:
     return (low,) if high == low else (low, (low + high) / 2.0, high)
 
 
-ROOM_COLUMNS = ("room", "meets_requirement", "beacon_count", "layout", "a_m", "rotation_deg", "coverage",
-                "sigma_p_at_coverage_m", "candidates", "binding")  # fmt: skip
+ROOM_COLUMNS = ("room", "meets_requirement", "beacon_count", "new_beacons", "layout", "a_m", "rotation_deg",
+                "coverage", "error_at_coverage_m", "candidates", "binding")  # fmt: skip
 """The columns of a building's table (:func:`room_row`)."""
 
 
@@ -164,38 +179,68 @@ def room_row(problem: DesignProblem) -> dict[str, Any]:
     result = design_room(problem)
     best = result.best
     return {"room": problem.name, "meets_requirement": best.meets, "beacon_count": best.beacon_count,
-            "layout": best.layout, "a_m": best.a_m, "rotation_deg": best.rotation_deg, "coverage": best.coverage,
-            "sigma_p_at_coverage_m": best.sigma_p_at_coverage_m, "candidates": result.candidates,
+            "new_beacons": best.new_beacons, "layout": best.layout, "a_m": best.a_m,
+            "rotation_deg": best.rotation_deg, "coverage": best.coverage,
+            "error_at_coverage_m": best.error_at_coverage_m, "candidates": result.candidates,
             "binding": result.binding}  # fmt: skip
+
+
+def floor_receivers(problem: DesignProblem, floor: FloatArray) -> FloatArray:
+    """The receiver positions ``(heights * m, 3)`` [m] a design is judged at: every floor point
+    ``(m, 2)`` at each of :func:`receiver_heights`, height by height."""
+    heights = np.repeat(receiver_heights(problem), len(floor))
+    return np.column_stack([np.tile(floor, (len(heights) // max(len(floor), 1), 1)), heights])
+
+
+def worst_over_heights(
+    problem: DesignProblem, errors: FloatArray, n_visible: NDArray[np.int64]
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Per floor point, the worst of ``errors`` over the heights and whether every height sees
+    ``min_in_view`` beacons, from values at :func:`floor_receivers`."""
+    count = len(receiver_heights(problem))
+    return errors.reshape(count, -1).max(axis=0), np.all(n_visible.reshape(count, -1) >= problem.min_in_view, axis=0)
 
 
 def evaluate_layout(
     problem: DesignProblem, beacons: BeaconMap, floor: FloatArray
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Worst ``sigma_p`` [m] over the receiver heights at each floor point ``(m, 2)`` (``inf`` where a
-    fix is not available), and whether every height sees ``min_in_view`` beacons (module notes)."""
-    heights = np.array(receiver_heights(problem))
-    points = np.concatenate(  # every height in one call: (heights, m, 3)
-        [
-            np.broadcast_to(floor, (len(heights), *floor.shape)),
-            np.broadcast_to(heights[:, None, None], (len(heights), len(floor), 1)),
-        ],
-        axis=-1,
-    )
-    fov = problem.guaranteed_fov
-    flat = points.reshape(-1, 3)
-    if problem.method == "aoa":
-        result = dop(flat, beacons, convention="isotropic", fov=fov, min_beacons=problem.min_in_view)
-        available, values, visible = result.available, result.dop, result.n_visible
-    else:  # the orientation-free DOP holds (points, beacons, 3, 3) arrays: in blocks of about 10^6 pairs
-        block = max(1, 1_000_000 // len(beacons))
-        parts = [orientation_free_dop(flat[k : k + block], beacons, fov=fov, min_beacons=problem.min_in_view)
-                 for k in range(0, len(flat), block)]  # fmt: skip
-        available = np.concatenate([part.available for part in parts])
-        values = np.concatenate([part.dop for part in parts])
-        visible = np.concatenate([part.n_visible for part in parts])
-    sigma_p = np.where(available, problem.sigma_rad * values, np.inf).reshape(points.shape[:2])
-    return sigma_p.max(axis=0), np.all(visible.reshape(points.shape[:2]) >= problem.min_in_view, axis=0)
+    """Worst error [m] (the requirement's measure) over the receiver heights at each floor point
+    ``(m, 2)`` (``inf`` where a fix is not available), and whether every height sees ``min_in_view``
+    beacons (module notes)."""
+    sums, n_visible = floor_sums(problem.method, floor_receivers(problem, floor), beacons.positions,
+                                 problem.guaranteed_fov)  # fmt: skip
+    errors = point_errors(problem.method, sums, n_visible, problem.min_in_view, problem.sigma_rad, problem.measure)
+    return worst_over_heights(problem, errors, n_visible)
+
+
+def judged(
+    problem: DesignProblem, errors: FloatArray, in_view: NDArray[np.bool_]
+) -> tuple[float, float, NDArray[np.bool_]]:
+    """Coverage, the error reached on the required fraction of the floor [m], and where the
+    requirement is met, from :func:`evaluate_layout`'s values."""
+    met = (errors <= problem.required_m) & in_view
+    # the error of the point that completes the required share: at most the requirement exactly when it is met
+    needed = max(math.ceil(problem.coverage * len(errors) - 1e-9), 1)
+    reached = float(np.partition(np.where(in_view, errors, np.inf), needed - 1)[needed - 1])
+    return float(met.mean()), reached, met
+
+
+def with_fixtures(problem: DesignProblem, layout: str, points: FloatArray, side_m: float) -> BeaconMap | None:
+    """The fixtures (ids ``F001``...) and the new beacons at ``points`` ``(k, 2)`` [m] on the ceiling
+    above them, leaving out the points within half ``side_m`` of a fixture; ``None`` when that makes
+    fewer beacons than a fix needs."""
+    fixtures = problem.fixtures_m
+    if len(fixtures) and len(points):
+        gaps = np.linalg.norm(points[:, None, :] - fixtures[None, :, :2], axis=-1).min(axis=1)
+        points = points[gaps >= side_m / 2.0]
+    if len(points) + len(fixtures) < problem.min_in_view:
+        return None
+    maps = [ordered_layout(layout, fixtures[:, :2], fixtures[:, 2], prefix="F")] if len(fixtures) else []
+    if len(points):
+        maps.append(ordered_layout(layout, points, problem.ceiling_at(points)))
+    if len(maps) == 1:
+        return maps[0]
+    return BeaconMap([name for part in maps for name in part.ids], np.vstack([part.positions for part in maps]))
 
 
 def _candidate(
@@ -212,26 +257,24 @@ def _candidate(
     keep = inside_polygon(points, problem.polygon_m)
     for zone in problem.keep_out_m:
         keep &= ~inside_polygon(points, zone)
-    if np.count_nonzero(keep) < problem.min_in_view:
+    beacons = with_fixtures(problem, layout, points[keep], side)
+    if beacons is None:
         return None
-    beacons = ordered_layout(layout, points[keep], problem.ceiling_m)
-    sigma_p, in_view = evaluate_layout(problem, beacons, floor)
-    met = (sigma_p <= problem.sigma_p_m) & in_view
-    reached = float(np.quantile(np.where(in_view, sigma_p, np.inf), problem.coverage, method="higher"))
-    coverage = float(met.mean())
+    errors, in_view = evaluate_layout(problem, beacons, floor)
+    coverage, reached, _ = judged(problem, errors, in_view)
     return Design(layout, a_m, side, rotation_deg, shift, beacons, coverage, reached, float(in_view.mean()),
-                  coverage >= problem.coverage)  # fmt: skip
+                  coverage >= problem.coverage, len(problem.fixtures_m))  # fmt: skip
 
 
 def _fewest(designs: list[Design]) -> Design | None:
-    """The meeting design with the fewest beacons (then the smallest ``sigma_p``), or ``None``."""
+    """The meeting design with the fewest beacons (then the smallest error), or ``None``."""
     meeting = [d for d in designs if d.meets]
-    return min(meeting, key=lambda d: (d.beacon_count, d.sigma_p_at_coverage_m)) if meeting else None
+    return min(meeting, key=lambda d: (d.beacon_count, d.error_at_coverage_m)) if meeting else None
 
 
 def _best_effort(designs: list[Design]) -> Design:
-    """The design closest to the requirement: the largest coverage, then the smallest ``sigma_p``."""
-    return min(designs, key=lambda d: (-d.coverage, d.sigma_p_at_coverage_m, d.beacon_count))
+    """The design closest to the requirement: the largest coverage, then the smallest error."""
+    return min(designs, key=lambda d: (-d.coverage, d.error_at_coverage_m, d.beacon_count))
 
 
 def _densities(problem: DesignProblem) -> FloatArray:
@@ -239,7 +282,7 @@ def _densities(problem: DesignProblem) -> FloatArray:
     view's footprint at the highest receiver (so sparse that a receiver sees one or two beacons:
     when even that meets the requirement, it is the answer) down to :data:`MAX_DESIGN_BEACONS` over
     the room's bounding box; only that one when the room is too large for more."""
-    depth = problem.ceiling_m - problem.heights_m[1]
+    depth = problem.highest_ceiling_m - problem.heights_m[1]
     radius = depth * math.tan(min(problem.guaranteed_fov.max_polar_rad, math.radians(85.0)))
     extent = problem.polygon_m.max(axis=0) - problem.polygon_m.min(axis=0)
     smallest = math.sqrt(float(np.prod(extent)) / MAX_DESIGN_BEACONS)
@@ -254,8 +297,10 @@ def design_room(problem: DesignProblem, *, on_progress: Callable[[int, int], Non
     Per layout family, a bisection over the densities (:func:`_densities`) with the lattice centred
     and unrotated finds the sparsest density that meets the requirement; at it and the next
     :data:`_PLACEMENTS_AT` - 1 sparser ones every rotation and offset is tried, since a placement can
-    save the beacons along the walls. The fewest beacons of all is the design, the best of each
-    other family its runner-up.
+    save the beacons along the walls. The fewest beacons of all is the lattice design; with
+    ``problem.free`` it, and the same lattice denser by :data:`_PRUNE_FROM_STEPS` steps, are pruned
+    (:func:`optiloc.design.prune.prune_design`) and the fewest pruned is the design when it has fewer
+    beacons. The best of each other family is a runner-up.
 
     Parameters
     ----------
@@ -292,10 +337,27 @@ def design_room(problem: DesignProblem, *, on_progress: Callable[[int, int], Non
             on_progress(done + 1, len(problem.layouts))
     if not per_family:
         raise InputError(f"{problem.name}: no layout puts {problem.min_in_view} beacons in the room")
-    best = _fewest(per_family) or _best_effort(per_family)
+    lattice = _fewest(per_family) or _best_effort(per_family)
+    best = lattice
+    if problem.free and lattice.meets:
+        from optiloc.design.prune import prune_design  # it builds on this module's judging
+
+        offset = (lattice.offset_m[0] / lattice.spacing_m, lattice.offset_m[1] / lattice.spacing_m)
+        starts = [lattice] + [
+            _candidate(
+                problem, floor, lattice.layout, lattice.a_m * _DENSITY_RATIO**steps, lattice.rotation_deg, offset
+            )
+            for steps in _PRUNE_FROM_STEPS
+        ]
+        pruned = [prune_design(problem, floor, start) for start in starts if start is not None]
+        evaluated += len(pruned)
+        fewest = _fewest(pruned)
+        if fewest is not None and fewest.beacon_count < lattice.beacon_count:
+            best = fewest
+            per_family.append(fewest)
     runner_ups = tuple(d for d in per_family if d is not best)
     return DesignResult(problem, best, runner_ups, "" if best.meets else _binding(problem, best),
-                        _rule_of_thumb(problem, floor, best.layout), evaluated)  # fmt: skip
+                        _rule_of_thumb(problem, floor, lattice.layout), evaluated)  # fmt: skip
 
 
 def _best_of_family(
@@ -340,10 +402,11 @@ def _binding(problem: DesignProblem, best: Design) -> str:
             f"the floor sees {problem.min_in_view} beacons inside the view that every tilt keeps, below the {share} "
             "required"
         )
+    name = "sigma_p" if problem.measure == "sigma_p" else "a 95 % error of"
     return (
         f"angular error: {math.degrees(problem.sigma_rad):g} deg at {problem.ceiling_m - problem.heights_m[1]:g} m "
-        f"below the ceiling reaches sigma_p {100 * best.sigma_p_at_coverage_m:.2f} cm at {share} of the floor with "
-        f"{best.beacon_count} beacons ({100 * problem.sigma_p_m:g} cm asked)"
+        f"below the ceiling reaches {name} {100 * best.error_at_coverage_m:.2f} cm at {share} of the floor with "
+        f"{best.beacon_count} beacons ({100 * problem.required_m:g} cm asked)"
     )
 
 

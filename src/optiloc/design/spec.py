@@ -7,19 +7,24 @@ A design file::
       polygon_m: [[0, 0], [20, 0], [20, 10], [0, 10]]   # the floor plan, in order around it
       keep_out_m: [[[8, 4], [12, 4], [12, 6], [8, 6]]]  # ceiling areas where no beacon may go
       ceiling_m: 3.0
+      zones:                    # optional: parts of the ceiling at another height (the first that holds a point)
+        - {polygon_m: [[0, 0], [5, 0], [5, 10], [0, 10]], ceiling_m: 3.5}
+      fixtures_m: [[2, 2], [18, 8, 2.9]]  # optional: beacons already installed ([x, y] on the ceiling, or [x, y, z])
     receiver:
       height_m: [0.8, 1.2]      # lowest and highest receiver
       max_tilt_deg: 0           # the receiver's axis within this of the vertical
       fov_deg: 120
       sigma_deg: 1.0            # angular error of one bearing
     requirement:
-      sigma_p_m: 0.01           # positioning error sigma_p = sigma_a * DOP ...
-      coverage: 0.95            # ... met at this fraction of the floor
+      sigma_p_m: 0.01           # positioning error sigma_p = sigma_a * DOP (or p95_error_m: the 95th
+      coverage: 0.95            # percentile of the 3D error) met at this fraction of the floor
       method: aoa               # aoa (orientation known) or pose (orientation-free)
       min_in_view: 2            # beacons in view everywhere it is met (default: what the method needs)
     search:                     # optional
       layouts: [triangle, square, hexagon]
       step_m: 0.25              # floor grid the requirement is checked on
+      free: true                # also prune the best lattice beacon by beacon (optiloc.design.prune)
+    cost_per_beacon: 40         # optional: the cost of one new beacon, in any currency
     identification:             # optional: plan the beacons' codes for this camera
       fps: 240
       colours: 3
@@ -29,7 +34,7 @@ A design file::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -71,10 +76,17 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
+class _Zone(_Strict):
+    polygon_m: list[Point] = Field(min_length=3, max_length=1000)
+    ceiling_m: float = Field(gt=0.0, le=LARGEST_COORDINATE_M)
+
+
 class _Room(_Strict):
     polygon_m: list[Point] = Field(min_length=3, max_length=1000)
     keep_out_m: list[list[Point]] = Field(default_factory=list, max_length=1000)
     ceiling_m: float = Field(gt=0.0, le=LARGEST_COORDINATE_M)
+    zones: list[_Zone] = Field(default_factory=list, max_length=1000)
+    fixtures_m: list[tuple[float, float] | tuple[float, float, float]] = Field(default_factory=list, max_length=10000)
 
 
 class _Receiver(_Strict):
@@ -85,7 +97,8 @@ class _Receiver(_Strict):
 
 
 class _Requirement(_Strict):
-    sigma_p_m: float = Field(gt=0.0)
+    sigma_p_m: float | None = Field(None, gt=0.0)
+    p95_error_m: float | None = Field(None, gt=0.0)
     coverage: float = Field(0.95, gt=0.0, le=1.0)
     method: Literal["aoa", "pose"] = "aoa"
     min_in_view: int | None = Field(None, ge=2, le=1000)
@@ -100,6 +113,7 @@ class _Identification(_Strict):
 class _Search(_Strict):
     layouts: list[CellLayout] = Field(default_factory=lambda: list(LAYOUTS), min_length=1)
     step_m: float = Field(0.25, gt=0.0)
+    free: bool = True
 
 
 class _DesignFile(_Strict):
@@ -109,6 +123,7 @@ class _DesignFile(_Strict):
     requirement: _Requirement
     search: _Search = _Search()
     identification: _Identification | None = None
+    cost_per_beacon: float | None = Field(None, ge=0.0, le=1e12)
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,14 +143,24 @@ class DesignProblem:
         Lowest and highest receiver [m], below the ceiling.
     max_tilt_rad, fov, sigma_rad
         Largest tilt of the receiver's axis [rad], its field of view, one bearing's angular error [rad].
-    sigma_p_m, coverage : float
-        The requirement: ``sigma_p`` [m] at this fraction of the floor.
+    zones : tuple of (ndarray, float)
+        Parts of the ceiling at another height: a polygon ``(k, 2)`` [m] and its height [m].
+    fixtures_m : ndarray, shape (f, 3)
+        Beacons already installed [m]: part of every design, never moved.
+    measure : {"sigma_p", "p95"}
+        What the requirement bounds at a floor point (:data:`optiloc.design.information.ERROR_MEASURES`).
+    required_m, coverage : float
+        The requirement: that measure at most ``required_m`` [m] on this fraction of the floor.
     method : {"aoa", "pose"}
     min_in_view : int
         Beacons a floor point must see for the requirement to count as met there.
     layouts : tuple of str
     step_m : float
         Floor grid of the check [m].
+    free : bool
+        Whether the search also prunes its best lattice (:mod:`optiloc.design.prune`).
+    cost_per_beacon : float or None
+        The cost of one new beacon.
     fps, colours, window_s
         The camera's frame rate [Hz], colour channels and decoder window [s] that the codes are
         planned for (:mod:`optiloc.design.identification`); ``fps`` ``None``: no plan.
@@ -149,15 +174,43 @@ class DesignProblem:
     max_tilt_rad: float
     fov: FieldOfView
     sigma_rad: float
-    sigma_p_m: float
+    measure: str
+    required_m: float
     coverage: float
     method: str
     min_in_view: int
     layouts: tuple[CellLayout, ...]
     step_m: float
+    zones: tuple[tuple[FloatArray, float], ...] = ()
+    fixtures_m: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    free: bool = True
+    cost_per_beacon: float | None = None
     fps: float | None = None
     colours: int = 3
     window_s: float = 0.5
+
+    @property
+    def requirement_label(self) -> str:
+        """The requirement in words: ``"sigma_p <= 1 cm"``, or ``"95 % error <= 2 cm"``."""
+        name = "sigma_p" if self.measure == "sigma_p" else "95 % error"
+        return f"{name} <= {100 * self.required_m:g} cm"
+
+    @property
+    def highest_ceiling_m(self) -> float:
+        """The highest beacon position there can be [m]: the ceiling's, its zones' and the fixtures'."""
+        heights = [self.ceiling_m, *(height for _, height in self.zones), *self.fixtures_m[:, 2].tolist()]
+        return max(heights)
+
+    def ceiling_at(self, xy: FloatArray) -> FloatArray:
+        """The ceiling's height [m] above each point ``(m, 2)`` [m]: the first zone that holds it, else
+        the room's."""
+        heights = np.full(len(xy), self.ceiling_m)
+        unassigned = np.ones(len(xy), dtype=bool)
+        for polygon, height in self.zones:
+            inside = unassigned & inside_polygon(xy, polygon)
+            heights[inside] = height
+            unassigned &= ~inside
+        return heights
 
     @property
     def guaranteed_fov(self) -> FieldOfView:
@@ -264,15 +317,29 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         if not (inside_polygon(shape, polygon) | on_boundary(shape, polygon, 1e-9 * LARGEST_COORDINATE_M)).all():
             raise FileFormatError(path, where, "a keep-out zone must lie inside the room's polygon")
         keep_outs.append(shape)
+    zones = []
+    for index, part in enumerate(room.zones):
+        shape = _checked_polygon(path, f"room.zones[{index}].polygon_m", part.polygon_m)
+        if not (inside_polygon(shape, polygon) | on_boundary(shape, polygon, 1e-9 * LARGEST_COORDINATE_M)).all():
+            raise FileFormatError(path, f"room.zones[{index}].polygon_m", "a zone must lie inside the room's polygon")
+        zones.append((shape, part.ceiling_m))
     low, high = receiver.height_m
     if not (math.isfinite(low) and 0.0 <= low <= high):
         raise FileFormatError(path, "receiver.height_m", f"expected [lowest, highest] >= 0 m, got {[low, high]}")
-    if high >= room.ceiling_m:
-        raise FileFormatError(
-            path,
-            "receiver.height_m",
-            f"the highest receiver ({high:g} m) must be below the ceiling ({room.ceiling_m:g} m)",
-        )
+    for where, ceiling in [("room.ceiling_m", room.ceiling_m)] + [
+        (f"room.zones[{index}].ceiling_m", part.ceiling_m) for index, part in enumerate(room.zones)
+    ]:
+        if high >= ceiling:
+            raise FileFormatError(
+                path, where, f"the ceiling ({ceiling:g} m) must be above the highest receiver ({high:g} m)"
+            )
+    fixtures = _fixtures(path, room.fixtures_m, polygon, zones, room.ceiling_m, high)
+    if requirement.sigma_p_m is not None and requirement.p95_error_m is None:
+        measure, required = "sigma_p", requirement.sigma_p_m
+    elif requirement.p95_error_m is not None and requirement.sigma_p_m is None:
+        measure, required = "p95", requirement.p95_error_m
+    else:
+        raise FileFormatError(path, "requirement", "give one of sigma_p_m and p95_error_m")
     half = math.radians(receiver.fov_deg) / 2.0
     tilt = math.radians(receiver.max_tilt_deg)
     if half - tilt <= 0.0:
@@ -300,12 +367,17 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         max_tilt_rad=tilt,
         fov=FieldOfView(min(half, math.pi)),
         sigma_rad=math.radians(receiver.sigma_deg),
-        sigma_p_m=requirement.sigma_p_m,
+        measure=measure,
+        required_m=required,
         coverage=requirement.coverage,
         method=requirement.method,
         min_in_view=in_view,
         layouts=tuple(dict.fromkeys(parsed.search.layouts)),
         step_m=step,
+        zones=tuple(zones),
+        fixtures_m=fixtures,
+        free=parsed.search.free,
+        cost_per_beacon=parsed.cost_per_beacon,
         fps=parsed.identification.fps if parsed.identification else None,
         colours=parsed.identification.colours if parsed.identification else 3,
         window_s=parsed.identification.window_s if parsed.identification else 0.5,
@@ -315,6 +387,36 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
             path, "search.step_m", f"a {step:g} m grid puts no point inside the room; use a finer step"
         )
     return problem
+
+
+def _fixtures(
+    path: str | Path,
+    given: list[tuple[float, float] | tuple[float, float, float]],
+    polygon: FloatArray,
+    zones: list[tuple[FloatArray, float]],
+    ceiling_m: float,
+    highest_receiver_m: float,
+) -> FloatArray:
+    """The installed beacons ``(f, 3)`` [m]: inside the room, above the highest receiver; an ``[x, y]``
+    sits on the ceiling there (its zone's height, or the room's)."""
+    fixtures = np.zeros((len(given), 3))
+    for index, point in enumerate(given):
+        where = f"room.fixtures_m[{index}]"
+        xy = np.array(point[:2], dtype=np.float64)
+        if np.abs(np.asarray(point)).max() > LARGEST_COORDINATE_M:
+            raise FileFormatError(path, where, f"coordinates must be within +-{LARGEST_COORDINATE_M:g} m")
+        if not (inside_polygon(xy[None], polygon) | on_boundary(xy[None], polygon, 1e-9 * LARGEST_COORDINATE_M))[0]:
+            raise FileFormatError(path, where, "a fixture must lie inside the room's polygon")
+        height = ceiling_m
+        for shape, zone_height in zones:
+            if inside_polygon(xy[None], shape)[0]:
+                height = zone_height
+                break
+        z = float(point[2]) if len(point) == 3 else height
+        if z <= highest_receiver_m:
+            raise FileFormatError(path, where, f"a fixture at {z:g} m is not above the highest receiver")
+        fixtures[index] = (xy[0], xy[1], z)
+    return fixtures
 
 
 def design_problem(document: Any, path: str | Path) -> DesignProblem:
