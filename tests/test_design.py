@@ -228,8 +228,16 @@ def test_a_building_gets_a_row_per_room_the_same_on_a_two_worker_cluster(capsys,
     problems = load_building(building)
     assert [p.name for p in problems] == ["lab", "hall"] and problems[1].required_m == 0.04
     assert problems[1].coverage == 0.9  # the defaults' other fields stay
-    serial = run_json(capsys, "design", str(building), "--table", str(tmp_path / "serial.csv"))
+    serial = run_json(capsys, "design", str(building), "--table", str(tmp_path / "serial.csv"),
+                      "--parquet", str(tmp_path / "serial.parquet"))  # fmt: skip
     parallel = run_json(capsys, "design", str(building), "--workers", "2", "--table", str(tmp_path / "dask.csv"))
+    import pandas
+
+    parquet, csv = pandas.read_parquet(tmp_path / "serial.parquet"), pandas.read_csv(tmp_path / "serial.csv")
+    assert list(parquet.columns) == list(csv.columns) and parquet["beacon_count"].tolist() == [
+        row["beacon_count"] for row in serial["rooms"]
+    ]
+    pandas.testing.assert_frame_equal(parquet.drop(columns="binding"), csv.drop(columns="binding"), check_dtype=False)
     assert serial["rooms"] == parallel["rooms"] and [r["room"] for r in serial["rooms"]] == ["lab", "hall"]
     assert (tmp_path / "serial.csv").read_text() == (tmp_path / "dask.csv").read_text()
     assert serial["beacon_count"] == sum(r["beacon_count"] for r in serial["rooms"])

@@ -76,8 +76,14 @@ def test_the_command_writes_the_table_and_refuses_a_silent_scheduler(capsys, tmp
     document = run_json(
         capsys, "sweep", "-o", str(table), "--layouts", "square", "--a", "1:1.5:0.5", "--height", "2.8",
         "--fov-deg", "120", "--sigma-deg", "0.5,1", "--trials", "5", "--step", "0.5",
+        "--parquet", str(tmp_path / "sweep.parquet"),
     )  # fmt: skip
     assert document["points"] == 4
+    import pandas
+
+    parquet, written = pandas.read_parquet(tmp_path / "sweep.parquet"), pandas.read_csv(table)
+    pandas.testing.assert_frame_equal(parquet, written, check_dtype=False)
+    assert parquet["index"].tolist() == [0, 1, 2, 3]
     with table.open() as file:
         rows = list(csv.DictReader(file))
     assert [int(row["index"]) for row in rows] == [0, 1, 2, 3] and rows[0]["layout"] == "square"

@@ -8,7 +8,7 @@ import json
 import math
 import os
 import platform
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -213,6 +213,30 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, Path):
         return str(value)
     return value
+
+
+def write_parquet(path: str | Path, columns: Sequence[str], rows: Sequence[Mapping[str, Any]]) -> Path:
+    """Write ``rows`` (mappings holding every one of ``columns``) as a Parquet table (pyarrow), the
+    columns in that order; readable by ``pandas.read_parquet``.
+
+    Raises
+    ------
+    OutputError
+        The path is a folder or cannot be written.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    target = Path(path)
+    if target.is_dir():
+        raise OutputError(target, "is a folder; expected a Parquet file name")
+    table = pa.table({column: [row[column] for row in rows] for column in columns})
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        pq.write_table(table, target)
+    except OSError as error:
+        raise OutputError(target, f"cannot write the file: {error.strerror or error}") from None
+    return target
 
 
 class CsvStream:

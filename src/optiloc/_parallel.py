@@ -44,8 +44,8 @@ def run_tasks(
     Notes
     -----
     Dask's distributed scheduler [1]_: a ``LocalCluster`` of ``workers`` single-threaded processes (the
-    solvers' compiled loops keep their own threads out of the way), or the cluster behind
-    ``scheduler``; each item is one task.
+    solvers' compiled loops keep their own threads out of the way) without Dask's statistical
+    profiler, or the cluster behind ``scheduler``; each item is one task.
 
     References
     ----------
@@ -65,12 +65,15 @@ def run_tasks(
         for index, item in enumerate(items):
             finished(index, function(item))
         return [results[index] for index in range(len(items))]
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
     try:
         if scheduler is None:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+            # Dask's statistical profiler samples every worker's stack each 10 ms: off for numeric tasks
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
             client = Client(cluster)
         else:
             client = Client(scheduler, timeout=CONNECT_S)

@@ -36,6 +36,9 @@ def design(
     table: Annotated[
         Path | None, typer.Option("--table", help="A building (several rooms): write its table (CSV).")
     ] = None,
+    parquet: Annotated[
+        Path | None, typer.Option("--parquet", help="A building: also write its table as Parquet.")
+    ] = None,
     workers: Annotated[int, typer.Option("--workers", help="A building: processes of a local Dask cluster.")] = 1,
     scheduler: Annotated[
         str | None, typer.Option("--scheduler", help="A building: address of a running Dask scheduler.")
@@ -62,8 +65,10 @@ def design(
     if len(rooms) > 1:
         if output is not None or plot is not None or save is not None:
             raise InputError("a building writes its table (--table); -o, --plot and --save are for one room")
-        _building(rooms, table, workers, scheduler, as_json)
+        _building(rooms, table, parquet, workers, scheduler, as_json)
         return
+    if table is not None or parquet is not None:
+        raise InputError("--table and --parquet are a building's (several rooms); one room writes -o and --save")
     _check_run(trials, seed)
     document = _designed(rooms[0], output, trials, seed, plot, not as_json)
     if save is not None:
@@ -71,9 +76,11 @@ def design(
     emit(as_json, document, lambda: _render(document))
 
 
-def _building(rooms: list[Any], table: Path | None, workers: int, scheduler: str | None, as_json: bool) -> None:
+def _building(
+    rooms: list[Any], table: Path | None, parquet: Path | None, workers: int, scheduler: str | None, as_json: bool
+) -> None:
     """Design every room (on Dask when asked), write the table, print it."""
-    from optiloc._files import CsvStream
+    from optiloc._files import CsvStream, write_parquet
     from optiloc._parallel import run_tasks
     from optiloc.design import ROOM_COLUMNS, room_row
 
@@ -94,9 +101,11 @@ def _building(rooms: list[Any], table: Path | None, workers: int, scheduler: str
         with CsvStream(table, ROOM_COLUMNS) as ordered:
             for row in rows:
                 ordered.write_row(row[c] for c in ROOM_COLUMNS)
+    if parquet is not None:
+        write_parquet(parquet, ROOM_COLUMNS, rows)
     document = {"rooms": rows, "beacon_count": sum(row["beacon_count"] for row in rows),
                 "meets_requirement": all(row["meets_requirement"] for row in rows),
-                "table": str(table) if table else None}  # fmt: skip
+                "table": str(table) if table else None, "parquet": str(parquet) if parquet else None}  # fmt: skip
 
     def render() -> None:
         listing = Table(title=f"Building: {len(rows)} rooms, {document['beacon_count']} beacons")

@@ -34,6 +34,9 @@ def _values(text: str, option: str) -> list[float]:
 
 def sweep(
     output: Annotated[Path, typer.Option("-o", "--output", help="The table to write (CSV).")] = Path("sweep.csv"),
+    parquet: Annotated[
+        Path | None, typer.Option("--parquet", help="Also write the table as Parquet, when it is complete.")
+    ] = None,
     layouts: Annotated[str, typer.Option("--layouts", help="Comma-separated cells.")] = "triangle,square,hexagon",
     densities: Annotated[str, typer.Option("--a", help="Densities a [m]: a,b,c or start:stop:step.")] = "0.8:2.0:0.4",
     heights: Annotated[str, typer.Option("--height", help="Ceiling heights [m].")] = "2.4,2.8,3.2",
@@ -54,7 +57,7 @@ def sweep(
     error, the DOP over the floor (mean and 95th-percentile sigma_p, coverage) and a Monte Carlo of
     the AOA solver (RMSE, 95th-percentile error). Rows are written as they finish; the same table
     comes out serially, on a local Dask cluster (--workers) or on another (--scheduler)."""
-    from optiloc._files import CsvStream
+    from optiloc._files import CsvStream, write_parquet
     from optiloc.sweep import SWEEP_COLUMNS, run_sweep, sweep_grid
 
     area = parse_area(area_text)
@@ -73,7 +76,10 @@ def sweep(
     with CsvStream(output, SWEEP_COLUMNS) as stream:
         for row in rows:
             stream.write_row(row[c] for c in SWEEP_COLUMNS)
-    document: dict[str, Any] = {"output": str(output), "points": len(rows), "rows": rows}
+    if parquet is not None:
+        write_parquet(parquet, SWEEP_COLUMNS, rows)
+    document: dict[str, Any] = {"output": str(output), "parquet": str(parquet) if parquet else None,
+                                "points": len(rows), "rows": rows}  # fmt: skip
 
     def render() -> None:
         table = Table(title=f"Sweep: {len(rows)} points, written to {output}")
