@@ -360,3 +360,36 @@ def test_fixtures_stay_zones_set_the_height_and_a_95_percent_error_needs_more_be
     assert document["cost"] == 40.0 * document["new_beacons"]
     code, out, _ = run(capsys, "design", str(spec), "--trials", "0")
     assert code == 0 and "1 installed" in out and "cost" in out
+
+
+CAMERA = {"model": "fisheye", "width_px": 1920, "height_px": 1080, "pixel_pitch_m": 1.55e-6,
+          "camera_matrix": [[640.0, 0.0, 959.5], [0.0, 640.0, 539.5], [0.0, 0.0, 1.0]],
+          "distortion": [0.0, 0.0, 0.0, 0.0]}  # fmt: skip
+
+
+def test_a_camera_file_sets_the_view_and_each_bearing_s_error(tmp_path):
+    (tmp_path / "camera.yaml").write_text(yaml.safe_dump(CAMERA))
+    document: dict[str, Any] = copy.deepcopy(ROOM)
+    document["receiver"] = {"height_m": [0.8, 1.2], "camera": "camera.yaml", "sigma_px": 0.5}
+    document["requirement"] = {"sigma_p_m": 0.003, "coverage": 0.9}
+    document["search"] = {"step_m": 0.5, "layouts": ["triangle"], "free": False}
+    spec = tmp_path / "room.yaml"
+    spec.write_text(yaml.safe_dump(document))
+    problem = load_design_problem(spec)
+    assert problem.camera is not None and problem.bearing_weights is not None
+    assert problem.fov.max_polar_rad == pytest.approx(problem.camera.max_polar_rad)
+    result = design_room(problem)
+    assert result.meets
+    # the camera's error grows with the centroid noise: the same layout misses with more of it
+    noisier = design_problem({**document, "receiver": {**document["receiver"], "sigma_px": 1.0}}, spec)
+    errors, in_view = evaluate_layout(noisier, result.best.beacons, noisier.floor_points())
+    assert ((errors <= noisier.required_m) & in_view).mean() < problem.coverage
+    check = check_design(problem, result.best, trials=300, seed=2)
+    assert check is not None and 0.85 < check.ratio < 1.25
+    for receiver, where in (({"camera": "camera.yaml", "fov_deg": 90}, "receiver.fov_deg"),
+                            ({"camera": "missing.yaml"}, "receiver.camera"),
+                            ({"sigma_px": 0.5}, "receiver.sigma_px"),
+                            ({"camera": "camera.yaml", "max_tilt_deg": 80}, "receiver.camera")):  # fmt: skip
+        with pytest.raises(FileFormatError) as caught:
+            design_problem({**document, "receiver": receiver}, spec)
+        assert caught.value.where == where

@@ -28,7 +28,9 @@ from scipy.stats import chi2
 from optiloc.dop import BearingWeights, isotropic_information_sums
 from optiloc.geometry import FieldOfView
 
-__all__ = ["ERROR_MEASURES", "FloorInformation", "floor_information", "floor_sums", "point_errors"]
+__all__ = [
+    "ERROR_MEASURES", "FloorInformation", "floor_information", "floor_sums", "point_errors", "position_covariances",
+]  # fmt: skip
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -187,6 +189,24 @@ def _inverse(upper: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
     return inverse, regular
 
 
+def position_covariances(
+    method: str, sums: FloatArray, n_visible: IntArray, min_in_view: int
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """The position covariance at each point relative to the reference angular error (upper entries
+    as the sums, ``(P, 6)`` [m^2/rad^2]) from its information ``sums``, and where it exists (at least
+    ``min_in_view`` beacons seen, a regular geometry; :func:`point_errors`)."""
+    position = sums[:, :6]
+    usable = n_visible >= min_in_view
+    if method == "pose":  # the Schur complement N_pp - N_pw N_ww^-1 N_pw^T
+        orientation_inverse, regular = _inverse(sums[:, 6:12])
+        usable &= regular
+        cross = sums[:, 12:21].reshape(-1, 3, 3)
+        reduced = np.einsum("kij,kjl,kml->kim", cross, _symmetric(orientation_inverse), cross)
+        position = position - reduced[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
+    covariance, regular = _inverse(position)
+    return covariance, usable & regular
+
+
 def point_errors(
     method: str, sums: FloatArray, n_visible: IntArray, min_in_view: int, sigma_rad: float, measure: str
 ) -> FloatArray:
@@ -201,16 +221,7 @@ def point_errors(
     matched (Satterthwaite), ``g = tr(C^2) / tr(C)`` and ``h = tr(C)^2 / tr(C^2)``: exact when the
     eigenvalues are equal, or all but one are zero, and within 1 % between.
     """
-    position = sums[:, :6]
-    usable = n_visible >= min_in_view
-    if method == "pose":  # the Schur complement N_pp - N_pw N_ww^-1 N_pw^T
-        orientation_inverse, regular = _inverse(sums[:, 6:12])
-        usable &= regular
-        cross = sums[:, 12:21].reshape(-1, 3, 3)
-        reduced = np.einsum("kij,kjl,kml->kim", cross, _symmetric(orientation_inverse), cross)
-        position = position - reduced[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
-    covariance, regular = _inverse(position)
-    usable &= regular
+    covariance, usable = position_covariances(method, sums, n_visible, min_in_view)
     trace = covariance[:, :3].sum(axis=1)
     errors = np.full(len(sums), np.inf)
     if measure == "sigma_p":

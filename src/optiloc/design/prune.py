@@ -49,7 +49,7 @@ class _Pruning:
         self.points = len(floor)
         receivers = floor_receivers(problem, floor)
         self.information = floor_information(problem.method, receivers, start.beacons.positions,
-                                             problem.guaranteed_fov)  # fmt: skip
+                                             problem.guaranteed_fov, problem.bearing_weights)  # fmt: skip
         self.sums = self.information.sums.copy()
         self.n_visible = self.information.n_visible.copy()
         errors = self._errors(self.sums, self.n_visible)

@@ -26,9 +26,10 @@ from scipy.spatial.transform import Rotation
 from optiloc.beacons import BeaconMap, cell_side_m, lattice_points, ordered_layout
 from optiloc.bearings import Bearings
 from optiloc.design.identification import IdentificationPlan
-from optiloc.design.information import floor_sums, point_errors
+from optiloc.design.information import floor_sums, point_errors, position_covariances
 from optiloc.design.spec import DesignProblem, inside_polygon
 from optiloc.errors import InputError
+from optiloc.geometry import EVERYWHERE
 from optiloc.planning import min_height_ratio
 from optiloc.simulate import perturb_directions
 
@@ -208,7 +209,7 @@ def evaluate_layout(
     ``(m, 2)`` (``inf`` where a fix is not available), and whether every height sees ``min_in_view``
     beacons (module notes)."""
     sums, n_visible = floor_sums(problem.method, floor_receivers(problem, floor), beacons.positions,
-                                 problem.guaranteed_fov)  # fmt: skip
+                                 problem.guaranteed_fov, problem.bearing_weights)  # fmt: skip
     errors = point_errors(problem.method, sums, n_visible, problem.min_in_view, problem.sigma_rad, problem.measure)
     return worst_over_heights(problem, errors, n_visible)
 
@@ -456,12 +457,16 @@ class DesignCheck:
 def check_design(problem: DesignProblem, design: Design, trials: int = 1000, seed: int = 0) -> DesignCheck | None:
     """Monte Carlo of ``design`` with the real solver (``aoa`` or ``pose``), against its prediction.
 
-    Bearings to the beacons inside the guaranteed field of view, with the problem's angular error;
-    the prediction for each trial is one draw from its Cramer-Rao bound (the covariance the solver
-    states for the exact bearings at the true position), so that predicted and simulated errors are
-    compared as distributions over the same points. At most ``50 trials`` positions are drawn: where
-    few of them see ``min_in_view`` beacons the check has fewer trials (``None`` when it has none).
+    Bearings to the beacons inside the guaranteed field of view, with the problem's angular error
+    (with a camera: the true directions projected to pixels, Gaussian centroid noise of ``sigma_px``
+    per axis, and back, each bearing's sigma the camera's at its polar angle); the prediction for
+    each trial is one draw from the covariance the design's error model states there
+    (:func:`optiloc.design.information.position_covariances`, the Cramer-Rao bound), so that predicted
+    and simulated errors are compared as distributions over the same points. At most ``50 trials``
+    positions are drawn: where few of them see ``min_in_view`` beacons the check has fewer trials
+    (``None`` when it has none).
     """
+    from optiloc.camera import angular_sigma
     from optiloc.solve import aoa, pose
 
     if seed < 0 or trials < 1:
@@ -485,6 +490,14 @@ def check_design(problem: DesignProblem, design: Design, trials: int = 1000, see
         seen = np.flatnonzero(fov.contains(directions))
         if len(seen) < problem.min_in_view:
             continue
+        camera = problem.camera
+        if camera is not None:  # the centroids, noisy; one that the noise pushes off the sensor is lost
+            seen = seen[camera.project(directions[seen]).visible]
+            pixels = camera.project(directions[seen]).pixels + rng.normal(0.0, problem.sigma_px, (len(seen), 2))
+            on_sensor = camera.in_image(pixels)
+            seen, pixels = seen[on_sensor], pixels[on_sensor]
+            if len(seen) < problem.min_in_view:
+                continue
         ids = [design.beacons.ids[k] for k in seen]
 
         def solve(bearings: Bearings) -> Any:
@@ -492,11 +505,22 @@ def check_design(problem: DesignProblem, design: Design, trials: int = 1000, see
                 return aoa(bearings, design.beacons, orientation=level)
             return pose(bearings, design.beacons)
 
-        exact = solve(Bearings(ids, directions[seen], problem.sigma_rad))
-        if not exact.status.consistent:
+        if camera is None:
+            sigma: float | FloatArray = problem.sigma_rad
+            measured = perturb_directions(directions[seen], problem.sigma_rad, rng)
+        else:
+            sigma = angular_sigma(camera, np.arccos(directions[seen, 2]), problem.sigma_px).isotropic_rad
+            measured = camera.unproject(pixels)
+        sums, n_visible = floor_sums(problem.method, truth[None], design.beacons.positions[seen], EVERYWHERE,
+                                     problem.bearing_weights)  # fmt: skip
+        covariance, usable = position_covariances(problem.method, sums, n_visible, problem.min_in_view)
+        exact = solve(Bearings(ids, directions[seen], sigma))
+        if not (usable[0] and exact.status.consistent and np.all(np.isfinite(measured))):
             continue  # no bound at this point (a critical geometry): not a trial
-        noisy = solve(Bearings(ids, perturb_directions(directions[seen], problem.sigma_rad, rng), problem.sigma_rad))
-        draw = rng.multivariate_normal(np.zeros(3), exact.covariance_m2)
+        noisy = solve(Bearings(ids, measured, sigma))
+        xx, yy, zz, xy, xz, yz = covariance[0]
+        bound = problem.sigma_rad**2 * np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        draw = rng.multivariate_normal(np.zeros(3), bound)
         predicted.append(float(np.linalg.norm(draw)))
         good = noisy.status.consistent
         consistent += good

@@ -15,6 +15,8 @@ A design file::
       max_tilt_deg: 0           # the receiver's axis within this of the vertical
       fov_deg: 120
       sigma_deg: 1.0            # angular error of one bearing
+      # camera: phone.yaml      # or a camera file (beside the design file): its view and its angular
+      # sigma_px: 0.3           # error where each bearing falls in the image, for this centroid noise
     requirement:
       sigma_p_m: 0.01           # positioning error sigma_p = sigma_a * DOP (or p95_error_m: the 95th
       coverage: 0.95            # percentile of the 3D error) met at this fraction of the floor
@@ -46,6 +48,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from optiloc._files import field_path, parse_document, read_text
 from optiloc._validate import LARGEST_COORDINATE_M
 from optiloc.beacons import LAYOUTS, CellLayout
+from optiloc.camera import CameraModel
+from optiloc.dop import BearingWeights
 from optiloc.errors import FileFormatError, InputError
 from optiloc.geometry import FieldOfView
 
@@ -92,8 +96,10 @@ class _Room(_Strict):
 class _Receiver(_Strict):
     height_m: tuple[float, float] = (0.8, 1.2)
     max_tilt_deg: float = Field(0.0, ge=0.0, lt=90.0)
-    fov_deg: float = Field(120.0, gt=0.0, le=360.0)
-    sigma_deg: float = Field(1.0, gt=0.0, le=180.0)
+    fov_deg: float | None = Field(None, gt=0.0, le=360.0)
+    sigma_deg: float | None = Field(None, gt=0.0, le=180.0)
+    camera: str | None = Field(None, min_length=1, max_length=4096)
+    sigma_px: float | None = Field(None, gt=0.0, le=1000.0)
 
 
 class _Requirement(_Strict):
@@ -142,7 +148,8 @@ class DesignProblem:
     heights_m : tuple of float
         Lowest and highest receiver [m], below the ceiling.
     max_tilt_rad, fov, sigma_rad
-        Largest tilt of the receiver's axis [rad], its field of view, one bearing's angular error [rad].
+        Largest tilt of the receiver's axis [rad], its field of view, one bearing's angular error [rad]
+        (with a camera: its error on the optical axis, which the camera's weights are relative to).
     zones : tuple of (ndarray, float)
         Parts of the ceiling at another height: a polygon ``(k, 2)`` [m] and its height [m].
     fixtures_m : ndarray, shape (f, 3)
@@ -161,6 +168,11 @@ class DesignProblem:
         Whether the search also prunes its best lattice (:mod:`optiloc.design.prune`).
     cost_per_beacon : float or None
         The cost of one new beacon.
+    camera : CameraModel or None
+        A real camera: its view and the angular error of each bearing where it falls in the image
+        (:func:`optiloc.planning.camera_weights`) replace a cone and one ``sigma_rad``.
+    sigma_px : float
+        The camera's centroid noise per image axis [px].
     fps, colours, window_s
         The camera's frame rate [Hz], colour channels and decoder window [s] that the codes are
         planned for (:mod:`optiloc.design.identification`); ``fps`` ``None``: no plan.
@@ -185,6 +197,8 @@ class DesignProblem:
     fixtures_m: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     free: bool = True
     cost_per_beacon: float | None = None
+    camera: CameraModel | None = None
+    sigma_px: float = 0.3
     fps: float | None = None
     colours: int = 3
     window_s: float = 0.5
@@ -215,8 +229,20 @@ class DesignProblem:
     @property
     def guaranteed_fov(self) -> FieldOfView:
         """The cone every receiver sees, however it tilts within :attr:`max_tilt_rad`: the field of
-        view narrowed by the tilt on each side."""
+        view narrowed by the tilt on each side (a tilted camera: the cone inside its sensor's edges)."""
+        if self.camera is not None and self.max_tilt_rad > 0.0:
+            return FieldOfView(inscribed_polar_rad(self.camera) - self.max_tilt_rad)
         return FieldOfView(self.fov.max_polar_rad - self.max_tilt_rad)
+
+    @property
+    def bearing_weights(self) -> BearingWeights | None:
+        """The camera's per-bearing information (:func:`optiloc.planning.camera_weights`), or ``None``
+        for an isotropic ``sigma_rad``."""
+        if self.camera is None:
+            return None
+        from optiloc.planning import camera_weights
+
+        return camera_weights(self.camera, self.sigma_px)[0]
 
     def floor_grid(self) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
         """Cell centres ``x (nx,)``, ``y (ny,)`` [m] of a grid of about ``step_m`` over the room's
@@ -234,6 +260,18 @@ class DesignProblem:
         xs, ys, inside = self.floor_grid()
         grid = np.stack(np.meshgrid(xs, ys), axis=-1)
         return np.asarray(grid[inside])
+
+
+def inscribed_polar_rad(camera: CameraModel) -> float:
+    """The polar angle [rad] of the widest cone about the optical axis inside the camera's sensor:
+    the nearest of its edges' midpoints."""
+    width, height = camera.width_px, camera.height_px
+    edges = np.array([[width / 2 - 0.5, -0.5], [width / 2 - 0.5, height - 0.5], [-0.5, height / 2 - 0.5],
+                      [width - 0.5, height / 2 - 0.5]])  # fmt: skip
+    directions = camera.unproject(edges)
+    polar = np.arccos(np.clip(directions[:, 2] / np.linalg.norm(directions, axis=1), -1.0, 1.0))
+    finite = polar[np.isfinite(polar)]
+    return float(min(finite.min(), camera.max_polar_rad)) if len(finite) else camera.max_polar_rad
 
 
 def on_boundary(points: FloatArray, polygon: FloatArray, tolerance_m: float = 1e-9) -> NDArray[np.bool_]:
@@ -340,12 +378,22 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         measure, required = "p95", requirement.p95_error_m
     else:
         raise FileFormatError(path, "requirement", "give one of sigma_p_m and p95_error_m")
-    half = math.radians(receiver.fov_deg) / 2.0
+    camera, sigma_px = _camera(path, receiver)
     tilt = math.radians(receiver.max_tilt_deg)
-    if half - tilt <= 0.0:
+    if camera is None:
+        fov_deg = 120.0 if receiver.fov_deg is None else receiver.fov_deg
+        half, sigma_rad = math.radians(fov_deg) / 2.0, math.radians(receiver.sigma_deg or 1.0)
+        inner, where = half, "receiver.fov_deg"
+    else:
+        from optiloc.planning import camera_weights
+
+        half, sigma_rad = camera.max_polar_rad, camera_weights(camera, sigma_px)[1]
+        inner, where = (inscribed_polar_rad(camera) if tilt > 0.0 else half), "receiver.camera"
+        fov_deg = 2.0 * math.degrees(half)
+    if inner - tilt <= 0.0:
         raise FileFormatError(
-            path, "receiver.fov_deg",
-            f"a {receiver.fov_deg:g} deg field of view tilted by up to {receiver.max_tilt_deg:g} deg guarantees no "
+            path, where,
+            f"a {fov_deg:g} deg field of view tilted by up to {receiver.max_tilt_deg:g} deg guarantees no "
             "direction in view; widen it or tilt less",
         )  # fmt: skip
     step = parsed.search.step_m
@@ -365,8 +413,8 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         ceiling_m=room.ceiling_m,
         heights_m=(low, high),
         max_tilt_rad=tilt,
-        fov=FieldOfView(min(half, math.pi)),
-        sigma_rad=math.radians(receiver.sigma_deg),
+        fov=FieldOfView(min(half, math.pi), camera.min_polar_rad if camera is not None else 0.0),
+        sigma_rad=sigma_rad,
         measure=measure,
         required_m=required,
         coverage=requirement.coverage,
@@ -378,6 +426,8 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         fixtures_m=fixtures,
         free=parsed.search.free,
         cost_per_beacon=parsed.cost_per_beacon,
+        camera=camera,
+        sigma_px=sigma_px,
         fps=parsed.identification.fps if parsed.identification else None,
         colours=parsed.identification.colours if parsed.identification else 3,
         window_s=parsed.identification.window_s if parsed.identification else 0.5,
@@ -387,6 +437,29 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
             path, "search.step_m", f"a {step:g} m grid puts no point inside the room; use a finer step"
         )
     return problem
+
+
+def _camera(path: str | Path, receiver: _Receiver) -> tuple[CameraModel | None, float]:
+    """The receiver's camera (a file beside the design file, or a path), and its centroid noise [px];
+    refused with ``fov_deg`` or ``sigma_deg``, which the camera sets."""
+    sigma_px = 0.3 if receiver.sigma_px is None else receiver.sigma_px
+    if receiver.camera is None:
+        if receiver.sigma_px is not None:
+            raise FileFormatError(path, "receiver.sigma_px", "the centroid noise of a camera: give receiver.camera")
+        return None, sigma_px
+    for field_name in ("fov_deg", "sigma_deg"):
+        if getattr(receiver, field_name) is not None:
+            raise FileFormatError(
+                path, f"receiver.{field_name}", "the camera sets the field of view and the error; leave this out"
+            )
+    from optiloc.camera import load_camera
+
+    camera_path = Path(receiver.camera)
+    if not camera_path.is_absolute() and Path(str(path)).is_file():
+        camera_path = Path(str(path)).parent / camera_path
+    if not camera_path.is_file():
+        raise FileFormatError(path, "receiver.camera", f"no camera file {camera_path}")
+    return load_camera(camera_path), sigma_px
 
 
 def _fixtures(
