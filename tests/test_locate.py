@@ -70,6 +70,20 @@ def test_an_ideal_camera_positions_to_millimetres(filmed, method_name):
     assert result.moving.count == result.windows["moving"] and result.moving.mean_m < 3e-3  # a fix every window
 
 
+def test_a_located_run_is_reported_against_its_truth(filmed, capsys, tmp_path):
+    from tests.cli._helpers import run_json
+
+    scene, clip, _, folder = filmed
+    _locate(scene, clip, tmp_path, "aoa")
+    (truth_file,) = folder.glob("*.truth.csv")
+    document = run_json(capsys, "report", str(tmp_path / "fixes_aoa.csv"), "--truth", str(truth_file), "-o",
+                        str(tmp_path / "run.html"))  # fmt: skip
+    assert document["kind"] == "run" and document["static"]["count"] == 4
+    html = (tmp_path / "run.html").read_text()
+    assert html.count("data:image/png;base64,") == 1 and "fixes scored" in html
+    assert html.count("<tr>") == 4 + 1 + 3  # the inputs, the header, static, moving and all
+
+
 def test_an_imperfect_camera_errs_like_its_bearings(tmp_path):
     """A calibration error of about 1 deg: centimetre errors, of the size the stated 1 deg predicts."""
     scene = small_scene(

@@ -75,3 +75,18 @@ def test_the_command_writes_the_report(capsys, tmp_path):
     assert (tmp_path / "r.html").read_text().count("data:image/png;base64,") == 1  # no check: no error figure
     code, _, error = run(capsys, "report", str(tmp_path / "missing.yaml"))
     assert code == 2 and "missing.yaml" in error
+
+
+def test_a_scene_is_reported_as_a_design_of_its_camera(capsys, tmp_path):
+    document = run_json(capsys, "report", "default", "-o", str(tmp_path / "scene.html"), "--trials", "50",
+                        "--pdf", str(tmp_path / "scene.pdf"))  # fmt: skip
+    pdf = (tmp_path / "scene.pdf").read_bytes()
+    assert document["pdf"].endswith("scene.pdf") and pdf.startswith(b"%PDF") and len(pdf) > 20_000
+    assert document["kind"] == "scene" and document["layout"] == "given" and document["beacon_count"] == 9
+    html = (tmp_path / "scene.html").read_text()
+    assert html.count("data:image/png;base64,") == 2 and "fisheye camera" in html
+    strict = run_json(capsys, "report", "default", "-o", str(tmp_path / "strict.html"), "--trials", "0",
+                      "--sigma-p-cm", "0.001")  # fmt: skip
+    assert not strict["meets_requirement"] and "Requirement not met" in (tmp_path / "strict.html").read_text()
+    code, _, error = run(capsys, "report", "default", "--coverage", "2")
+    assert code == 2 and "--coverage" in error

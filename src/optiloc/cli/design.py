@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
@@ -123,24 +124,94 @@ def _building(
 
 
 def report(
-    spec: Annotated[str, typer.Argument(help="Design file (.yaml/.json), or an embedded one: office.")],
+    source: Annotated[
+        str,
+        typer.Argument(
+            help="A design file or embedded design (office), a scene (file or embedded name), or a "
+            "fixes CSV from 'optiloc locate -o' (with --truth)."
+        ),
+    ],
     output: Annotated[Path, typer.Option("-o", "--output", help="The HTML page to write.")] = Path("report.html"),
+    truth: Annotated[
+        Path | None, typer.Option("--truth", help="Fixes: the truth CSV from 'optiloc render --truth'.")
+    ] = None,
+    sigma_p_cm: Annotated[
+        float, typer.Option("--sigma-p-cm", help="A scene: the sigma_p it is judged against [cm].")
+    ] = 1.0,
+    coverage: Annotated[float, typer.Option("--coverage", help="A scene: on this share of the floor.")] = 0.95,
+    pdf: Annotated[Path | None, typer.Option("--pdf", help="Also print the page as PDF (with Chromium).")] = None,
     trials: Annotated[int, typer.Option("--trials", help="Monte Carlo trials of the check; 0 skips it.")] = 1000,
     seed: Annotated[int, typer.Option("--seed", help="Random seed of the check.")] = 0,
     as_json: JsonOption = False,
 ) -> None:
-    """Design a room (as ``optiloc design``) and write one self-contained HTML report: the verdict,
-    the inputs, the designs compared, the room plan with its sigma_p map, the expected error
-    distribution and the beacons."""
-    from optiloc.design import load_design_problem
-    from optiloc.design.report import write_design_report
+    """Write one self-contained HTML report. Of a design (as ``optiloc design``): the verdict, the
+    inputs, the designs compared, the room plan with its error map, the expected error distribution
+    and the beacons. Of a scene: its beacons judged as a design with its camera. Of a ``locate`` run
+    with --truth: its errors, statuses and identification."""
+    from optiloc.design import EMBEDDED_DESIGNS, load_design_problem
+    from optiloc.design.report import scene_result, write_design_report, write_run_report
 
+    if truth is not None:
+        from optiloc.evaluate import evaluate_fixes
+        from optiloc.records import load_fixes, load_truth
+
+        evaluation = evaluate_fixes(load_fixes(source), load_truth(truth))
+        written = str(write_run_report(evaluation, Path(source).name, truth.name, output))
+        document = {"report": written, "kind": "run", "pdf": _pdf(output, pdf), **evaluation.as_dict()}
+        emit(as_json, document, lambda: _wrote(document))
+        return
+    from optiloc.scene import EMBEDDED_SCENES
+
+    if source not in EMBEDDED_DESIGNS and source not in EMBEDDED_SCENES and not Path(source).is_file():
+        raise InputError(
+            f"{source}: no such file; expected a design file, a scene file, or an embedded design "
+            f"({', '.join(EMBEDDED_DESIGNS)}) or scene ({', '.join(EMBEDDED_SCENES)})"
+        )
     _check_run(trials, seed)
-    result, check, elapsed = _run(load_design_problem(spec), trials, seed, not as_json)
+    if not (0.0 < coverage <= 1.0 and math.isfinite(sigma_p_cm) and sigma_p_cm > 0.0):
+        raise InputError(f"--coverage must be in (0, 1] and --sigma-p-cm positive, got {coverage} and {sigma_p_cm}")
+    if source in EMBEDDED_DESIGNS or _is_design_file(source):
+        result, check, elapsed = _run(load_design_problem(source), trials, seed, not as_json)
+        kind = "design"
+    else:
+        from optiloc.design import check_design
+        from optiloc.scene import load_scene
+
+        started = time.perf_counter()
+        result = scene_result(load_scene(source), sigma_p_cm / 100.0, coverage)
+        elapsed = time.perf_counter() - started
+        check = check_design(result.problem, result.best, trials, seed) if trials else None
+        kind = "scene"
     written = str(write_design_report(result, check, output))
-    document = {"report": written, "meets_requirement": result.meets, "beacon_count": result.best.beacon_count,
-                "layout": result.best.layout, "search_s": elapsed}  # fmt: skip
-    emit(as_json, document, lambda: stdout.print(f"wrote {written}"))
+    document = {"report": written, "kind": kind, "meets_requirement": result.meets,
+                "beacon_count": result.best.beacon_count, "layout": result.best.layout, "search_s": elapsed,
+                "error_at_coverage_m": result.best.error_at_coverage_m, "pdf": _pdf(output, pdf)}  # fmt: skip
+    emit(as_json, document, lambda: _wrote(document))
+
+
+def _pdf(page: Path, pdf: Path | None) -> str | None:
+    """The report printed as PDF when asked (:func:`optiloc.design.report.print_pdf`)."""
+    if pdf is None:
+        return None
+    from optiloc.design.report import print_pdf
+
+    return str(print_pdf(page, pdf))
+
+
+def _wrote(document: dict[str, Any]) -> None:
+    for key in ("report", "pdf"):
+        if document.get(key):
+            stdout.print(f"wrote {document[key]}")
+
+
+def _is_design_file(source: str) -> bool:
+    """Whether ``source`` is a design file (a mapping with a ``requirement``) rather than a scene."""
+    path = Path(source)
+    if not path.is_file():
+        return False
+    kind = "json" if path.suffix.lower() == ".json" else "yaml"
+    document = parse_document(path, read_text(path), kind)
+    return isinstance(document, dict) and "requirement" in document
 
 
 def _check_run(trials: int, seed: int) -> None:
@@ -153,8 +224,6 @@ def _check_run(trials: int, seed: int) -> None:
 def _run(problem: Any, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]:
     """The design of ``problem`` (with its identification plan when the file asks for one), its check
     (``None`` without trials, or when no receiver could be drawn) and the search's time [s]."""
-    import time
-
     from optiloc.design import check_design, design_room
 
     started = time.perf_counter()
