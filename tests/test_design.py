@@ -160,7 +160,7 @@ def test_pose_needs_more_beacons_than_aoa():
 
 def test_the_command_writes_the_beacons_and_reports_the_check(capsys, tmp_path):
     spec = tmp_path / "small.yaml"
-    spec.write_text(yaml.safe_dump(ROOM))
+    spec.write_text(yaml.safe_dump({**ROOM, "identification": {"fps": 240}}))
     document = run_json(
         capsys, "design", str(spec), "--trials", "100", "-o", str(tmp_path / "beacons.yaml"),
         "--plot", str(tmp_path / "design.png"),
@@ -169,7 +169,9 @@ def test_the_command_writes_the_beacons_and_reports_the_check(capsys, tmp_path):
     for key in ("beacon_count", "layout", "meets_requirement", "predicted_p95_m", "simulated_p95_m", "beacons"):
         assert key in document
     assert document["meets_requirement"] and len(document["beacons"]) == document["beacon_count"]
-    assert len(load_beacons(tmp_path / "beacons.yaml")) == document["beacon_count"]
+    written = load_beacons(tmp_path / "beacons.yaml")
+    assert len(written) == document["beacon_count"] and document["identification"]["unique"]
+    assert len(written.codes) == len(written)  # a code per beacon: the map `optiloc locate` reads
     lattices = [d for d in (document["design"], *document["runner_ups"]) if d["layout"] != "free"]
     assert math.isfinite(document["simulated_p95_m"]) and document["rule_of_thumb"]["layout"] in {
         d["layout"] for d in lattices
@@ -200,16 +202,28 @@ def test_a_saved_design_is_shown_again_and_a_foreign_file_refused(capsys, tmp_pa
 def test_codes_differ_wherever_one_view_holds_two_beacons(small):
     from scipy.spatial.distance import pdist, squareform
 
+    from optiloc.beacons import BeaconMap
     from optiloc.design.identification import code_groups, identification_plan
 
     problem, result = small
-    positions = result.best.beacons.positions
+    # a room within one view: a code for each beacon, written into the map that `optiloc locate` reads
     plan = identification_plan(problem, result.best.beacons, 240.0)
-    distances = squareform(pdist(positions[:, :2]))
-    same = plan.groups[:, None] == plan.groups[None, :]
+    assert plan.unique and plan.group_count == result.best.beacon_count
+    coded = plan.coded(result.best.beacons)
+    assert coded is not None and len({str(code) for code in coded.codes.values()}) == len(coded)
+    # a room larger than a view: codes reused, distinct within the reuse distance, none written
+    office = load_design_problem("office")
+    xs, ys = np.meshgrid(np.arange(0.5, 20.0, 1.0), np.arange(0.5, 10.0, 1.0))
+    many = BeaconMap(
+        [f"B{k}" for k in range(xs.size)], np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 3.0)])
+    )
+    reused = identification_plan(office, many, 240.0)
+    assert not reused.unique and reused.coded(many) is None and reused.group_count < len(many)
+    distances = squareform(pdist(many.positions[:, :2]))
+    same = reused.groups[:, None] == reused.groups[None, :]
     np.fill_diagonal(same, False)
-    assert not (same & (distances < plan.reuse_distance_m)).any()
-    assert plan.plan is not None and len(plan.plan.codes) == plan.group_count <= len(positions)
+    assert not (same & (distances < reused.reuse_distance_m)).any()
+    assert reused.plan is not None and len(reused.plan.codes) == reused.group_count
     # a long corridor reuses codes: beacons 20 m apart share them
     corridor = np.column_stack([np.arange(0.0, 60.0, 1.0), np.zeros(60), np.full(60, 3.0)])
     groups = code_groups(corridor, 6.5)  # 1 m apart: seven in any 6.5 m

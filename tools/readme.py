@@ -451,6 +451,11 @@ def _dop_min_ratio(runs: Sequence[Run]) -> str:
 def _codes(plan: dict[str, Any]) -> str:
     if not plan["planned"]:
         return f"Its {plan['groups']} code groups find no frequency plan: {plan['reason']}."
+    if plan.get("unique"):
+        return (
+            f"Identified at {plan['fps']:g} fps, each of its {plan['groups']} beacons gets a code of its own: "
+            f"{len(plan['frequencies_hz'])} frequencies in {len(plan['colours'])} colours."
+        )
     return (
         f"Identified at {plan['fps']:g} fps, it needs {plan['groups']} codes, reused across the room (beacons closer "
         f"than {plan['reuse_distance_m']:.1f} m, which one receiver can see together, differ): "

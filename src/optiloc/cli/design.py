@@ -248,7 +248,9 @@ def _designed(
 
     result, check, elapsed = _run(problem, trials, seed, bar)
     problem, best = result.problem, result.best
-    written = str(save_beacons(best.beacons, output)) if output is not None else None
+    coded = result.identification.coded(best.beacons) if result.identification is not None else None
+    # with a code per beacon the map is what `optiloc locate` reads; reused codes stay out of it
+    written = str(save_beacons(coded or best.beacons, output)) if output is not None else None
 
     def draw() -> Any:
         from optiloc.plot import design_figure
@@ -331,8 +333,12 @@ def _render(document: dict[str, Any]) -> None:
 
 def _identification_line(plan: dict[str, Any]) -> str:
     """One line on a design's codes (:meth:`optiloc.design.identification.IdentificationPlan.as_dict`)."""
-    head = (f"identification: {plan['groups']} code groups (beacons closer than {plan['reuse_distance_m']:.1f} m "
-            "differ)")  # fmt: skip
+    head = (
+        f"identification: a code for each of the {plan['groups']} beacons (written with the map)"
+        if plan.get("unique")
+        else f"identification: {plan['groups']} code groups (beacons closer than {plan['reuse_distance_m']:.1f} m "
+        "differ)"
+    )
     if not plan["planned"]:
         return f"{head}; no plan: {plan['reason']}"
     frequencies = ", ".join(f"{f:g}" for f in plan["frequencies_hz"])

@@ -5,7 +5,9 @@ no more codes than the most beacons any receiver sees together. Two beacons can 
 receiver can see both: when they are more than twice the radius of the widest view's footprint
 apart (the lowest receiver, tilted as far as allowed). A greedy colouring of the graph of beacons
 closer than that (largest degree first) gives every beacon a code group; the planner then chooses
-codes for that many groups.
+codes for that many groups. The decoder of ``optiloc locate`` tells beacons apart by their codes
+alone: only a plan without reuse (a room small enough that every receiver may see every beacon)
+goes into the beacon map it reads.
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ class IdentificationPlan:
     plan : Plan or None
         The planner's codes for the groups; ``None`` when it cannot give that many (``reason`` says why).
     reason : str
+    unique : bool
+        Every beacon has a code of its own (one group per beacon): :meth:`coded` can write them.
     """
 
     groups: NDArray[np.int64]
@@ -46,11 +50,17 @@ class IdentificationPlan:
     reuse_distance_m: float
     plan: Plan | None
     reason: str
+    unique: bool = False
+
+    def coded(self, beacons: BeaconMap) -> BeaconMap | None:
+        """``beacons`` with their codes, for the decoder; ``None`` when codes are reused (or unplanned)."""
+        return self.plan.assign(beacons) if self.plan is not None and self.unique else None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary (the frequencies and codes when there is a plan)."""
         document: dict[str, Any] = {"groups": self.group_count, "reuse_distance_m": self.reuse_distance_m,
-                                    "planned": self.plan is not None, "reason": self.reason}  # fmt: skip
+                                    "planned": self.plan is not None, "reason": self.reason,
+                                    "unique": self.unique}  # fmt: skip
         if self.plan is not None:
             document.update(fps=self.plan.fps, frequencies_hz=list(self.plan.frequencies),
                             colours=list(self.plan.colours), codes=len(self.plan.codes))  # fmt: skip
@@ -90,4 +100,4 @@ def identification_plan(
         reason = ""
     except PlanError as error:
         plan, reason = None, str(error)
-    return IdentificationPlan(groups, count, distance, plan, reason)
+    return IdentificationPlan(groups, count, distance, plan, reason, count == len(beacons))
