@@ -174,8 +174,9 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
     """A design sweep of 200 points (2 layouts x 5 densities x 2 ceiling heights x 10 fields of view
     over an 8 x 6 m room, 400 Monte Carlo receivers a point) on a local Dask cluster of two workers,
     started for it, against the same sweep in one process; the two tables must be identical. The
-    faster of two runs each, alternating, the cluster's start and shutdown included: what ``optiloc
-    sweep --workers 2`` costs."""
+    faster of two runs each, alternating, the cluster's start and shutdown included (what ``optiloc
+    sweep --workers 2`` costs), and on a cluster already running (``--scheduler``: the scaling
+    alone)."""
     import json
     import time
 
@@ -184,18 +185,35 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
     points = sweep_grid(["square", "hexagon"], [0.8, 1.0, 1.2, 1.4, 1.6], [2.6, 3.0],
                         [90, 100, 110, 120, 130, 140, 150, 160, 170, 180], [1.0], area=(0.0, 0.0, 8.0, 6.0),
                         trials=400)  # fmt: skip
-    run_sweep(points[:2])  # not timed: compilation and caches of this process
-    seconds: dict[int, list[float]] = {1: [], 2: []}
-    tables: dict[int, str] = {}
-    for workers in (1, 2, 1, 2):  # alternating: a slow spell of the machine hits both
+    from optiloc._parallel import local_cluster
+
+    seconds: dict[str, list[float]] = {"serial": [], "started": [], "running": []}
+    tables: dict[str, str] = {}
+
+    def timed(name: str, **options: Any) -> None:
         started = time.perf_counter()
-        rows = run_sweep(points, workers=workers)
-        seconds[workers].append(time.perf_counter() - started)
-        tables[workers] = json.dumps(rows)  # NaN rows compare equal as JSON text
-    if tables[1] != tables[2]:
+        rows = run_sweep(points, **options)
+        seconds[name].append(time.perf_counter() - started)
+        tables[name] = json.dumps(rows)  # NaN rows compare equal as JSON text
+
+    run_sweep(points[:2])  # not timed: compilation and caches of this process
+    for _ in range(2):  # alternating: a slow spell of the machine hits both
+        timed("serial")
+        timed("started", workers=2)
+    # a running cluster's scheduler shares this process (and its GIL): no serial run beside it
+    cluster = local_cluster(2)
+    try:
+        run_sweep(points[:4], scheduler=cluster.scheduler_address)  # not timed: the workers' imports, caches
+        for _ in range(2):
+            timed("running", scheduler=cluster.scheduler_address)
+    finally:
+        cluster.close()
+    if len(set(tables.values())) != 1:
         raise RuntimeError("the sweep on Dask gave another table than the serial one")
-    serial_s, parallel_s = min(seconds[1]), min(seconds[2])
+    serial_s, parallel_s, running_s = (min(seconds[name]) for name in ("serial", "started", "running"))
     return [
         BenchRow.rate(f"sweep on 2 Dask workers, {len(points)} design points", len(points) / parallel_s, "points/s",
                       len(points) / serial_s, "the same sweep in 1 process"),
+        BenchRow.rate(f"sweep on a running 2-worker cluster, {len(points)} design points", len(points) / running_s,
+                      "points/s", len(points) / serial_s, "the same sweep in 1 process"),
     ]  # fmt: skip
