@@ -207,7 +207,7 @@ def test_codes_differ_wherever_one_view_holds_two_beacons(small):
 
     problem, result = small
     # a room within one view: a code for each beacon, written into the map that `optiloc locate` reads
-    plan = identification_plan(problem, result.best.beacons, 240.0)
+    plan = identification_plan(problem, result.best.beacons)
     assert plan.unique and plan.group_count == result.best.beacon_count
     coded = plan.coded(result.best.beacons)
     assert coded is not None and len({str(code) for code in coded.codes.values()}) == len(coded)
@@ -217,7 +217,7 @@ def test_codes_differ_wherever_one_view_holds_two_beacons(small):
     many = BeaconMap(
         [f"B{k}" for k in range(xs.size)], np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 3.0)])
     )
-    reused = identification_plan(office, many, 240.0)
+    reused = identification_plan(office, many)
     assert not reused.unique and reused.coded(many) is None and reused.group_count < len(many)
     distances = squareform(pdist(many.positions[:, :2]))
     same = reused.groups[:, None] == reused.groups[None, :]
@@ -400,6 +400,23 @@ def test_a_camera_file_sets_the_view_and_each_bearing_s_error(tmp_path):
     assert ((errors <= noisier.required_m) & in_view).mean() < problem.coverage
     check = check_design(problem, result.best, trials=300, seed=2)
     assert check is not None and 0.85 < check.ratio < 1.25
+    # a rolling-shutter camera: one stripe frequency per beacon, one stripe apart, written with the map
+    from optiloc.design.identification import identification_plan
+
+    striped = design_problem({**document, "identification": {"method": "stripes", "row_rate_hz": 47500,
+                                                              "psf_sigma_px": 40}}, spec)  # fmt: skip
+    stripes = identification_plan(striped, result.best.beacons)
+    coded = stripes.coded(result.best.beacons)
+    assert stripes.unique and coded is not None and len(stripes.stripes_hz) == len(coded)
+    step = 47500 / (2 * 40 * math.sqrt(2 * math.log(10)))  # one stripe more across the spot's extent
+    assert np.allclose(np.diff(stripes.stripes_hz), step) and stripes.stripes_hz[0] == pytest.approx(4 * step)
+    assert sorted(code["luma"][0] for code in coded.codes.values()) == pytest.approx(stripes.stripes_hz)
+    with pytest.raises(FileFormatError) as caught:
+        design_problem({**document, "identification": {"method": "stripes"}}, spec)
+    assert caught.value.where == "identification.row_rate_hz"
+    with pytest.raises(FileFormatError) as caught:
+        design_problem({**document, "identification": {"colours": 3}}, spec)
+    assert caught.value.where == "identification.fps"
     for receiver, where in (({"camera": "camera.yaml", "fov_deg": 90}, "receiver.fov_deg"),
                             ({"camera": "missing.yaml"}, "receiver.camera"),
                             ({"sigma_px": 0.5}, "receiver.sigma_px"),

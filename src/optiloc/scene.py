@@ -322,14 +322,15 @@ class Scene:
         return {float(code["luma"][0]): beacon_id for beacon_id, code in self.beacons.codes.items()}
 
 
-def stripe_frequencies(count: int, camera: CameraModel, psf_sigma_px: float, min_stripes: float) -> list[float]:
-    """Identifier frequencies [Hz] for a rolling-shutter camera: the ``k``-th draws ``min_stripes + k``
-    stripes across a focal spot's 10 %-of-peak extent (``2 sigma sqrt(2 ln 10)``), one stripe apart (what
-    the rolling-shutter decoder tells apart: :func:`optiloc.ids.roc.rolling_rates`)."""
-    if camera.row_rate_hz is None:
+def stripe_frequencies(count: int, row_rate_hz: float | None, psf_sigma_px: float, min_stripes: float) -> list[float]:
+    """Identifier frequencies [Hz] for a rolling-shutter camera reading ``row_rate_hz`` rows a second:
+    the ``k``-th draws ``min_stripes + k`` stripes across a focal spot's 10 %-of-peak extent
+    (``2 sigma sqrt(2 ln 10)``), one stripe apart (what the rolling-shutter decoder tells apart:
+    :func:`optiloc.ids.roc.rolling_rates`)."""
+    if row_rate_hz is None:
         raise InputError("camera: row_rate_hz is needed for stripe identification (rows read per second)")
     extent = 2.0 * psf_sigma_px * math.sqrt(2.0 * math.log(10.0))
-    return [(min_stripes + k) * camera.row_rate_hz / extent for k in range(count)]
+    return [(min_stripes + k) * row_rate_hz / extent for k in range(count)]
 
 
 def _true_camera(camera: CameraModel, error: CalibrationError) -> CameraModel:
@@ -391,7 +392,9 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
         if ids.method == "stripes":
             if beacons.codes:
                 raise InputError("stripes: beacon codes are planned from the camera; leave out the beacons' codes")
-            frequencies = stripe_frequencies(len(beacons), camera, parsed.sensor.psf_sigma_px, ids.min_stripes)
+            frequencies = stripe_frequencies(
+                len(beacons), camera.row_rate_hz, parsed.sensor.psf_sigma_px, ids.min_stripes
+            )
             beacons = BeaconMap(
                 beacons.ids,
                 beacons.positions,

@@ -231,12 +231,10 @@ def _run(problem: Any, trials: int, seed: int, bar: bool) -> tuple[Any, Any, flo
         result = design_room(problem, on_progress=advance)
     elapsed = time.perf_counter() - started
     check = check_design(problem, result.best, trials, seed) if trials else None
-    if problem.fps is not None:
+    if problem.identification is not None:
         from optiloc.design.identification import identification_plan
 
-        plan = identification_plan(problem, result.best.beacons, problem.fps, colours=problem.colours,
-                                   window_s=problem.window_s)  # fmt: skip
-        result = replace(result, identification=plan)
+        result = replace(result, identification=identification_plan(problem, result.best.beacons))
     return result, check, elapsed
 
 
@@ -341,6 +339,10 @@ def _identification_line(plan: dict[str, Any]) -> str:
     )
     if not plan["planned"]:
         return f"{head}; no plan: {plan['reason']}"
+    if plan.get("method") == "stripes":
+        stripes = plan["stripes_hz"]
+        span = f"{stripes[0]:.0f} to {stripes[-1]:.0f} Hz"
+        return f"{head}: stripes of a rolling shutter, {len(stripes)} frequencies from {span}"
     frequencies = ", ".join(f"{f:g}" for f in plan["frequencies_hz"])
     count = len(plan["frequencies_hz"])
     return f"{head}: {count} frequencies ({frequencies} Hz) x {len(plan['colours'])} colours at {plan['fps']:g} fps"

@@ -28,9 +28,12 @@ A design file::
       free: true                # also prune the best lattice beacon by beacon (optiloc.design.prune)
     cost_per_beacon: 40         # optional: the cost of one new beacon, in any currency
     identification:             # optional: plan the beacons' codes for this camera
-      fps: 240
+      fps: 240                  # temporal codes over a window of frames ...
       colours: 3
       window_s: 0.5
+      # method: stripes         # ... or one frequency per beacon, read from a rolling-shutter photo's
+      # row_rate_hz: 47500      # stripes (default: the camera file's row rate)
+      # psf_sigma_px: 40        # the focal spot's size
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ __all__ = [
     "EMBEDDED_DESIGNS",
     "MAX_FLOOR_POINTS",
     "DesignProblem",
+    "IdentificationSpec",
     "design_problem",
     "inside_polygon",
     "load_building",
@@ -111,9 +115,38 @@ class _Requirement(_Strict):
 
 
 class _Identification(_Strict):
-    fps: float = Field(gt=0.0, le=1e5)
+    method: Literal["temporal", "stripes"] = "temporal"
+    fps: float | None = Field(None, gt=0.0, le=1e5)
     colours: int = Field(3, ge=1, le=3)
     window_s: float = Field(0.5, gt=0.0, le=60.0)
+    row_rate_hz: float | None = Field(None, gt=0.0, le=1e9)
+    psf_sigma_px: float = Field(3.0, gt=0.0, le=1000.0)
+    min_stripes: float = Field(4.0, gt=0.0, le=1000.0)
+
+
+@dataclass(frozen=True)
+class IdentificationSpec:
+    """How a design's beacons are to be identified (the design file's ``identification``).
+
+    Attributes
+    ----------
+    method : {"temporal", "stripes"}
+        Codes decoded over a window of frames, or one frequency per beacon read from the stripes of
+        a rolling-shutter photo.
+    fps, colours, window_s
+        Temporal: the frame rate [Hz], colour channels and decoder window [s].
+    row_rate_hz, psf_sigma_px, min_stripes
+        Stripes: rows read per second [Hz], the focal spot's sigma [px] and the stripes the lowest
+        frequency draws across it (:func:`optiloc.scene.stripe_frequencies`).
+    """
+
+    method: str = "temporal"
+    fps: float | None = 240.0
+    colours: int = 3
+    window_s: float = 0.5
+    row_rate_hz: float | None = None
+    psf_sigma_px: float = 3.0
+    min_stripes: float = 4.0
 
 
 class _Search(_Strict):
@@ -173,9 +206,8 @@ class DesignProblem:
         (:func:`optiloc.planning.camera_weights`) replace a cone and one ``sigma_rad``.
     sigma_px : float
         The camera's centroid noise per image axis [px].
-    fps, colours, window_s
-        The camera's frame rate [Hz], colour channels and decoder window [s] that the codes are
-        planned for (:mod:`optiloc.design.identification`); ``fps`` ``None``: no plan.
+    identification : IdentificationSpec or None
+        What the codes are planned for (:mod:`optiloc.design.identification`); ``None``: no plan.
     """
 
     name: str
@@ -199,9 +231,7 @@ class DesignProblem:
     cost_per_beacon: float | None = None
     camera: CameraModel | None = None
     sigma_px: float = 0.3
-    fps: float | None = None
-    colours: int = 3
-    window_s: float = 0.5
+    identification: IdentificationSpec | None = None
 
     @property
     def requirement_label(self) -> str:
@@ -428,15 +458,32 @@ def _problem(parsed: _DesignFile, path: str | Path) -> DesignProblem:
         cost_per_beacon=parsed.cost_per_beacon,
         camera=camera,
         sigma_px=sigma_px,
-        fps=parsed.identification.fps if parsed.identification else None,
-        colours=parsed.identification.colours if parsed.identification else 3,
-        window_s=parsed.identification.window_s if parsed.identification else 0.5,
+        identification=_identification(path, parsed.identification, camera),
     )
     if not len(problem.floor_points()):
         raise FileFormatError(
             path, "search.step_m", f"a {step:g} m grid puts no point inside the room; use a finer step"
         )
     return problem
+
+
+def _identification(
+    path: str | Path, given: _Identification | None, camera: CameraModel | None
+) -> IdentificationSpec | None:
+    """The identification asked for, with what its method needs: a frame rate (temporal), a row rate
+    (stripes: given, or the camera file's)."""
+    if given is None:
+        return None
+    if given.method == "temporal":
+        if given.fps is None:
+            raise FileFormatError(path, "identification.fps", "temporal codes need the camera's frame rate")
+        return IdentificationSpec("temporal", given.fps, given.colours, given.window_s)
+    row_rate = given.row_rate_hz if given.row_rate_hz is not None else (camera.row_rate_hz if camera else None)
+    if row_rate is None:
+        raise FileFormatError(
+            path, "identification.row_rate_hz", "stripes need the rows read per second (here or in the camera file)"
+        )
+    return IdentificationSpec("stripes", None, 1, given.window_s, row_rate, given.psf_sigma_px, given.min_stripes)
 
 
 def _camera(path: str | Path, receiver: _Receiver) -> tuple[CameraModel | None, float]:
