@@ -55,7 +55,7 @@ test: lint typecheck unit
 
 bench: $(STAMP)
 	$(BIN)/optiloc bench $(if $(wildcard $(BENCH_RUN)),--compare $(BENCH_RUN)) --save $(BENCH_RUN)
-	$(BIN)/python tools/readme.py --write bench-solve bench-video bench-tdoa bench-rss
+	$(BIN)/python tools/readme.py --write bench-solve bench-video bench-tdoa bench-rss bench-sweep
 
 BENCH_RUN = docs/bench/latest.json
 

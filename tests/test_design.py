@@ -424,3 +424,36 @@ def test_a_camera_file_sets_the_view_and_each_bearing_s_error(tmp_path):
         with pytest.raises(FileFormatError) as caught:
             design_problem({**document, "receiver": receiver}, spec)
         assert caught.value.where == where
+
+
+def test_the_orientation_free_error_with_a_camera_is_the_fisher_information_of_its_bearings():
+    """The pair terms (W/R^2, [u]x^T W [u]x, W [u]x / R) against the information of numerically
+    differentiated bearings u = R(w)^T (b - p) / |b - p| in position and orientation."""
+    from scipy.spatial.transform import Rotation
+
+    from optiloc.camera import camera_from_document
+    from optiloc.design.information import floor_information, point_errors
+    from optiloc.geometry import FieldOfView
+    from optiloc.planning import camera_weights
+
+    camera = camera_from_document(CAMERA, "camera.yaml")
+    weights, _ = camera_weights(camera, 0.5)
+    rng = np.random.default_rng(5)
+    beacons = np.column_stack([rng.uniform(0, 4, 8), rng.uniform(0, 4, 8), np.full(8, 2.8)])
+    point = np.array([2.0, 2.1, 1.0])
+    information = floor_information("pose", point[None], beacons, FieldOfView(camera.max_polar_rad), weights)
+    error = point_errors("pose", information.sums, information.n_visible, 3, 1.0, "sigma_p")[0]
+
+    def bearings(state):
+        rotation = Rotation.from_rotvec(state[3:])
+        offsets = rotation.inv().apply(beacons - state[:3])
+        return offsets / np.linalg.norm(offsets, axis=1, keepdims=True)
+
+    state, step = np.concatenate([point, np.zeros(3)]), 1e-6
+    jacobian = np.stack([(bearings(state + step * e) - bearings(state - step * e)) / (2 * step) for e in np.eye(6)],
+                        axis=-1)  # (beacons, 3, 6)  # fmt: skip
+    u = bearings(state)
+    seen = camera.project(u).visible
+    local, _ = weights(u[seen])
+    fisher = sum(j.T @ w @ j for j, w in zip(jacobian[seen], local, strict=True))
+    assert error == pytest.approx(math.sqrt(np.trace(np.linalg.inv(fisher)[:3, :3])), rel=1e-5)

@@ -936,6 +936,18 @@ def _bench_rss(runs: Sequence[Run]) -> str:
     )
 
 
+def _bench_sweep(runs: Sequence[Run]) -> str:
+    started = bench_row(runs, "sweep on 2 Dask workers")
+    running = bench_row(runs, "sweep on a running 2-worker cluster")
+    points = number_in(started["name"], r"(\d+) design points")
+    return (
+        f"Speed (`optiloc bench --only sweep`): a sweep of {points} design points (400 Monte Carlo receivers each) "
+        f"runs at {started['value']:.2f} points/s on two Dask workers started for it, {started['ratio']:.2f} times "
+        f"the {started['baseline']:.2f} points/s of one process, and at {running['value']:.2f} points/s "
+        f"({running['ratio']:.2f} times) on a cluster already running. {saved_stamp(runs[0])}"
+    )
+
+
 def _integrity(runs: Sequence[Run]) -> str:
     document = runs[0].document
     rows = document["rows"]
@@ -1164,6 +1176,7 @@ BLOCKS: dict[str, Block] = _blocks(
         _photodiode_compare,
     ),
     Block("bench-rss", (SAVED_BENCH,), _bench_rss),
+    Block("bench-sweep", (SAVED_BENCH,), _bench_sweep),
     Block("integrity", (SAVED_INTEGRITY,), _integrity),
     Block(
         "tdoa-amplitudes",

@@ -230,12 +230,14 @@ def write_parquet(path: str | Path, columns: Sequence[str], rows: Sequence[Mappi
     target = Path(path)
     if target.is_dir():
         raise OutputError(target, "is a folder; expected a Parquet file name")
-    table = pa.table({column: [row[column] for row in rows] for column in columns})
     try:
+        table = pa.table({column: [row[column] for row in rows] for column in columns})
         target.parent.mkdir(parents=True, exist_ok=True)
         pq.write_table(table, target)
     except OSError as error:
         raise OutputError(target, f"cannot write the file: {error.strerror or error}") from None
+    except pa.lib.ArrowException as error:  # a column of mixed types
+        raise OutputError(target, f"the table is not one type per column: {str(error)[:200]}") from None
     return target
 
 

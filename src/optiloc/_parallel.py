@@ -89,7 +89,11 @@ def run_tasks(
     try:
         if scheduler is None:
             cluster = local_cluster(workers)
-            client = Client(cluster)
+            try:
+                client = Client(cluster)
+            except BaseException:
+                cluster.close()
+                raise
         else:
             client = Client(scheduler, timeout=CONNECT_S)
     except (OSError, TimeoutError, ValueError) as error:

@@ -247,7 +247,10 @@ def _designed(
     result, check, elapsed = _run(problem, trials, seed, bar)
     problem, best = result.problem, result.best
     coded = result.identification.coded(best.beacons) if result.identification is not None else None
-    # with a code per beacon the map is what `optiloc locate` reads; reused codes stay out of it
+    # with a code per beacon the map is what `optiloc locate` reads; reused codes stay out of it, and a
+    # CSV map has no column for codes
+    if coded is not None and output is not None and output.suffix.lower() == ".csv":
+        coded = None
     written = str(save_beacons(coded or best.beacons, output)) if output is not None else None
 
     def draw() -> Any:
@@ -286,6 +289,7 @@ def _designed(
         "candidates": result.candidates,
         "search_s": elapsed,
         "written": written,
+        "codes_written": written is not None and coded is not None,
         "plot": figure,
     }
 

@@ -104,7 +104,7 @@ def identification_plan(
     """Code groups for ``beacons`` (module notes) and the codes for them: as ``spec`` asks (default:
     the problem's, else temporal codes at 240 fps in 3 colours)."""
     spec = spec or problem.identification or IdentificationSpec()
-    depth = problem.ceiling_m - problem.heights_m[0]
+    depth = problem.highest_ceiling_m - problem.heights_m[0]  # the widest footprint: the highest beacon
     widest = problem.fov.max_polar_rad + problem.max_tilt_rad
     if widest < math.radians(89.0):
         distance = 2.0 * depth * math.tan(widest)

@@ -29,7 +29,8 @@ from optiloc.dop import BearingWeights, isotropic_information_sums
 from optiloc.geometry import FieldOfView
 
 __all__ = [
-    "ERROR_MEASURES", "FloorInformation", "floor_information", "floor_sums", "point_errors", "position_covariances",
+    "ERROR_MEASURES", "MAX_BLOCK_PAIRS", "FloorInformation", "floor_information", "floor_sums", "pair_count",
+    "point_errors", "position_covariances",
 ]  # fmt: skip
 
 FloatArray = NDArray[np.float64]
@@ -39,6 +40,9 @@ ERROR_MEASURES = ("sigma_p", "p95")
 """What a requirement bounds at a floor point: ``sigma_p = sigma_a sqrt(tr C)`` (paper 001 eq. (1)),
 or the 95th percentile of the 3D position error."""
 
+MAX_BLOCK_PAIRS = 2_000_000
+"""Most (point, beacon) pairs :func:`floor_sums` holds at once: a view to the horizon pairs every point
+with every beacon."""
 _MAX_CONDITION = 1e12
 """``tr(N) tr(N^-1)`` above which a point's geometry counts as degenerate (as :mod:`optiloc.dop`)."""
 
@@ -70,17 +74,37 @@ class FloorInformation:
     terms: FloatArray
 
 
+def _footprint_radius(fov: FieldOfView, depth_m: float, extent_m: float) -> float:
+    """The plan radius [m] within which a level receiver ``depth_m`` below a beacon can see it
+    (``extent_m``, the whole layout, for a view to the horizon)."""
+    if fov.max_polar_rad >= math.pi / 2:
+        return extent_m
+    return max(depth_m, 0.0) * math.tan(fov.max_polar_rad) * (1 + 1e-9)
+
+
+def pair_count(points: FloatArray, beacons: FloatArray, fov: FieldOfView) -> int:
+    """At least as many as the pairs :func:`floor_information` finds: the beacons within each point's
+    footprint, before the exact cone test."""
+    top = float(beacons[:, 2].max())
+    extent = float(np.ptp(beacons[:, :2], axis=0).max()) + float(np.ptp(points[:, :2], axis=0).max()) + 1.0
+    total = 0
+    for height in np.unique(points[:, 2]):
+        tree = cKDTree(points[points[:, 2] == height, :2])
+        radius = _footprint_radius(fov, top - height, extent)
+        total += int(np.sum(tree.query_ball_point(beacons[:, :2], radius, return_length=True)))
+    return total
+
+
 def _pairs(points: FloatArray, beacons: FloatArray, fov: FieldOfView) -> tuple[IntArray, IntArray, FloatArray]:
     """Every (point, beacon) pair with the beacon inside a level receiver's ``fov``, and its offset
     (beacon minus point) [m]."""
     top = float(beacons[:, 2].max())
-    reach = math.tan(min(fov.max_polar_rad, math.radians(89.9)))
     extent = float(np.ptp(beacons[:, :2], axis=0).max()) + float(np.ptp(points[:, :2], axis=0).max()) + 1.0
     found_points: list[IntArray] = []
     found_beacons: list[IntArray] = []
     for height in np.unique(points[:, 2]):
         rows = np.flatnonzero(points[:, 2] == height)
-        radius = extent if fov.max_polar_rad >= math.pi / 2 else max(top - height, 0.0) * reach * (1 + 1e-9)
+        radius = _footprint_radius(fov, top - height, extent)
         found = cKDTree(points[rows, :2]).query_ball_point(beacons[:, :2], radius, return_sorted=False)
         near: list[list[int]] = list(np.asarray(found, dtype=object))  # one list of point indices per beacon
         counts = np.fromiter(map(len, near), np.int64, count=len(near))
@@ -158,8 +182,11 @@ def floor_sums(
     otherwise pair by pair (:func:`floor_information`)."""
     if method == "aoa" and weights is None:
         return isotropic_information_sums(points, beacons, fov)
-    information = floor_information(method, points, beacons, fov, weights)
-    return information.sums, information.n_visible
+    block = max(1, MAX_BLOCK_PAIRS // max(len(beacons), 1))  # pairs held at once, however wide the view
+    parts = [
+        floor_information(method, points[k : k + block], beacons, fov, weights) for k in range(0, len(points), block)
+    ]
+    return np.concatenate([part.sums for part in parts]), np.concatenate([part.n_visible for part in parts])
 
 
 def _symmetric(upper: FloatArray) -> FloatArray:

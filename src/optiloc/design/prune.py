@@ -24,8 +24,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optiloc.beacons import BeaconMap
-from optiloc.design.information import floor_information, point_errors
-from optiloc.design.search import Design, floor_receivers, judged, receiver_heights, worst_over_heights
+from optiloc.design.information import floor_information, pair_count, point_errors
+from optiloc.design.search import (
+    Design,
+    evaluate_layout,
+    floor_receivers,
+    judged,
+    receiver_heights,
+    worst_over_heights,
+)
 from optiloc.design.spec import DesignProblem, polygon_area
 
 __all__ = ["MAX_PRUNE_PASSES", "prune_design"]
@@ -34,6 +41,9 @@ FloatArray = NDArray[np.float64]
 
 MAX_PRUNE_PASSES = 4
 """Passes over the beacons at most; a pass that removes none ends the pruning."""
+MAX_PRUNE_BYTES = 2**30
+"""Memory the pruning's pair terms may take; a design with more pairs (a view to the horizon over a
+large room) is not pruned."""
 
 
 _Change = tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], FloatArray]
@@ -103,7 +113,8 @@ class _Pruning:
 
 def prune_design(problem: DesignProblem, floor: FloatArray, start: Design) -> Design:
     """``start`` with every beacon removed that the requirement can spare (module notes); the
-    fixtures stay.
+    fixtures stay. ``start`` itself when its pair terms would take more than
+    :data:`MAX_PRUNE_BYTES`.
 
     Parameters
     ----------
@@ -120,6 +131,10 @@ def prune_design(problem: DesignProblem, floor: FloatArray, start: Design) -> De
         ``a_m`` its mean density over the room, the other placement fields ``start``'s.
     """
     if not start.meets:
+        return start
+    receivers = floor_receivers(problem, floor)
+    terms = 6 if problem.method == "aoa" else 21
+    if pair_count(receivers, start.beacons.positions, problem.guaranteed_fov) * (terms + 5) * 8 > MAX_PRUNE_BYTES:
         return start
     state = _Pruning(problem, floor, start)
     kept = np.ones(len(start.beacons), dtype=bool)
@@ -140,7 +155,7 @@ def prune_design(problem: DesignProblem, floor: FloatArray, start: Design) -> De
             break
     positions = start.beacons.positions[kept]
     beacons = BeaconMap([name for name, keep in zip(start.beacons.ids, kept, strict=True) if keep], positions)
-    errors, in_view = worst_over_heights(problem, state.errors.reshape(-1), state.visible.reshape(-1))
+    errors, in_view = evaluate_layout(problem, beacons, floor)  # judged afresh, as every candidate
     coverage, reached, _ = judged(problem, errors, in_view)
     density = math.sqrt(polygon_area(problem.polygon_m) / len(beacons))
     return replace(start, layout="free", a_m=density, beacons=beacons, coverage=coverage, error_at_coverage_m=reached,

@@ -110,7 +110,8 @@ def scene_result(scene: Scene, required_m: float = 0.01, coverage: float = 0.95,
     AOA.
     """
     from optiloc.design.search import Design, evaluate_layout, judged
-    from optiloc.design.spec import DesignProblem
+    from optiloc.design.spec import DesignProblem, inscribed_polar_rad
+    from optiloc.errors import InputError
     from optiloc.geometry import FieldOfView
     from optiloc.planning import camera_weights
 
@@ -118,6 +119,12 @@ def scene_result(scene: Scene, required_m: float = 0.01, coverage: float = 0.95,
     heights = poses.positions_m[:, 2]
     axes = poses.rotations.as_matrix()[:, :, 2]  # body +z in the global frame
     tilt = float(np.arccos(np.clip(axes[:, 2], -1.0, 1.0)).max())
+    if tilt >= inscribed_polar_rad(scene.camera):
+        raise InputError(
+            f"scene {scene.name}: its trajectory tilts the camera up to {math.degrees(tilt):.0f} deg, beyond the "
+            f"{math.degrees(inscribed_polar_rad(scene.camera)):.0f} deg its sensor sees on every side: no direction "
+            "is always in view to judge its layout by"
+        )
     low, high = scene.beacons.positions[:, :2].min(axis=0), scene.beacons.positions[:, :2].max(axis=0)
     flat = high - low < 1e-9
     low, high = low - np.where(flat, 0.5, 0.0), high + np.where(flat, 0.5, 0.0)
@@ -125,7 +132,7 @@ def scene_result(scene: Scene, required_m: float = 0.01, coverage: float = 0.95,
     camera = scene.camera
     problem = DesignProblem(
         name=scene.name, polygon_m=polygon, keep_out_m=(), ceiling_m=float(scene.beacons.positions[:, 2].max()),
-        heights_m=(float(heights.min()), float(heights.max())), max_tilt_rad=min(tilt, camera.max_polar_rad / 2),
+        heights_m=(float(heights.min()), float(heights.max())), max_tilt_rad=tilt,
         fov=FieldOfView(camera.max_polar_rad, camera.min_polar_rad), sigma_rad=camera_weights(camera, 0.3)[1],
         measure="sigma_p", required_m=required_m, coverage=coverage, method="aoa", min_in_view=2, layouts=(),
         step_m=step_m, camera=camera,
@@ -190,31 +197,37 @@ def print_pdf(page: str | Path, pdf: str | Path, browser: str | None = None) -> 
     """
     import os
     import shutil
+    import signal
     import subprocess
     import tempfile
 
     from optiloc.errors import InputError, OutputError
 
-    executable = (
-        browser or os.environ.get("OPTILOC_CHROMIUM") or shutil.which("chromium") or shutil.which("chromium-browser")
-    )
-    if not executable or not Path(executable).exists():
+    named = browser or os.environ.get("OPTILOC_CHROMIUM")
+    executable = shutil.which(named) if named else shutil.which("chromium") or shutil.which("chromium-browser")
+    if not executable:
         raise InputError("a PDF is printed by Chromium, and none was found: install Debian's chromium package")
     target = Path(pdf).resolve()
     if target.is_dir():
         raise OutputError(target, "is a folder; expected a PDF file name")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="optiloc-chromium-") as profile:
+    command = [executable, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+               "--disable-component-update", "--disable-sync", "--no-first-run", "--no-pdf-header-footer",
+               f"--print-to-pdf={target}", Path(page).resolve().as_uri()]  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="optiloc-chromium-", ignore_cleanup_errors=True) as profile:
         try:
-            done = subprocess.run(
-                [executable, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
-                 "--no-pdf-header-footer", f"--print-to-pdf={target}", Path(page).resolve().as_uri()],
-                capture_output=True, text=True, timeout=PDF_TIMEOUT_S, check=False,
-            )  # fmt: skip
+            target.parent.mkdir(parents=True, exist_ok=True)
+            # a session of its own: a timeout stops the browser's renderer and helper processes too
+            process = subprocess.Popen([*command, f"--user-data-dir={profile}"], stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+        except OSError as error:
+            raise OutputError(target, f"Chromium did not start: {error.strerror or error}") from None
+        try:
+            _, stderr = process.communicate(timeout=PDF_TIMEOUT_S)
         except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
             raise OutputError(target, f"Chromium did not print the page within {PDF_TIMEOUT_S:g} s") from None
-    if done.returncode != 0 or not target.is_file() or target.stat().st_size == 0:
-        last = (done.stderr.strip().splitlines() or ["no message"])[-1]
-        raise OutputError(target, f"Chromium did not print the page (exit {done.returncode}): {last[:200]}")
+    if process.returncode != 0 or not target.is_file() or target.stat().st_size == 0:
+        last = (stderr.strip().splitlines() or ["no message"])[-1]
+        raise OutputError(target, f"Chromium did not print the page (exit {process.returncode}): {last[:200]}")
     return target

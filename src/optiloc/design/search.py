@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from optiloc.beacons import BeaconMap, cell_side_m, lattice_points, ordered_layout
@@ -232,7 +233,7 @@ def with_fixtures(problem: DesignProblem, layout: str, points: FloatArray, side_
     fewer beacons than a fix needs."""
     fixtures = problem.fixtures_m
     if len(fixtures) and len(points):
-        gaps = np.linalg.norm(points[:, None, :] - fixtures[None, :, :2], axis=-1).min(axis=1)
+        gaps, _ = cKDTree(fixtures[:, :2]).query(points)
         points = points[gaps >= side_m / 2.0]
     if len(points) + len(fixtures) < problem.min_in_view:
         return None

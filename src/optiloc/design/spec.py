@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -264,7 +265,7 @@ class DesignProblem:
             return FieldOfView(inscribed_polar_rad(self.camera) - self.max_tilt_rad)
         return FieldOfView(self.fov.max_polar_rad - self.max_tilt_rad)
 
-    @property
+    @cached_property
     def bearing_weights(self) -> BearingWeights | None:
         """The camera's per-bearing information (:func:`optiloc.planning.camera_weights`), or ``None``
         for an isotropic ``sigma_rad``."""
