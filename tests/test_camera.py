@@ -83,6 +83,7 @@ def test_the_papers_formulas():
     pixel = linear.project(direction_from_azimuth_polar(0.0, theta)).pixels
     # paper 001 eqs. (2)-(3): theta = k rho, the image inverted (azimuth - 180 deg)
     assert pixel[0] < linear.principal_point[0]
+    assert linear.pixel_pitch_m is not None
     rho = math.hypot(*(np.asarray(pixel) - linear.principal_point)) * linear.pixel_pitch_m
     assert linear_k(linear) * rho == pytest.approx(theta)
 
@@ -189,7 +190,7 @@ def test_angular_sigma_follows_the_projection():
     assert np.all(np.diff(result.azimuth_rad) < 0)  # the azimuth error grows towards the centre
     thin = CAMERAS["thin-lens"]
     theta = np.radians([0.0, 10.0, 25.0])
-    assert thin.k is not None and thin.focal_length_m is not None
+    assert thin.k is not None and thin.focal_length_m is not None and thin.pixel_pitch_m is not None
     expected = sigma_px * thin.pixel_pitch_m * thin.k / thin.focal_length_m * np.cos(theta) ** 2
     np.testing.assert_allclose(angular_sigma(thin, theta, sigma_px).radial_rad, expected, rtol=1e-5)
 

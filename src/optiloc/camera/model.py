@@ -81,7 +81,7 @@ class CameraModel:
     model: str
     width_px: int
     height_px: int
-    pixel_pitch_m: float
+    pixel_pitch_m: float | None = None
     principal_point_px: Sequence[float] | None = None
     focal_length_m: float | None = None
     k: float | None = None
@@ -106,7 +106,7 @@ class CameraModel:
         object.__setattr__(self, "distortion", tuple(float(v) for v in _numbers(self.distortion, "distortion", None)))
         for name in ("pixel_pitch_m", "min_polar_deg", "focal_length_m", "k", "k_rad_per_m", "fov_deg", "row_rate_hz"):
             value = getattr(self, name)
-            if value is not None or name in ("pixel_pitch_m", "min_polar_deg"):  # the two that are never None
+            if value is not None or name == "min_polar_deg":  # never None
                 object.__setattr__(self, name, float(_numbers(value, name, ())))
         for name in ("width_px", "height_px"):
             value = float(_numbers(getattr(self, name), name, ()))
@@ -116,6 +116,12 @@ class CameraModel:
         _check_fields(self)
 
     # ------------------------------------------------------------------------------ parameters
+
+    @property
+    def _pitch_m(self) -> float:
+        """The pixel pitch [m] of a metric model (thin-lens, linear: always given)."""
+        assert self.pixel_pitch_m is not None  # _check_fields requires it of these models
+        return self.pixel_pitch_m
 
     @property
     def principal_point(self) -> tuple[float, float]:
@@ -261,7 +267,7 @@ class CameraModel:
                 x_m, y_m = projection.linear_microlens_project(
                     azimuth, theta, self.k_rad_per_m or 0.0, inverted=self.inverted
                 )
-            return np.stack([x_m / self.pixel_pitch_m + cu, y_m / self.pixel_pitch_m + cv], axis=-1)
+            return np.stack([x_m / self._pitch_m + cu, y_m / self._pitch_m + cv], axis=-1)
 
     def in_image(self, pixels: ArrayLike) -> NDArray[np.bool_]:
         """``True`` for pixels ``(..., 2)`` on the sensor (pixel edges included); ``False`` for NaN."""
@@ -319,12 +325,12 @@ class CameraModel:
             azimuth = np.arctan2(ny, nx)
         elif self.model == "thin-lens":
             azimuth, theta = projection.thin_lens_unproject(
-                du * self.pixel_pitch_m, dv * self.pixel_pitch_m, self.focal_length_m or 0.0, self._thin_lens_k,
+                du * self._pitch_m, dv * self._pitch_m, self.focal_length_m or 0.0, self._thin_lens_k,
                 inverted=self.inverted,
             )  # fmt: skip
         else:
             azimuth, theta = projection.linear_microlens_unproject(
-                du * self.pixel_pitch_m, dv * self.pixel_pitch_m, self.k_rad_per_m or 0.0, inverted=self.inverted
+                du * self._pitch_m, dv * self._pitch_m, self.k_rad_per_m or 0.0, inverted=self.inverted
             )
         # roots past the limit (beyond a fold, or a pinhole's 89.9 deg) are not this pixel's direction
         theta = np.where(theta <= limit, theta, np.nan)
@@ -413,7 +419,10 @@ def _check_fields(camera: CameraModel) -> None:
         value = getattr(camera, name)
         if int(value) != value or value < 1:
             raise FieldError(name, f"expected a positive integer, got {value!r}", "camera")
-    if not (math.isfinite(camera.pixel_pitch_m) and camera.pixel_pitch_m > 0):
+    if camera.pixel_pitch_m is None:
+        if camera.model in ("thin-lens", "linear"):
+            raise FieldError("pixel_pitch_m", f"required by the {camera.model} model (it works in metres)", "camera")
+    elif not (math.isfinite(camera.pixel_pitch_m) and camera.pixel_pitch_m > 0):
         raise FieldError("pixel_pitch_m", f"expected a positive length [m], got {camera.pixel_pitch_m!r}", "camera")
     needs = {
         "thin-lens": ("focal_length_m",),
@@ -481,7 +490,7 @@ class _CameraFile(BaseModel):
     model: ModelName
     width_px: int = Field(gt=0, le=MAX_SIDE_PX)
     height_px: int = Field(gt=0, le=MAX_SIDE_PX)
-    pixel_pitch_m: float = Field(gt=0)
+    pixel_pitch_m: float | None = Field(default=None, gt=0)
     principal_point_px: tuple[float, float] | None = None
     focal_length_m: float | None = Field(default=None, gt=0)
     k: float | None = Field(default=None, gt=0)
@@ -503,18 +512,26 @@ class _CameraFile(BaseModel):
 
 
 def load_camera(path: str | Path) -> CameraModel:
-    """Read a camera from YAML (``.yaml``, ``.yml``) or JSON (``.json``).
+    """Read a camera from YAML (``.yaml``, ``.yml``) or JSON (``.json``): optiloc's camera file, an
+    OpenCV ``FileStorage`` (also ``.xml``) or a ROS ``camera_info`` (:mod:`optiloc.camera.formats`).
 
     Raises
     ------
     FileFormatError
         Naming the file and the field (missing, of the wrong type, or inconsistent with the model).
     """
+    from optiloc.camera import formats
+
     file_path = Path(path)
     suffix = file_path.suffix.lower()
-    if suffix not in (".json", ".yaml", ".yml"):
-        raise FileFormatError(file_path, "", "unknown camera file type; expected .yaml, .yml or .json")
-    document = parse_document(file_path, read_text(file_path), "json" if suffix == ".json" else "yaml")
+    if suffix not in (".json", ".yaml", ".yml", ".xml"):
+        raise FileFormatError(file_path, "", "unknown camera file type; expected .yaml, .yml, .json or .xml")
+    text = read_text(file_path)
+    if suffix == ".xml" or formats.is_opencv_storage(text):
+        return formats.load_opencv_camera(file_path)
+    document = parse_document(file_path, text, "json" if suffix == ".json" else "yaml")
+    if formats.is_ros_camera_info(document):
+        return formats.ros_camera(document, file_path)
     return camera_from_document(document, file_path)
 
 

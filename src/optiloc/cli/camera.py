@@ -18,9 +18,12 @@ from optiloc.errors import FieldError, FileFormatError, InputError
 __all__ = ["camera_app"]
 
 camera_app = typer.Typer(
-    rich_markup_mode=None, help="Camera receivers: check, calibrate, angular precision.", no_args_is_help=True
-)
-CameraArgument = Annotated[Path, typer.Option("--camera", help="Camera file (.yaml, .json).")]
+    rich_markup_mode=None, help="Camera receivers: check, convert, calibrate, angular precision.",
+    no_args_is_help=True,
+)  # fmt: skip
+CameraArgument = Annotated[
+    Path, typer.Option("--camera", help="Camera file (.yaml, .json; also OpenCV FileStorage, ROS camera_info).")
+]
 
 
 @camera_app.command("check")
@@ -41,11 +44,30 @@ def camera_check(
         fov = 2 * math.degrees(camera.max_polar_rad)
         shutter = f", rolling shutter {camera.row_rate_hz:g} rows/s" if camera.row_rate_hz else ""
         stdout.print(
-            f"ok {camera_file}: {camera.model}, {camera.width_px} x {camera.height_px} px of "
-            f"{1e6 * camera.pixel_pitch_m:g} um, field of view {fov:.1f} deg{shutter}"
+            f"ok {camera_file}: {camera.model}, {camera.width_px} x {camera.height_px} px"
+            + (f" of {1e6 * camera.pixel_pitch_m:g} um" if camera.pixel_pitch_m else "")
+            + f", field of view {fov:.1f} deg{shutter}"
         )
 
     emit(as_json, document, render)
+
+
+@camera_app.command("convert")
+def camera_convert(
+    camera_file: Annotated[Path, typer.Argument(help="Camera file: optiloc's, OpenCV FileStorage or ROS camera_info.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The camera file to write (.yaml, .json).")],
+    opencv: Annotated[
+        bool, typer.Option("--opencv", help="Write OpenCV FileStorage (readable by cv2.FileStorage) instead.")
+    ] = False,
+    as_json: JsonOption = False,
+) -> None:
+    """Convert a camera file between optiloc's format, OpenCV FileStorage and ROS camera_info (read)."""
+    from optiloc.camera.formats import save_opencv_camera
+
+    camera = load_camera(camera_file)
+    written = save_opencv_camera(camera, output) if opencv else save_camera(camera, output)
+    document = {**camera.as_dict(), "written": str(written), "format": "opencv" if opencv else "optiloc"}
+    emit(as_json, document, lambda: stdout.print(f"wrote {written}"))
 
 
 @camera_app.command("calibrate")
