@@ -1,5 +1,6 @@
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -149,6 +150,29 @@ def test_a_rolling_shutter_photo_gives_ids_and_pose(tmp_path):
     )
     with pytest.raises(InputError, match="one frequency per beacon"):
         locate_image(photo, several, scene.camera)
+
+
+def test_a_downscaled_photo_gets_the_camera_scaled_with_a_note(tmp_path):
+    scene = load_scene("rolling-photo")
+    frame = Renderer(scene).frame(0)
+    half = cv2.resize(frame.image, (960, 540), interpolation=cv2.INTER_AREA)  # a phone's downscaled output
+    photo = tmp_path / "half.png"
+    with VideoWriter(photo, scene.fps, 960, 540) as writer:
+        writer.write(half)
+    located = locate_image(photo, scene.beacons, scene.camera)
+    assert "camera scaled to the photo's 960x540 pixels" in located.note
+    visible = {b for b, seen in zip(scene.beacons.ids, frame.truth.visible, strict=True) if seen}
+    # half the rows: the highest identifier's stripes may no longer be resolved; none is misnamed
+    assert set(located.identified) <= visible and len(located.identified) >= len(visible) - 1 and located.fix.ok
+    assert np.linalg.norm(located.fix.position_m - frame.truth.position_m) < 2e-3
+    # the scaled camera maps a direction where the full one does, in the scaled pixel grid
+    directions = np.array([[0.2, -0.1, 1.0], [-0.4, 0.3, 1.0]])
+    full, scaled = scene.camera, scene.camera.scaled_to(960, 540)
+    np.testing.assert_allclose(scaled.project(directions).pixels, (full.project(directions).pixels + 0.5) / 2 - 0.5)
+    assert scaled.row_rate_hz == pytest.approx(full.row_rate_hz / 2)
+    for width, height in ((1280, 720), (960, 600)):  # 2/3, and another aspect ratio
+        with pytest.raises(InputError, match="whole factor"):
+            full.scaled_to(width, height)
 
 
 def test_error_statistics_by_hand():

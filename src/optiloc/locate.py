@@ -256,7 +256,8 @@ def locate_image(
     Raises
     ------
     InputError
-        No row rate, codes that are not single frequencies, a photo of another size than the camera.
+        No row rate, codes that are not single frequencies, a photo of another size than the camera
+        (a whole scale of it is fine: :meth:`CameraModel.scaled_to`, said in the result's ``note``).
     """
     if camera.row_rate_hz is None:
         raise InputError("camera: row_rate_hz (rows read per second) is needed to read stripes")
@@ -270,11 +271,15 @@ def locate_image(
     with open_video(path) as reader:
         planes = next(iter(reader.frames()))
     image = np.asarray(planes.luma, dtype=np.float32)
+    scaled = ""
     if image.shape != (camera.height_px, camera.width_px):
-        raise InputError(
-            f"{path}: the photo is {image.shape[1]}x{image.shape[0]} pixels but the camera is "
-            f"{camera.width_px}x{camera.height_px}"
-        )
+        try:
+            camera = camera.scaled_to(image.shape[1], image.shape[0])
+        except InputError as error:
+            raise InputError(f"{path}: {error}") from None
+        scaled = f"camera scaled to the photo's {image.shape[1]}x{image.shape[0]} pixels"
+    row_rate_hz = camera.row_rate_hz
+    assert row_rate_hz is not None  # checked above; scaling keeps it
     level = background_level(image)
     blurred = cv2.GaussianBlur(image, (0, 0), blur_px) if blur_px > 0 else image
     blurred_level = background_level(blurred)
@@ -286,7 +291,7 @@ def locate_image(
         u0, v0 = max(u0 - grow, 0), max(v0 - grow, 0)
         u1, v1 = min(u1 + grow, camera.width_px - 1), min(v1 + grow, camera.height_px - 1)
         patch = image[v0 : v1 + 1, u0 : u1 + 1] - level[0]
-        decode = decode_stripes(patch, camera.row_rate_hz, identifiers, readout=camera.readout)
+        decode = decode_stripes(patch, row_rate_hz, identifiers, readout=camera.readout)
         statuses.append(decode.status.value)
         # a second spot of a beacon already named (a reflection) gives no second bearing: the first is kept
         if decode.status is not DecodeStatus.OK or decode.beacon_id in ids:
@@ -303,5 +308,5 @@ def locate_image(
         ids, centroids, np.zeros(len(ids)), 0.0, beacons, camera, method(method_name).name,
         math.radians(sigma_floor_deg), None, None, solver_options or {},
     )  # fmt: skip
-    note = "" if len(spots) else "no spots"
+    note = "; ".join(part for part in (scaled, "" if len(spots) else "no spots") if part)
     return Located(fix, 0.0, 0.0, len(spots), tuple(sorted(ids)), len(spots) - len(ids), note, tuple(statuses))

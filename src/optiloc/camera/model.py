@@ -345,6 +345,41 @@ class CameraModel:
             raise InputError("camera: no row_rate_hz, so no rolling-shutter timing")
         return np.asarray(np.asarray(rows, dtype=np.float64) / self.row_rate_hz)
 
+    def scaled_to(self, width_px: int, height_px: int) -> CameraModel:
+        """This camera for an image ``width_px`` x ``height_px`` that is its sensor scaled by a whole
+        factor (a phone's downscaled output, or an upscaled one): focal lengths, principal point,
+        pixel pitch and row rate scaled, the distortion (in normalised coordinates) kept.
+
+        Raises
+        ------
+        InputError
+            Any other size: another aspect ratio, or a scale that is neither a whole number nor one
+            over a whole number.
+        """
+        scale = width_px / self.width_px
+        whole = max(scale, 1.0 / scale)
+        if height_px * self.width_px != width_px * self.height_px or abs(whole - round(whole)) > 1e-9:
+            raise InputError(
+                f"the image is {width_px}x{height_px} pixels but the camera is {self.width_px}x{self.height_px}: "
+                "not the camera's sensor scaled by a whole factor"
+            )
+        changes: dict[str, Any] = {"width_px": width_px, "height_px": height_px}
+
+        def centre(value: float) -> float:  # pixel centres at integers: edges at -0.5 scale
+            return (value + 0.5) * scale - 0.5
+
+        if self.camera_matrix is not None:
+            (fx, skew, cx), (_, fy, cy), _ = self.camera_matrix
+            changes["camera_matrix"] = [[fx * scale, skew * scale, centre(cx)], [0.0, fy * scale, centre(cy)],
+                                        [0.0, 0.0, 1.0]]  # fmt: skip
+        if self.principal_point_px is not None:
+            changes["principal_point_px"] = (centre(self.principal_point_px[0]), centre(self.principal_point_px[1]))
+        if self.pixel_pitch_m is not None:
+            changes["pixel_pitch_m"] = self.pixel_pitch_m / scale
+        if self.row_rate_hz is not None:  # the same readout time over fewer (or more) lines
+            changes["row_rate_hz"] = self.row_rate_hz * scale
+        return self.with_changes(**changes)
+
     def with_changes(self, **changes: Any) -> CameraModel:
         """A copy with some fields changed (validated)."""
         return replace(self, **changes)
