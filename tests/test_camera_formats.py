@@ -10,7 +10,7 @@ import yaml
 from optiloc.camera import CameraModel, load_camera
 from optiloc.camera.formats import save_opencv_camera
 from optiloc.errors import FileFormatError
-from tests.cli._helpers import run_json
+from tests.cli._helpers import run, run_json
 
 K = [[1480.5, 0.0, 962.3], [0.0, 1478.9, 541.7], [0.0, 0.0, 1.0]]
 DISTORTION = [0.11, -0.23, 0.001, -0.002, 0.05]
@@ -145,3 +145,34 @@ def test_the_convert_command_writes_either_format(capsys, tmp_path):
     storage = cv2.FileStorage(str(tmp_path / "cv.yaml"), cv2.FILE_STORAGE_READ)
     assert storage.getNode("camera_matrix").mat()[0, 0] == 525.0 and int(storage.getNode("image_width").real()) == 640
     storage.release()
+
+
+def test_a_first_camera_from_a_photo_s_exif(capsys, tmp_path):
+    from PIL import Image
+
+    def photo(name, **tags):
+        exif = Image.Exif()
+        ifd = exif.get_ifd(0x8769)
+        for key, value in tags.items():
+            (exif if key == "orientation" else ifd)[{"orientation": 0x0112, "f35": 0xA405, "f": 0x920A,
+                                                     "xres": 0xA20E, "unit": 0xA210}[key]] = value  # fmt: skip
+        path = tmp_path / name
+        Image.new("L", (4000, 3000)).save(path, exif=exif)
+        return path
+
+    document = run_json(capsys, "camera", "from-photo", str(photo("a.jpg", f35=26, orientation=6)), "-o",
+                        str(tmp_path / "a.yaml"))  # fmt: skip
+    assert document["calibrated"] is False and document["orientation"] == 6
+    camera = load_camera(tmp_path / "a.yaml")
+    assert (camera.width_px, camera.height_px) == (4000, 3000)
+    assert camera.matrix[0, 0] == pytest.approx(26 * 5000 / np.hypot(36, 24)) and camera.matrix[0, 2] == 1999.5
+    # focal length and the focal plane's resolution: 4.25 mm at 1000 px per mm
+    from optiloc.camera.exif import camera_from_photo
+
+    metric, source = camera_from_photo(photo("b.jpg", f=4.25, xres=1000.0, unit=4))
+    assert metric.matrix[1, 1] == pytest.approx(4250.0) and "FocalPlaneXResolution" in source["focal_from"]
+    code, _, error = run(capsys, "camera", "from-photo", str(photo("c.jpg")), "-o", str(tmp_path / "c.yaml"))
+    assert code == 2 and "no focal length" in error and "c.jpg" in error
+    (tmp_path / "d.jpg").write_bytes(b"\xff\xd8 not really a jpeg")
+    code, _, error = run(capsys, "camera", "from-photo", str(tmp_path / "d.jpg"), "-o", str(tmp_path / "d.yaml"))
+    assert code == 2 and "d.jpg" in error

@@ -169,7 +169,7 @@ def test_a_downscaled_photo_gets_the_camera_scaled_with_a_note(tmp_path):
     directions = np.array([[0.2, -0.1, 1.0], [-0.4, 0.3, 1.0]])
     full, scaled = scene.camera, scene.camera.scaled_to(960, 540)
     np.testing.assert_allclose(scaled.project(directions).pixels, (full.project(directions).pixels + 0.5) / 2 - 0.5)
-    assert scaled.row_rate_hz == pytest.approx(full.row_rate_hz / 2)
+    assert full.row_rate_hz is not None and scaled.row_rate_hz == pytest.approx(full.row_rate_hz / 2)
     for width, height in ((1280, 720), (960, 600)):  # 2/3, and another aspect ratio
         with pytest.raises(InputError, match="whole factor"):
             full.scaled_to(width, height)

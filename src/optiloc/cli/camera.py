@@ -70,6 +70,33 @@ def camera_convert(
     emit(as_json, document, lambda: stdout.print(f"wrote {written}"))
 
 
+@camera_app.command("from-photo")
+def camera_from_photo(
+    photo: Annotated[Path, typer.Argument(help="A photo (JPEG, ...) with EXIF tags.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The camera file to write (.yaml, .json).")],
+    as_json: JsonOption = False,
+) -> None:
+    """A first camera from a photo's EXIF (focal length, image size): a pinhole with its centre in the
+    middle and no distortion, uncalibrated (optiloc camera calibrate measures one)."""
+    from optiloc.camera.exif import camera_from_photo as from_photo
+
+    camera, source = from_photo(photo)
+    written = save_camera(camera, output)
+    document = {**camera.as_dict(), **source, "written": str(written)}
+
+    def render() -> None:
+        stdout.print(
+            f"uncalibrated camera from {photo.name}'s EXIF ({source['focal_from']}): {camera.width_px} x "
+            f"{camera.height_px} px, focal length {source['focal_px']:.1f} px, centre in the middle, no distortion"
+        )
+        if source["orientation"] not in (1, None):
+            stdout.print(f"the photo is shown rotated ({source['orientation_means']}); the camera is for its "
+                         "pixels as stored, which optiloc reads")  # fmt: skip
+        stdout.print(f"wrote {written}")
+
+    emit(as_json, document, render)
+
+
 @camera_app.command("calibrate")
 def camera_calibrate(
     camera_file: CameraArgument,
