@@ -176,3 +176,23 @@ def test_a_first_camera_from_a_photo_s_exif(capsys, tmp_path):
     (tmp_path / "d.jpg").write_bytes(b"\xff\xd8 not really a jpeg")
     code, _, error = run(capsys, "camera", "from-photo", str(tmp_path / "d.jpg"), "-o", str(tmp_path / "d.yaml"))
     assert code == 2 and "d.jpg" in error
+
+
+def test_readme_s_camera_examples_are_valid_camera_files():
+    import re
+    from pathlib import Path
+
+    from optiloc.camera import camera_from_document
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = readme[readme.index("## Camera files") : readme.index("## The Python API")]
+    blocks = re.findall(r"```yaml\n(.*?)```", section, flags=re.S)
+    models = [camera_from_document(yaml.safe_load(block), "README.md").model for block in blocks]
+    assert models == ["thin-lens", "linear", "opencv", "fisheye"]
+    fields = set(re.findall(r"^\| `([a-z_]+)`", section, flags=re.M))
+    named = {
+        name for row in re.findall(r"^\| (`.*?) \|", section, flags=re.M) for name in re.findall(r"`([a-z_]+)`", row)
+    }
+    from optiloc.camera.model import _CameraFile
+
+    assert named == set(_CameraFile.model_fields) and fields <= named  # every field documented, no other
