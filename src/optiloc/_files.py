@@ -19,6 +19,7 @@ from optiloc.errors import FileFormatError, OutputError
 
 __all__ = [
     "MAX_TEXT_BYTES",
+    "STDIN",
     "CsvStream",
     "csv_records",
     "csv_stream",
@@ -27,6 +28,7 @@ __all__ = [
     "parse_document",
     "provenance",
     "read_text",
+    "write_parquet",
     "write_text",
 ]
 
@@ -239,6 +241,10 @@ def write_parquet(path: str | Path, columns: Sequence[str], rows: Sequence[Mappi
     except pa.lib.ArrowException as error:  # a column of mixed types
         raise OutputError(target, f"the table is not one type per column: {str(error)[:200]}") from None
     return target
+
+
+STDIN = Path("-")
+"""The path that stands for standard input (a video piped in) or output (fixes streamed out)."""
 
 
 class CsvStream:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
@@ -26,6 +27,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from optiloc._files import STDIN
 from optiloc._validate import MAX_SIDE_PX
 from optiloc.errors import FileFormatError, InputError, OutputError
 
@@ -196,7 +198,7 @@ class VideoReader:
             self.info = VideoInfo(str(self.path), rate, first.width, first.height, len(self._images),
                                   first.format.name, "images")  # fmt: skip
             return
-        if not self.path.exists():
+        if self.path != STDIN and not self.path.exists():
             raise VideoError(self.path, "", "no such file")
         if self.path.suffix.lower() in IMAGE_SUFFIXES:
             self._images = [self.path]
@@ -205,8 +207,8 @@ class VideoReader:
             self.info = VideoInfo(str(self.path), fps or 1.0, first.width, first.height, 1, first.format.name, "image")
             return
         self._images = []
-        try:
-            self._container = av.open(str(self.path))
+        try:  # "-": standard input, read once as it comes (a pipe from ffmpeg or a camera)
+            self._container = av.open(sys.stdin.buffer if self.path == STDIN else str(self.path))
         except (av.FFmpegError, OSError, UnicodeDecodeError) as error:
             raise VideoError(self.path, "", f"cannot open the video: {_message(error)}") from None
         if not self._container.streams.video:
@@ -337,7 +339,8 @@ def _folder_meta(folder: Path) -> tuple[float | None, int]:
 
 
 def open_video(path: str | Path, fps: float | None = None) -> VideoReader:
-    """Open a video file, an image folder or a single image for reading (use as a context manager)."""
+    """Open a video file, an image folder, a single image, or standard input (``-``) for reading (use
+    as a context manager)."""
     if fps is not None and not (math.isfinite(fps) and fps > 0):
         raise InputError(f"fps must be a positive frame rate, got {fps}")
     return VideoReader(path, fps)

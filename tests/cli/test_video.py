@@ -17,6 +17,33 @@ def test_scene_commands(capsys, tmp_path):
     assert code == 2 and "no such file" in err
 
 
+def test_a_video_piped_in_gives_fixes_streamed_out_as_json_lines(capsys, tmp_path):
+    """``ffmpeg ... | optiloc locate - -o -``: a stream read once from standard input, one JSON object per
+    fix on standard output, the same fixes as from the file."""
+    import json
+    import subprocess
+    import sys
+
+    clip = tmp_path / "clip.mkv"
+    run_json(capsys, "render", "default", "-o", str(clip), "--codec", "h264", "--duration-s", "0.75")
+    from_file = run_json(capsys, "locate", str(clip), "--scene", "default")["fixes"]
+
+    def piped(*arguments: str) -> subprocess.CompletedProcess[str]:
+        with clip.open("rb") as stdin:
+            return subprocess.run([sys.executable, "-c", "from optiloc.cli import main; main()", "locate", "-",
+                                   *arguments], stdin=stdin, capture_output=True, text=True, timeout=300)  # fmt: skip
+
+    done = piped("--scene", "default", "-o", "-")
+    assert done.returncode == 0, done.stderr
+    streamed = [json.loads(line) for line in done.stdout.splitlines()]
+    assert [row["status"] for row in streamed] == ["ok", "ok"] and "2 fixes streamed" in done.stderr
+    assert [row["x_m"] for row in streamed] == pytest.approx([row["x_m"] for row in from_file], abs=1e-9)
+    refused = piped("--beacons", str(tmp_path / "missing.yaml"))
+    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1
+    code, _, err = run(capsys, "locate", str(clip), "--scene", "default", "-o", "-", "--json")
+    assert code == 2 and "JSON lines" in err
+
+
 def test_render_locate_evaluate(capsys, tmp_path):
     """The end-to-end commands on the first static position of the default scene (1.5 s of it)."""
     clip, truth, fixes = tmp_path / "clip.mp4", tmp_path / "truth.csv", tmp_path / "fixes.csv"

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
+import sys
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -11,6 +14,7 @@ import typer
 from rich.table import Table
 from scipy.spatial.transform import Rotation
 
+from optiloc._files import STDIN, jsonable
 from optiloc.cli._common import (
     JsonOption,
     PlotOption,
@@ -203,7 +207,9 @@ def _orientation_option(text: str, scene: Any) -> Any:
 
 
 def locate(
-    video: Annotated[Path, typer.Argument(help="A video (mp4, mov, mkv, avi, ...), an image folder or an image.")],
+    video: Annotated[
+        Path, typer.Argument(help="A video (mp4, mov, mkv, avi, ...), an image folder, an image, or - (stdin).")
+    ],
     scene: Annotated[str | None, typer.Option("--scene", help="The scene it was filmed in ('default' too).")] = None,
     beacons: Annotated[Path | None, typer.Option("--beacons", help="Beacon map with codes (.yaml, .json).")] = None,
     camera: Annotated[Path | None, typer.Option("--camera", help="Camera file (.yaml, .json).")] = None,
@@ -231,7 +237,9 @@ def locate(
     fps: Annotated[
         float | None, typer.Option("--fps", help="Frame rate of an image folder without video.json.")
     ] = None,
-    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write the fixes CSV.")] = None,
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Write the fixes CSV; - streams them as JSON lines.")
+    ] = None,
     alert_limit_m: Annotated[
         float | None,
         typer.Option("--alert-limit", help="Fixes whose protection level exceeds this [m] become 'unavailable'."),
@@ -250,6 +258,9 @@ def locate(
     from optiloc.video import open_video
 
     check_alert_limit(alert_limit_m)  # before the work, not after it
+    streaming = output == STDIN
+    if streaming and as_json:
+        raise InputError("-o - streams the fixes as JSON lines on stdout; leave out --json")
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
     entry = method(method_name)
     if loaded is not None and loaded.identification.method == "stripes":
@@ -257,8 +268,13 @@ def locate(
     if loaded is not None and window_s is None and loaded.plan is not None:
         plan = loaded.plan
     else:
-        with open_video(video, fps) as reader:
-            rate = reader.info.fps
+        if video == STDIN:  # read once: its rate is not probed ahead
+            if fps is None:
+                raise InputError("standard input is read once: give its frame rate (--fps) or a --scene with its plan")
+            rate = fps
+        else:
+            with open_video(video, fps) as reader:
+                rate = reader.info.fps
         window = window_s if window_s is not None else (loaded.identification.window_s if loaded else 0.5)
         waveform: Literal["sine", "square"] = loaded.identification.waveform if loaded else "sine"
         plan = plan_from_codes(beacon_map, rate, window_s=window, waveform=waveform)
@@ -270,7 +286,7 @@ def locate(
     if not entry.needs_orientation and orientation is not None:
         raise InputError(f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods")
     rotation = _orientation_option(text, loaded) if entry.needs_orientation else None
-    writer = FixesWriter(output) if output is not None else None
+    writer = FixesWriter(output) if output is not None and not streaming else None
     rows: list[dict[str, Any]] = []
     try:
         with progress_bar(f"locating ({entry.name})", not as_json) as advance:
@@ -283,8 +299,11 @@ def locate(
                 rows.append(fix_row(located))
                 if writer is not None:
                     writer.write(located)
+                if streaming:  # one JSON object per fix, flushed: a reader sees each as it comes
+                    sys.stdout.write(json.dumps(jsonable(rows[-1])) + "\n")
+                    sys.stdout.flush()
     except OptilocError:
-        # with an output file the fixes so far are already on disk (flushed row by row); without one, show them
+        # with an output file (or stream) the fixes so far are already out, row by row; without one, show them
         if rows and not output:
             _report_fixes(rows, video, entry.name, as_json)
         raise
@@ -297,8 +316,13 @@ def locate(
     if damaged and not as_json:
         stderr.print(f"optiloc: warning: {video}: {damaged} window(s) hold frames the decoder reported damaged")
     if all(row["spots"] == 0 for row in rows):
-        _report_fixes(rows, video, entry.name, as_json)
+        if not streaming:
+            _report_fixes(rows, video, entry.name, as_json)
         raise InputError(f"{video}: no beacon spots in any window (every fix too_few_beacons)")
+    if streaming:  # stdout holds the fixes alone
+        statuses = ", ".join(f"{s} {n}" for s, n in sorted(Counter(row["status"] for row in rows).items()))
+        stderr.print(f"{len(rows)} fixes streamed ({statuses})")
+        return
     _report_fixes(rows, video, entry.name, as_json, output)
 
 
