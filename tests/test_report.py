@@ -32,12 +32,13 @@ def test_the_report_holds_its_figures_and_needs_no_network(page_html):
     assert html.count("\n", html.index("<pre>")) > result.best.beacon_count  # a line per beacon
 
 
-def test_chromium_renders_the_report_with_every_figure_and_no_error(page_html, tmp_path):
+def _in_chromium(html, path):
+    """Open a page in headless Chromium: its console messages, requests, images (complete, width,
+    height), verdict text, rows of its designs table and a full-page screenshot."""
     from playwright.sync_api import sync_playwright
 
     assert os.path.exists(CHROMIUM), f"no Chromium at {CHROMIUM}: install Debian's chromium (make test does)"
-    path = tmp_path / "report.html"
-    path.write_text(page_html[1], encoding="utf-8")
+    path.write_text(html, encoding="utf-8")
     messages, requests = [], []
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(
@@ -61,10 +62,25 @@ def test_chromium_renders_the_report_with_every_figure_and_no_error(page_html, t
             browser.close()
     assert messages == []
     assert all(url.startswith(("file:", "data:")) for url in requests), requests
-    assert len(images) == 2 and all(done and width > 300 and height > 200 for done, width, height in images)
-    assert "Requirement met" in verdict
+    assert all(done and width > 300 and height > 200 for done, width, height in images)
+    return images, verdict, rows, shot
+
+
+def test_chromium_renders_the_report_with_every_figure_and_no_error(page_html, tmp_path):
+    images, verdict, rows, shot = _in_chromium(page_html[1], tmp_path / "report.html")
+    assert len(images) == 2 and "Requirement met" in verdict
     assert rows == 1 + 1 + 2 + 1  # header, the chosen (pruned) design, the two lattices, the rule of thumb
     assert len(shot) > 50_000  # a page with two figures, not a blank one
+
+
+def test_chromium_renders_a_scene_s_report(tmp_path):
+    from optiloc.design.report import scene_result
+    from optiloc.scene import load_scene
+
+    result = scene_result(load_scene("default"))
+    html = design_report(result, check_design(result.problem, result.best, trials=50))
+    images, verdict, rows, shot = _in_chromium(html, tmp_path / "scene.html")
+    assert len(images) == 2 and "Requirement met" in verdict and rows == 1 + 1 and len(shot) > 50_000
 
 
 def test_the_command_writes_the_report(capsys, tmp_path):

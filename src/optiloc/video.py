@@ -295,7 +295,9 @@ class VideoReader:
                     yield planes
                     index += 1
         except av.FFmpegError as error:
-            raise VideoError(self.path, f"frame {index}", f"cannot decode: {_message(error)}") from None
+            # an MP4 or MOV keeps its index at the end: a pipe, read once, cannot reach it
+            hint = "; a pipe needs a stream format (Matroska, NUT, MPEG-TS), not MP4" if self.path == STDIN else ""
+            raise VideoError(self.path, f"frame {index}", f"cannot decode: {_message(error)}{hint}") from None
         finally:
             av.logging.set_level(level)
         expected = self.info.frames
