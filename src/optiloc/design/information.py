@@ -17,6 +17,7 @@ of view at each receiver height, then kept by the exact cone test.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from itertools import chain
 
@@ -74,38 +75,37 @@ class FloorInformation:
     terms: FloatArray
 
 
-def _footprint_radius(fov: FieldOfView, depth_m: float, extent_m: float) -> float:
-    """The plan radius [m] within which a level receiver ``depth_m`` below a beacon can see it
-    (``extent_m``, the whole layout, for a view to the horizon)."""
-    if fov.max_polar_rad >= math.pi / 2:
-        return extent_m
-    return max(depth_m, 0.0) * math.tan(fov.max_polar_rad) * (1 + 1e-9)
+def _footprints(points: FloatArray, beacons: FloatArray, fov: FieldOfView) -> Iterator[tuple[IntArray, cKDTree, float]]:
+    """Per receiver height: the rows of ``points`` at it, a k-d tree of their plan positions, and the
+    plan radius [m] within which a level receiver there can see the highest beacon (the whole layout
+    for a view to the horizon)."""
+    top = float(beacons[:, 2].max())
+    extent = float(np.ptp(beacons[:, :2], axis=0).max()) + float(np.ptp(points[:, :2], axis=0).max()) + 1.0
+    for height in np.unique(points[:, 2]):
+        rows = np.flatnonzero(points[:, 2] == height)
+        if fov.max_polar_rad >= math.pi / 2:
+            radius = extent
+        else:
+            radius = max(top - float(height), 0.0) * math.tan(fov.max_polar_rad) * (1 + 1e-9)
+        yield rows, cKDTree(points[rows, :2]), radius
 
 
 def pair_count(points: FloatArray, beacons: FloatArray, fov: FieldOfView) -> int:
     """At least as many as the pairs :func:`floor_information` finds: the beacons within each point's
     footprint, before the exact cone test."""
-    top = float(beacons[:, 2].max())
-    extent = float(np.ptp(beacons[:, :2], axis=0).max()) + float(np.ptp(points[:, :2], axis=0).max()) + 1.0
-    total = 0
-    for height in np.unique(points[:, 2]):
-        tree = cKDTree(points[points[:, 2] == height, :2])
-        radius = _footprint_radius(fov, top - height, extent)
-        total += int(np.sum(tree.query_ball_point(beacons[:, :2], radius, return_length=True)))
-    return total
+    return sum(
+        int(np.sum(tree.query_ball_point(beacons[:, :2], radius, return_length=True)))
+        for _, tree, radius in _footprints(points, beacons, fov)
+    )
 
 
 def _pairs(points: FloatArray, beacons: FloatArray, fov: FieldOfView) -> tuple[IntArray, IntArray, FloatArray]:
     """Every (point, beacon) pair with the beacon inside a level receiver's ``fov``, and its offset
     (beacon minus point) [m]."""
-    top = float(beacons[:, 2].max())
-    extent = float(np.ptp(beacons[:, :2], axis=0).max()) + float(np.ptp(points[:, :2], axis=0).max()) + 1.0
     found_points: list[IntArray] = []
     found_beacons: list[IntArray] = []
-    for height in np.unique(points[:, 2]):
-        rows = np.flatnonzero(points[:, 2] == height)
-        radius = _footprint_radius(fov, top - height, extent)
-        found = cKDTree(points[rows, :2]).query_ball_point(beacons[:, :2], radius, return_sorted=False)
+    for rows, tree, radius in _footprints(points, beacons, fov):
+        found = tree.query_ball_point(beacons[:, :2], radius, return_sorted=False)
         near: list[list[int]] = list(np.asarray(found, dtype=object))  # one list of point indices per beacon
         counts = np.fromiter(map(len, near), np.int64, count=len(near))
         found_points.append(rows[np.fromiter(chain.from_iterable(near), np.int64, count=int(counts.sum()))])

@@ -53,11 +53,10 @@ _Change = tuple[NDArray[np.int64], FloatArray, NDArray[np.int64], FloatArray]
 class _Pruning:
     """The state of a pruning: per receiver point its information sums, beacons seen and error."""
 
-    def __init__(self, problem: DesignProblem, floor: FloatArray, start: Design) -> None:
+    def __init__(self, problem: DesignProblem, receivers: FloatArray, start: Design) -> None:
         self.problem = problem
         self.heights = len(receiver_heights(problem))
-        self.points = len(floor)
-        receivers = floor_receivers(problem, floor)
+        self.points = len(receivers) // self.heights
         self.information = floor_information(problem.method, receivers, start.beacons.positions,
                                              problem.guaranteed_fov, problem.bearing_weights)  # fmt: skip
         self.sums = self.information.sums.copy()
@@ -136,7 +135,7 @@ def prune_design(problem: DesignProblem, floor: FloatArray, start: Design) -> De
     terms = 6 if problem.method == "aoa" else 21
     if pair_count(receivers, start.beacons.positions, problem.guaranteed_fov) * (terms + 5) * 8 > MAX_PRUNE_BYTES:
         return start
-    state = _Pruning(problem, floor, start)
+    state = _Pruning(problem, receivers, start)
     kept = np.ones(len(start.beacons), dtype=bool)
     removable = list(range(start.fixtures, len(start.beacons)))
     for _ in range(MAX_PRUNE_PASSES):

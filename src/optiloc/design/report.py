@@ -119,10 +119,11 @@ def scene_result(scene: Scene, required_m: float = 0.01, coverage: float = 0.95,
     heights = poses.positions_m[:, 2]
     axes = poses.rotations.as_matrix()[:, :, 2]  # body +z in the global frame
     tilt = float(np.arccos(np.clip(axes[:, 2], -1.0, 1.0)).max())
-    if tilt >= inscribed_polar_rad(scene.camera):
+    inscribed = inscribed_polar_rad(scene.camera)
+    if tilt >= inscribed:
         raise InputError(
             f"scene {scene.name}: its trajectory tilts the camera up to {math.degrees(tilt):.0f} deg, beyond the "
-            f"{math.degrees(inscribed_polar_rad(scene.camera)):.0f} deg its sensor sees on every side: no direction "
+            f"{math.degrees(inscribed):.0f} deg its sensor sees on every side: no direction "
             "is always in view to judge its layout by"
         )
     low, high = scene.beacons.positions[:, :2].min(axis=0), scene.beacons.positions[:, :2].max(axis=0)

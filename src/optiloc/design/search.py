@@ -493,8 +493,9 @@ def check_design(problem: DesignProblem, design: Design, trials: int = 1000, see
             continue
         camera = problem.camera
         if camera is not None:  # the centroids, noisy; one that the noise pushes off the sensor is lost
-            seen = seen[camera.project(directions[seen]).visible]
-            pixels = camera.project(directions[seen]).pixels + rng.normal(0.0, problem.sigma_px, (len(seen), 2))
+            projected = camera.project(directions[seen])
+            seen = seen[projected.visible]
+            pixels = projected.pixels[projected.visible] + rng.normal(0.0, problem.sigma_px, (len(seen), 2))
             on_sensor = camera.in_image(pixels)
             seen, pixels = seen[on_sensor], pixels[on_sensor]
             if len(seen) < problem.min_in_view:
