@@ -137,7 +137,7 @@ def test_a_rolling_shutter_photo_gives_ids_and_pose(tmp_path):
     photo = tmp_path / "photo.png"
     with VideoWriter(photo, scene.fps, 1920, 1080) as writer:
         writer.write(frame.image)
-    located = locate_image(photo, scene.beacons, scene.camera)
+    located = locate_image(photo, scene.beacons, scene.camera, frequency_tolerance=scene.frequency_tolerance)
     visible = {b for b, seen in zip(scene.beacons.ids, frame.truth.visible, strict=True) if seen}
     assert set(located.identified) == visible and len(visible) >= 6
     assert located.fix.ok
@@ -159,7 +159,7 @@ def test_a_downscaled_photo_gets_the_camera_scaled_with_a_note(tmp_path):
     photo = tmp_path / "half.png"
     with VideoWriter(photo, scene.fps, 960, 540) as writer:
         writer.write(half)
-    located = locate_image(photo, scene.beacons, scene.camera)
+    located = locate_image(photo, scene.beacons, scene.camera, frequency_tolerance=0.0)
     assert "camera scaled to the photo's 960x540 pixels" in located.note
     visible = {b for b, seen in zip(scene.beacons.ids, frame.truth.visible, strict=True) if seen}
     # half the rows: the highest identifier's stripes may no longer be resolved; none is misnamed

@@ -805,6 +805,35 @@ def _rolling_photo(runs: Sequence[Run]) -> str:
     )
 
 
+def _phone_photo(runs: Sequence[Run]) -> str:
+    fix = runs[1].document
+    with (_scratch() / runs[0].document["truth"]).open() as handle:  # the render's truth file
+        truth = next(csv.DictReader(handle))
+    visible = sorted(k[: -len("_visible")] for k, v in truth.items() if k.endswith("_visible") and v == "1")
+    identified = fix["identified_ids"].split()
+    position = math.dist([fix["x_m"], fix["y_m"], fix["z_m"]], [float(truth[k]) for k in ("x_m", "y_m", "z_m")])
+    sigma = math.sqrt(sum(fix[k] ** 2 for k in ("sigma_x_m", "sigma_y_m", "sigma_z_m")))
+    spots = fix["spots_found"]
+    rejected = [s for s in spots if s["status"] == "rejected"]
+    others = sorted({s["status"] for s in spots if s["beacon_id"] is None})
+    named = (
+        f"all {len(visible)} beacons in view" if sorted(identified) == visible
+        else f"{len(identified)} beacons ({len(visible)} in view)"
+    )  # fmt: skip
+    reflection = (
+        f"the reflection, which carries {rejected[0]['beacon_id']}'s frequency, is rejected by the pose "
+        if rejected else "no blob is rejected "
+    )  # fmt: skip
+    return (
+        "A 12 MP phone JPEG (`phone-photo`: five round LEDs 12 cm across switched on and off at 2000-4000 Hz, "
+        "clipped bright stripes, vignetting, quality 90, a window and the window glass's mirror image of a "
+        f"beacon): `locate-image` finds {len(spots)} bright blobs and names {named}; {reflection}and the "
+        f"others are listed as {', '.join(others)}. The row rate comes out {fix['row_rate_scale']:.4f} times "
+        f"the camera file's, and the position {mm(position, 1)} mm from the truth, with a predicted sigma of "
+        f"{mm(sigma, 1)} mm (status {fix['status']})."
+    )
+
+
 def _bench_video(runs: Sequence[Run]) -> str:
     decode = bench_row(runs, "locate 1920x1080 H.264", "PyAV")
     real_time = bench_row(runs, "locate 1920x1080 H.264", "real time")
@@ -1138,6 +1167,14 @@ BLOCKS: dict[str, Block] = _blocks(
             cli("locate-image {tmp}/photo.png --scene rolling-photo --json"),
         ),
         _rolling_photo,
+    ),
+    Block(
+        "phone-photo",
+        (
+            cli("render phone-photo -o {tmp}/phone.jpg --truth {tmp}/phone.csv --json"),
+            cli("locate-image {tmp}/phone.jpg --scene phone-photo --json"),
+        ),
+        _phone_photo,
     ),
     Block("bench-video", (SAVED_BENCH,), _bench_video),
     Block(

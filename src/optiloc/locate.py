@@ -7,9 +7,9 @@ at the window's centre through the camera model (:meth:`optiloc.camera.CameraMod
 generator: fixes come out as windows complete, so a caller can write them while the video is still
 being read, and keeps them if reading fails later.
 
-``locate_image``: one photo from a rolling-shutter camera: spots (found on a blurred copy, so the dark
-stripes do not split them), their stripe frequencies (:func:`optiloc.ids.decode_stripes`), bearings and
-the orientation-free pose.
+``locate_image``: one photo from a rolling-shutter camera: blobs above the photo's background, bridged
+along the readout axis so dark stripes do not split them, named by their stripes (:mod:`optiloc.photo`),
+bearings and the orientation-free pose.
 
 A :class:`Located`'s row of the fixes CSV is :func:`optiloc.records.fix_row`; :class:`optiloc.records.FixesWriter`
 writes them as they come.
@@ -17,13 +17,13 @@ writes them as they come.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
@@ -32,13 +32,23 @@ from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
 from optiloc.camera import CameraModel
 from optiloc.errors import InputError
-from optiloc.extract import ExtractSettings, Tracker, WindowSeries, background_level, find_spots
-from optiloc.ids import DecodeStatus, Plan, decode_series, decode_stripes
+from optiloc.extract import ExtractSettings, Tracker, WindowSeries
+from optiloc.ids import DecodeStatus, Plan, decode_series
+from optiloc.photo import (
+    FREQUENCY_TOLERANCE,
+    ROW_RATE_TOLERANCE,
+    PhotoSpot,
+    bridge_rows,
+    find_photo_spots,
+    name_spots,
+    photo_background,
+    photo_spots,
+)
 from optiloc.solve import METHODS, Fix, FixStatus, method
 from optiloc.solve.fix import no_fix
 from optiloc.video import open_video
 
-__all__ = ["DEFAULT_SIGMA_FLOOR_DEG", "Located", "locate_image", "locate_video"]
+__all__ = ["DEFAULT_SIGMA_FLOOR_DEG", "Located", "PhotoReport", "locate_image", "locate_video"]
 
 DEFAULT_SIGMA_FLOOR_DEG = 0.05
 """Smallest angular error a bearing is credited with [deg]: what a camera's calibration can hold to
@@ -77,6 +87,23 @@ class Located:
     note: str = ""
     decodes: tuple[str, ...] = field(default=(), repr=False)
     """Each spot's decode status (the order of the window's tracks)."""
+    photo: PhotoReport | None = field(default=None, repr=False)
+    """A photo's blobs, each with what became of it, and its row-rate scale (``locate_image``)."""
+
+
+@dataclass(frozen=True)
+class PhotoReport:
+    """What :func:`locate_image` saw in a photo."""
+
+    spots: tuple[PhotoSpot, ...]
+    row_rate_scale: float
+    """The true row rate over the camera file's, estimated over all the photo's stripes."""
+    background: float
+    """Median background level [pixel values]."""
+    noise: float
+    """Background noise standard deviation [pixel values]."""
+    bridge_rows: int
+    """Dark stripes up to this long were bridged [rows]."""
 
 
 def _rad_per_px(camera: CameraModel, pixels: FloatArray) -> FloatArray:
@@ -235,6 +262,44 @@ def _locate_window(
     )  # fmt: skip
 
 
+_MAX_CHOICES = 16
+"""Most ways of picking one blob per beacon that are tried when blobs share a beacon (reflections)."""
+
+
+def _solve_choices(
+    spots: list[PhotoSpot], named: list[int], beacons: BeaconMap, camera: CameraModel, method_name: str,
+    sigma_floor_rad: float, options: dict[str, Any],
+) -> tuple[Fix, set[int]]:  # fmt: skip
+    """The fix from one blob per named beacon; where blobs share a beacon (a reflection) every choice is
+    solved (up to :data:`_MAX_CHOICES`, the largest first) and the one the pose fits best is kept
+    (:func:`_choice_score`). Returns it and the blobs it used."""
+    groups: dict[str, list[int]] = {}
+    for k in named:
+        groups.setdefault(str(spots[k].beacon_id), []).append(k)
+    for members in groups.values():
+        members.sort(key=lambda k: -spots[k].area_px)
+    choices = list(itertools.islice(itertools.product(*groups.values()), _MAX_CHOICES))
+    best: tuple[Fix, set[int]] | None = None
+    for choice in choices:
+        pick = list(choice)
+        fix = _solve(
+            [str(spots[k].beacon_id) for k in pick], np.array([spots[k].centroid_px for k in pick]).reshape(-1, 2),
+            np.array([spots[k].sigma_px for k in pick]), 0.0, beacons, camera, method_name, sigma_floor_rad,
+            None, None, options,
+        )  # fmt: skip
+        score = _choice_score(fix)
+        if best is None or score < _choice_score(best[0]):
+            best = (fix, set(pick))
+    assert best is not None  # product() of no groups still gives one (empty) choice
+    return best
+
+
+def _choice_score(fix: Fix) -> tuple[bool, bool, int, float]:
+    """Lower is better: a consistent status, a verified one, fewer bearings rejected, a smaller residual."""
+    residual = fix.residual_rms_rad if math.isfinite(fix.residual_rms_rad) else math.inf
+    return (not fix.status.consistent, not fix.ok, len(fix.rejected_ids), residual)
+
+
 def locate_image(
     path: str | Path,
     beacons: BeaconMap,
@@ -242,25 +307,32 @@ def locate_image(
     *,
     method_name: str = "pose",
     sigma_floor_deg: float = DEFAULT_SIGMA_FLOOR_DEG,
-    settings: ExtractSettings | None = None,
-    blur_px: float = 4.0,
+    rate_tolerance: float = ROW_RATE_TOLERANCE,
+    frequency_tolerance: float = FREQUENCY_TOLERANCE,
     solver_options: dict[str, Any] | None = None,
 ) -> Located:
-    """The pose from one rolling-shutter photo.
+    """The pose from one rolling-shutter photo (:mod:`optiloc.photo`).
 
     Each beacon's code must be a single frequency (``{"luma": [f]}``); the camera needs its
-    ``row_rate_hz`` and ``readout``. Spots are found on a copy blurred by ``blur_px`` (so dark stripes
-    do not split a spot); each spot's box in the photo itself is decoded by its stripes, and its
-    intensity-weighted centroid (unbiased once a few stripes cross the spot) becomes a bearing.
+    ``row_rate_hz`` and ``readout``. Blobs are found above the photo's smooth background, bridged
+    along the readout axis; each is named by its stripes after one common row-rate scale (within
+    ``rate_tolerance`` of the camera file's; each LED within ``frequency_tolerance`` of its
+    frequency); the named ones become bearings whose sigma adds the centroid's to the floor. Two blobs
+    named alike (a reflection) both go to the solver, whose blunder test rejects one. The result's
+    ``photo`` lists every blob and what became of it, and the scale.
 
     Raises
     ------
     InputError
-        No row rate, codes that are not single frequencies, a photo of another size than the camera
-        (a whole scale of it is fine: :meth:`CameraModel.scaled_to`, said in the result's ``note``).
+        No row rate, codes that are not single frequencies, identifiers closer than the tolerances
+        can separate, a photo of another size than the camera (a whole scale of it is fine:
+        :meth:`CameraModel.scaled_to`, said in the result's ``note``).
     """
     if camera.row_rate_hz is None:
         raise InputError("camera: row_rate_hz (rows read per second) is needed to read stripes")
+    for name, value in (("rate_tolerance", rate_tolerance), ("frequency_tolerance", frequency_tolerance)):
+        if not (math.isfinite(value) and 0 <= value < 0.5):
+            raise InputError(f"{name}: expected a share in [0, 0.5), got {value!r}")
     identifiers: dict[float, str] = {}
     for beacon_id in beacons.ids:
         code = beacons.codes.get(beacon_id, {})
@@ -268,6 +340,16 @@ def locate_image(
         if len(values) != 1:
             raise InputError(f"beacon {beacon_id}: stripe identification needs one frequency per beacon, got {code}")
         identifiers[float(values[0])] = beacon_id
+    nominal = sorted(identifiers)
+    gaps = np.diff(nominal)
+    close = np.flatnonzero(gaps <= 2 * frequency_tolerance * np.array(nominal[1:]))
+    if len(close):
+        k = int(close[0])
+        raise InputError(
+            f"beacon frequencies {nominal[k]:g} and {nominal[k + 1]:g} Hz cannot be told apart when each LED "
+            f"may be {100 * frequency_tolerance:g} % off: they need more than "
+            f"{2 * frequency_tolerance * nominal[k + 1]:.0f} Hz between them"
+        )
     with open_video(path) as reader:
         planes = next(iter(reader.frames()))
     image = np.asarray(planes.luma, dtype=np.float32)
@@ -280,33 +362,34 @@ def locate_image(
         scaled = f"camera scaled to the photo's {image.shape[1]}x{image.shape[0]} pixels"
     row_rate_hz = camera.row_rate_hz
     assert row_rate_hz is not None  # checked above; scaling keeps it
-    level = background_level(image)
-    blurred = cv2.GaussianBlur(image, (0, 0), blur_px) if blur_px > 0 else image
-    blurred_level = background_level(blurred)
-    spots = find_spots(blurred, settings or ExtractSettings(), level=(blurred_level[0], level[1] / max(blur_px, 1.0)))
-    ids, pixels, statuses = [], [], []
-    for spot in spots:
-        u0, u1, v0, v1 = (int(v) for v in spot[4:8])
-        grow = math.ceil(2 * blur_px) + 2
-        u0, v0 = max(u0 - grow, 0), max(v0 - grow, 0)
-        u1, v1 = min(u1 + grow, camera.width_px - 1), min(v1 + grow, camera.height_px - 1)
-        patch = image[v0 : v1 + 1, u0 : u1 + 1] - level[0]
-        decode = decode_stripes(patch, row_rate_hz, identifiers, readout=camera.readout)
-        statuses.append(decode.status.value)
-        # a second spot of a beacon already named (a reflection) gives no second bearing: the first is kept
-        if decode.status is not DecodeStatus.OK or decode.beacon_id in ids:
-            continue
-        weights = np.clip(patch, 0.0, None)  # noise below the background would weigh negatively
-        rows, cols = np.mgrid[v0 : v1 + 1, u0 : u1 + 1]
-        total = float(weights.sum())
-        ids.append(str(decode.beacon_id))
-        # pixel coordinates are (u, v) = (column, row)
-        pixels.append([float((weights * cols).sum() / total), float((weights * rows).sum() / total)])
-    centroids = np.array(pixels, dtype=np.float64).reshape(-1, 2)
-    # no tracked scatter for a photo's centroids: each bearing is credited with the floor alone
-    fix = _solve(
-        ids, centroids, np.zeros(len(ids)), 0.0, beacons, camera, method(method_name).name,
-        math.radians(sigma_floor_deg), None, None, solver_options or {},
-    )  # fmt: skip
+    background, noise = photo_background(image)
+    bridge = bridge_rows(row_rate_hz, nominal[0], rate_tolerance, frequency_tolerance)
+    labels, stats = find_photo_spots(image, background, noise, bridge, camera.readout)
+    top = 255.0 if float(image.max(initial=0.0)) <= 255.0 else 65535.0
+    band = (0.5 * nominal[0], 1.5 * nominal[-1])
+    found = photo_spots(image, background, noise, labels, stats, row_rate_hz, band, bridge,
+                        readout=camera.readout, top=top)  # fmt: skip
+    spots, scale = name_spots(found, identifiers, row_rate_hz, rate_tolerance=rate_tolerance,
+                              frequency_tolerance=frequency_tolerance)  # fmt: skip
+    named = [k for k, spot in enumerate(spots) if spot.status == "identified" and camera.in_image(spot.centroid_px)]
+    fix, chosen = _solve_choices(
+        spots, named, beacons, camera, method(method_name).name, math.radians(sigma_floor_deg), solver_options or {}
+    )
+    used, rejected = set(fix.used_ids), set(fix.rejected_ids)
+    for k in named:
+        beacon_id = str(spots[k].beacon_id)
+        if k not in chosen:
+            status, why = "rejected", "a second blob of its beacon that the pose fits worse (a reflection)"
+        else:
+            status = "used" if beacon_id in used else "rejected" if beacon_id in rejected else "identified"
+            why = "rejected by the solver's blunder test" if status == "rejected" else ""
+        spots[k] = replace(spots[k], status=status, reason="; ".join(p for p in (spots[k].reason, why) if p))
+    extra = tuple(str(spots[k].beacon_id) for k in named if k not in chosen)
+    fix = replace(fix, rejected_ids=(*fix.rejected_ids, *extra))
+    ids = sorted({str(spots[k].beacon_id) for k in named})
     note = "; ".join(part for part in (scaled, "" if len(spots) else "no spots") if part)
-    return Located(fix, 0.0, 0.0, len(spots), tuple(sorted(ids)), len(spots) - len(ids), note, tuple(statuses))
+    report = PhotoReport(tuple(spots), scale, float(np.median(background)), noise, bridge)
+    return Located(
+        fix, 0.0, 0.0, len(spots), tuple(ids), len(spots) - len(named), note,
+        tuple(spot.status for spot in spots), report,
+    )  # fmt: skip

@@ -6,22 +6,32 @@ Lambertian line-of-sight gain (:func:`optiloc.channel.lambertian_gain`, paper 00
 to the beacon 1 m away on both axes) and its modulation averaged over the exposure, per colour channel
 (with the sensor's crosstalk), and per row for a rolling shutter (each row exposed ``row / row_rate``
 later, so a fast identifier paints stripes); a Gaussian focal spot integrated over each pixel; shot
-noise, read noise, gain, black level, full-well and bit-depth clipping. Background pixels draw from
+noise, read noise, gain, black level, full-well and bit-depth clipping. What real photos show too: an
+LED of a given diameter (its round outline projected through the camera, then blurred by the PSF: a
+large, flat, clipped blob); square waves of any duty cycle (PWM); each LED's frequency off its nominal
+value; a row rate off the camera file's (``calibration_error.row_rate_scale``); vignetting; bright
+unmodulated rectangles (windows, screens, lamps: :class:`optiloc.scene.Distractor`) and beacons' mirror
+images in glossy planes (:class:`optiloc.scene.Reflection`). Background pixels draw from
 the exact discrete distribution of a dark pixel (:mod:`optiloc._noise`). Frames are produced one at a
 time, never the whole clip in memory, and any frame can be rendered on its own (its noise depends only
 on the scene's seed and the frame's index). The ground truth of each frame (:class:`FrameTruth`) is
 written and read by :class:`optiloc.records.TruthWriter` and :func:`optiloc.records.load_truth`.
 
+The truth of a round LED is the projection of its centre (the centroid of its projected outline differs
+from it by a perspective term of order ``f (r / d)^2``: 0.1-1 px for a 7 cm LED 2.5 m away).
+
 Not modelled: motion blur within the exposure, the rolling shutter's geometric skew of a moving
-receiver (the pose is held for the frame), lens vignetting beyond the ``cos`` of eq. (2), reflections.
+receiver (the pose is held for the frame), diffuse reflections, a Bayer mosaic and demosaicking.
 """
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy import special, stats
@@ -29,37 +39,49 @@ from scipy.spatial.transform import Rotation
 
 from optiloc import _noise
 from optiloc.channel import DOWN, lambertian_gain
+from optiloc.errors import InputError
 from optiloc.geometry import global_to_body, unit_vectors
 from optiloc.ids import COLOURS
-from optiloc.scene import Scene
+from optiloc.scene import Distractor, Scene
 
-__all__ = ["Frame", "FrameTruth", "Renderer", "exposure_mean"]
+__all__ = ["Frame", "FrameTruth", "Renderer", "coverage", "exposure_mean"]
 
 FloatArray = NDArray[np.float64]
 _PSF_REACH = 4.0
 """A spot is drawn out to this many PSF sigmas."""
+_OUTLINE_POINTS = 64
+"""Points on a round LED's projected outline."""
+_EDGE_POINTS = 32
+"""Cells along each side of a distractor (a distorting lens bends its edges; a cell out of view is not drawn)."""
+_SUPERSAMPLED_PX = 2048
+"""An outline is filled on a grid up to this many sub-pixels across a box (at least 2 per pixel)."""
 
 
-def _triangle(x: FloatArray) -> FloatArray:
-    """Antiderivative of ``sign(sin(x))``."""
-    return np.asarray(math.pi - np.abs(np.mod(x, 2 * math.pi) - math.pi))
+def _square_integral(x: FloatArray, duty: float) -> FloatArray:
+    """Antiderivative of the unit square wave that is +1 over the first ``duty`` of each period, -1 after."""
+    turns = np.floor(x / (2 * math.pi))
+    phase = x - 2 * math.pi * turns
+    high = 2 * math.pi * duty
+    return np.asarray(turns * 2 * math.pi * (2 * duty - 1) + np.where(phase < high, phase, 2 * high - phase))
 
 
-def exposure_mean(waveform: str, phase_start: FloatArray, phase_end: FloatArray) -> FloatArray:
-    """Mean of the unit waveform ``sin(x)`` or ``sign(sin(x))`` over ``[phase_start, phase_end]`` [rad].
+def exposure_mean(waveform: str, phase_start: FloatArray, phase_end: FloatArray, duty: float = 0.5) -> FloatArray:
+    """Mean of the unit waveform over ``[phase_start, phase_end]`` [rad]: ``sin(x)``, or the square
+    wave that is +1 over the first ``duty`` of each period and -1 after (``sign(sin(x))`` at 0.5).
 
     Notes
     -----
-    The square wave's antiderivative is the triangle ``pi - |(x mod 2 pi) - pi|``; the sine's is
-    ``-cos(x)``. A zero-length interval gives the instantaneous value.
+    The square wave's antiderivative is piecewise linear: ``2 pi (2 duty - 1)`` per whole period plus
+    the phase's part; the sine's is ``-cos(x)``. A zero-length interval gives the instantaneous value.
     """
     x0, x1 = np.asarray(phase_start, dtype=np.float64), np.asarray(phase_end, dtype=np.float64)
     span = x1 - x0
     short = np.abs(span) < 1e-12
     safe = np.where(short, 1.0, span)  # the division is computed for the short spans too, then discarded
     if waveform == "square":
-        value = (_triangle(x1) - _triangle(x0)) / safe
-        return np.asarray(np.where(short, np.sign(np.sin(x0)), value))
+        value = (_square_integral(x1, duty) - _square_integral(x0, duty)) / safe
+        instant = np.where(np.mod(x0, 2 * math.pi) < 2 * math.pi * duty, 1.0, -1.0)
+        return np.asarray(np.where(short, instant, value))
     value = (np.cos(x0) - np.cos(x1)) / safe
     return np.asarray(np.where(short, np.sin(x0), value))
 
@@ -133,6 +155,41 @@ def _background_table(
     return np.asarray(levels[np.minimum(np.searchsorted(cumulative, quantiles), len(levels) - 1)], dtype=np.float64)
 
 
+def coverage(outline_px: FloatArray | list[FloatArray], u0: int, v0: int, width: int, height: int) -> FloatArray:
+    """Share ``(height, width)`` of each pixel of the box at ``(u0, v0)`` inside a closed outline
+    ``(k, 2)`` [px] (or any of a list of them), by filling it on a finer grid (:data:`_SUPERSAMPLED_PX`)."""
+    factor = int(np.clip(_SUPERSAMPLED_PX // max(width, height, 1), 2, 16))
+    shift = 8  # fillPoly's fixed-point vertices: 1/256 of a sub-pixel
+    # a pixel c spans [c - 1/2, c + 1/2]: its sub-pixel j has its centre at u0 - 1/2 + (j + 1/2) / factor
+    outlines = outline_px if isinstance(outline_px, list) else [outline_px]
+    # far off the box: clipped to a margin, so the fixed-point vertices fit in 32 bits
+    margin = np.array([width, height]) * factor
+    points = [np.clip(((o - [u0, v0] + 0.5) * factor - 0.5), -margin, 2 * margin) * 2**shift for o in outlines]
+    mask = np.zeros((height * factor, width * factor), dtype=np.uint8)
+    cv2.fillPoly(mask, [np.rint(p).astype(np.int32) for p in points], 1, lineType=cv2.LINE_8, shift=shift)
+    return np.asarray(mask.reshape(height, factor, width, factor).mean(axis=(1, 3)), dtype=np.float64)
+
+
+@dataclass(frozen=True)
+class _Emitter:
+    """A beacon, or its mirror image, on one frame."""
+
+    beacon: int
+    """Whose modulation it carries."""
+    pixel_px: FloatArray
+    signal_e: float
+    outline_px: FloatArray | None
+    """A round LED's projected outline ``(k, 2)``; ``None`` for a point."""
+
+
+@dataclass(frozen=True)
+class _Light:
+    """Something bright on a frame: its box ``(u0, u1, v0, v1)`` and its electrons on a box of pixels."""
+
+    box: tuple[int, int, int, int]
+    electrons: Callable[[NDArray[np.int64], NDArray[np.int64]], FloatArray]
+
+
 class Renderer:
     """Frames of one scene.
 
@@ -167,6 +224,10 @@ class Renderer:
         emitters = np.array(scene.led.colour, dtype=np.float64)
         mixing = np.ones((1, 3)) if self.channels == 1 else np.array(sensor.crosstalk or np.eye(3))
         self.weights = mixing * emitters[None, :] / emitters.sum()  # (channels, emitters)
+        self.vignetting = any(sensor.vignetting)
+        index = {beacon_id: k for k, beacon_id in enumerate(scene.beacons.ids)}
+        self.mirrors = [(index[r.beacon], np.array(r.plane_point_m), _unit(r.plane_normal), r.reflectance)
+                        for r in scene.reflections]  # fmt: skip
 
     def _tones(self, scene: Scene) -> None:
         """Per beacon and emitter (red, green, blue): its identifier frequencies [Hz] (NaN padded) and phases."""
@@ -179,9 +240,15 @@ class Renderer:
             for e, colour in enumerate(COLOURS):
                 values = code.get("luma", code.get(colour, []))  # a luma code drives the three emitters alike
                 frequencies[b, e, : len(values)] = values
-        error = scene.identification.frequency_error_hz
-        offsets = rng.uniform(-error, error, size=(len(codes), 1, max(longest, 1))) if error > 0 else 0.0
-        self.frequencies = frequencies + offsets  # each LED's own small error, the same on its emitters
+        ids = scene.identification
+        # each LED's own small error, the same on its emitters: a fixed part and a share of the frequency
+        spread = ids.frequency_error_hz + ids.frequency_error_fraction * np.max(
+            np.nan_to_num(frequencies), axis=1, keepdims=True
+        )
+        if ids.frequency_error_hz > 0 or ids.frequency_error_fraction > 0:  # no draw otherwise: phases as before
+            draws = rng.uniform(-1.0, 1.0, size=(len(codes), 1, max(longest, 1)))
+            frequencies = frequencies + np.nan_to_num(draws * spread)
+        self.frequencies = frequencies
         phases = rng.uniform(0.0, 2 * math.pi, size=(len(codes), 1, max(longest, 1)))
         self.phases = np.broadcast_to(phases, frequencies.shape)
 
@@ -194,12 +261,32 @@ class Renderer:
         x0 = 2 * math.pi * f * t0 + phi
         x1 = x0 + 2 * math.pi * f * scene.sensor.exposure_s
         present = np.isfinite(f)
+        ids = scene.identification
         # the NaN padding is masked out anyway: zeros keep it out of the waveform arithmetic
         waves = np.where(
-            present, exposure_mean(scene.identification.waveform, np.nan_to_num(x0), np.nan_to_num(x1)), 0.0
+            present, exposure_mean(ids.waveform, np.nan_to_num(x0), np.nan_to_num(x1), ids.duty_cycle), 0.0
         )
         count = np.maximum(present.sum(axis=-1), 1)  # no identifiers: waves are all 0, the drive is DC
-        return np.asarray(1.0 + scene.identification.depth * waves.sum(axis=-1) / count)
+        return np.asarray(1.0 + ids.depth * waves.sum(axis=-1) / count)
+
+    def _outlines(
+        self, centres_m: FloatArray, normals: FloatArray, position: FloatArray, rotation: Rotation
+    ) -> FloatArray:
+        """Projected outlines ``(n, k, 2)`` [px] of round LEDs at ``centres_m`` facing ``normals`` (NaN where
+        a point is out of view)."""
+        radius = self.scene.led.diameter_m / 2.0
+        first = np.cross(normals, [0.0, 1.0, 0.0])
+        first = np.where(
+            np.linalg.norm(first, axis=-1, keepdims=True) < 1e-6, np.cross(normals, [1.0, 0.0, 0.0]), first
+        )
+        first = unit_vectors(first)
+        second = np.cross(normals, first)
+        angle = np.linspace(0.0, 2 * math.pi, _OUTLINE_POINTS, endpoint=False)
+        rim = centres_m[:, None, :] + radius * (
+            np.cos(angle)[None, :, None] * first[:, None, :] + np.sin(angle)[None, :, None] * second[:, None, :]
+        )
+        body = global_to_body(rotation, rim - position)
+        return self.scene.true_camera.model_pixels(unit_vectors(body))
 
     def truth(self, index: int) -> FrameTruth:
         """The ground truth of frame ``index``."""
@@ -207,76 +294,204 @@ class Renderer:
         time = index / scene.fps
         poses = scene.trajectory.poses(time)
         position, rotation = poses.positions_m[0], poses.rotations[0]
-        offsets = scene.beacons.positions - position
-        body = unit_vectors(global_to_body(rotation, offsets))
-        projection = scene.true_camera.project(body)
-        # 2 pi / (m + 1) undoes the Lambertian normalisation: gain 1 for the beacon 1 m away on both axes
-        gain = lambertian_gain(
-            scene.beacons.positions, position, order=scene.led.lambertian_order, transmitter_normals=DOWN,
-            receiver_normals=rotation.apply([0.0, 0.0, 1.0]),
-        ) * (2.0 * math.pi / (scene.led.lambertian_order + 1.0))  # fmt: skip
-        drawn = projection.visible & (gain > 0.0)
-        signal = scene.led.flux_e_per_s * scene.sensor.exposure_s * gain
-        pixels = np.where(drawn[:, None], projection.pixels, np.nan)
+        drawn, pixels, signal, extent = self._view(
+            scene.beacons.positions, np.broadcast_to(DOWN, (len(scene.beacons), 3)), position, rotation
+        )
         margin = 3.0 * scene.sensor.psf_sigma_px + 1.0  # the whole spot on the sensor
         camera = scene.true_camera
         with np.errstate(invalid="ignore"):
-            whole = (pixels[:, 0] >= margin) & (pixels[:, 0] <= camera.width_px - 1 - margin)
-            whole &= (pixels[:, 1] >= margin) & (pixels[:, 1] <= camera.height_px - 1 - margin)
+            whole = (extent[:, 0] >= margin) & (extent[:, 1] <= camera.width_px - 1 - margin)
+            whole &= (extent[:, 2] >= margin) & (extent[:, 3] <= camera.height_px - 1 - margin)
         return FrameTruth(
             index, time, position, rotation, int(poses.segment[0]), bool(poses.moving[0]), pixels, drawn & whole,
-            np.where(drawn, signal, 0.0), drawn,
+            signal, drawn,
         )  # fmt: skip
 
-    def _spot(self, beacon: int, truth: FrameTruth, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> FloatArray:
-        """Mean electrons ``(rows, cols, channels)`` of one beacon's spot on a box of pixels."""
-        sigma = self.scene.sensor.psf_sigma_px * math.sqrt(2.0)  # the Gaussian's CDF is erf(x / (sigma sqrt 2))
-        u, v = truth.pixels_px[beacon]
-        # the spot integrated over each pixel, [c - 1/2, c + 1/2]: separable in x and y
-        wx = 0.5 * (special.erf((cols + 0.5 - u) / sigma) - special.erf((cols - 0.5 - u) / sigma))
-        wy = 0.5 * (special.erf((rows + 0.5 - v) / sigma) - special.erf((rows - 0.5 - v) / sigma))
-        camera, sensor = self.scene.true_camera, self.scene.sensor
+    def _view(
+        self, centres_m: FloatArray, normals: FloatArray, position: FloatArray, rotation: Rotation
+    ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, FloatArray]:
+        """Emitters at ``centres_m`` facing ``normals``, seen from a pose: drawn, pixels (NaN where not),
+        electrons at the drive's mid level, and the extent ``u0, u1, v0, v1`` of each spot's centre (a
+        round LED: of its outline)."""
+        scene = self.scene
+        body = unit_vectors(global_to_body(rotation, centres_m - position))
+        projection = scene.true_camera.project(body)
+        # 2 pi / (m + 1) undoes the Lambertian normalisation: gain 1 for the beacon 1 m away on both axes
+        gain = lambertian_gain(
+            centres_m, position, order=scene.led.lambertian_order, transmitter_normals=normals,
+            receiver_normals=rotation.apply([0.0, 0.0, 1.0]),
+        ) * (2.0 * math.pi / (scene.led.lambertian_order + 1.0))  # fmt: skip
+        drawn = projection.visible & (gain > 0.0)
+        pixels = np.where(drawn[:, None], projection.pixels, np.nan)
+        extent = np.column_stack([pixels[:, 0], pixels[:, 0], pixels[:, 1], pixels[:, 1]])
+        if scene.led.diameter_m > 0 and drawn.any():
+            rims = self._outlines(centres_m, normals, position, rotation)
+            drawn &= np.all(np.isfinite(rims), axis=(1, 2))  # a rim out of what the lens images: not drawn
+            with np.errstate(invalid="ignore"):
+                extent = np.column_stack(
+                    [rims[..., 0].min(1), rims[..., 0].max(1), rims[..., 1].min(1), rims[..., 1].max(1)]
+                )
+            extent[~drawn] = np.nan
+            pixels[~drawn] = np.nan
+        signal = np.where(drawn, scene.led.flux_e_per_s * scene.sensor.exposure_s * gain, 0.0)
+        return drawn, pixels, signal, extent
+
+    def _emitters(self, truth: FrameTruth) -> list[_Emitter]:
+        """The beacons drawn on a frame, then their mirror images."""
+        scene, diameter = self.scene, self.scene.led.diameter_m
+        position, rotation = truth.position_m, truth.rotation
+
+        def outline(centre: FloatArray, normal: FloatArray) -> FloatArray | None:
+            return self._outlines(centre[None], normal[None], position, rotation)[0] if diameter > 0 else None
+
+        down = np.asarray(DOWN, dtype=np.float64)
+        out = [
+            _Emitter(int(b), truth.pixels_px[b], float(truth.signal_e[b]), outline(scene.beacons.positions[b], down))
+            for b in np.flatnonzero(truth.drawn)
+        ]
+        for beacon, point, normal, reflectance in self.mirrors:
+            source = scene.beacons.positions[beacon]
+            if np.dot(source - point, normal) <= 0 or np.dot(position - point, normal) <= 0:
+                continue  # the beacon or the camera behind the mirror
+            image = source - 2.0 * np.dot(source - point, normal) * normal
+            facing = down - 2.0 * np.dot(down, normal) * normal
+            drawn, pixels, signal, _ = self._view(image[None], facing[None], position, rotation)
+            if drawn[0]:
+                out.append(_Emitter(beacon, pixels[0], reflectance * float(signal[0]), outline(image, facing)))
+        return out
+
+    def _spot(self, emitter: _Emitter, time_s: float, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> FloatArray:
+        """Mean electrons ``(rows, cols, channels)`` of one emitter's spot on a box of pixels."""
+        sensor, camera = self.scene.sensor, self.scene.true_camera
+        if emitter.outline_px is None:
+            sigma = sensor.psf_sigma_px * math.sqrt(2.0)  # the Gaussian's CDF is erf(x / (sigma sqrt 2))
+            u, v = emitter.pixel_px
+            # the spot integrated over each pixel, [c - 1/2, c + 1/2]: separable in x and y
+            wx = 0.5 * (special.erf((cols + 0.5 - u) / sigma) - special.erf((cols - 0.5 - u) / sigma))
+            wy = 0.5 * (special.erf((rows + 0.5 - v) / sigma) - special.erf((rows - 0.5 - v) / sigma))
+            shape = wy[:, None] * wx[None, :]
+        else:
+            # the LED's outline filled, then blurred by the focal spot: its light spread evenly over its image
+            area = coverage(emitter.outline_px, int(cols[0]), int(rows[0]), len(cols), len(rows))
+            total = area.sum()
+            if total <= 0:
+                return np.zeros((len(rows), len(cols), self.channels))
+            shape = cv2.GaussianBlur(area, (0, 0), sensor.psf_sigma_px, borderType=cv2.BORDER_CONSTANT) / total
+        signal = emitter.signal_e * shape
         if sensor.shutter == "rolling":
             lines = rows if camera.readout == "rows" else cols
-            drive = self.drive(beacon, truth.time_s + camera.row_times_s(lines))  # (lines, emitters)
-            factor = drive @ self.weights.T  # (lines, channels)
+            factor = (
+                self.drive(emitter.beacon, time_s + camera.row_times_s(lines)) @ self.weights.T
+            )  # (lines, channels)
             if camera.readout == "rows":
-                return np.asarray(truth.signal_e[beacon] * wy[:, None, None] * wx[None, :, None] * factor[:, None, :])
-            return np.asarray(truth.signal_e[beacon] * wy[:, None, None] * wx[None, :, None] * factor[None, :, :])
-        factor = self.weights @ self.drive(beacon, np.array(truth.time_s))
-        return np.asarray(truth.signal_e[beacon] * (wy[:, None] * wx[None, :])[..., None] * factor)
+                return np.asarray(signal[:, :, None] * factor[:, None, :])
+            return np.asarray(signal[:, :, None] * factor[None, :, :])
+        factor = self.weights @ self.drive(emitter.beacon, np.array(time_s))
+        return np.asarray(signal[:, :, None] * factor)
+
+    def _lights(self, truth: FrameTruth) -> list[_Light]:
+        """The boxes of a frame's spots and distractors."""
+        height, width = self.shape
+        reach = self.radius
+        lights = []
+
+        def box(u_low: float, u_high: float, v_low: float, v_high: float) -> tuple[int, int, int, int] | None:
+            u0, u1 = max(0, math.floor(u_low) - reach), min(width - 1, math.ceil(u_high) + reach)
+            v0, v1 = max(0, math.floor(v_low) - reach), min(height - 1, math.ceil(v_high) + reach)
+            return (u0, u1, v0, v1) if u0 <= u1 and v0 <= v1 else None
+
+        for emitter in self._emitters(truth):
+            points = emitter.pixel_px[None] if emitter.outline_px is None else emitter.outline_px
+            where = box(points[:, 0].min(), points[:, 0].max(), points[:, 1].min(), points[:, 1].max())
+            if where is not None:
+                lights.append(_Light(where, functools.partial(self._spot, emitter, truth.time_s)))
+        for distractor in self.scene.distractors:
+            cells = self._rectangle(distractor, truth.position_m, truth.rotation)
+            if not cells:
+                continue
+            points = np.concatenate(cells)
+            where = box(points[:, 0].min(), points[:, 0].max(), points[:, 1].min(), points[:, 1].max())
+            if where is not None:
+                level = distractor.radiance_e_per_s * self.scene.sensor.exposure_s
+
+                def panel(
+                    r: NDArray[np.int64], c: NDArray[np.int64], o: list[FloatArray] = cells, e: float = level
+                ) -> FloatArray:
+                    share = coverage(o, int(c[0]), int(r[0]), len(c), len(r))
+                    return np.repeat((e * share)[:, :, None], self.channels, axis=2)
+
+                lights.append(_Light(where, panel))
+        return lights
+
+    def _rectangle(self, distractor: Distractor, position: FloatArray, rotation: Rotation) -> list[FloatArray]:
+        """A distractor's projected outline, as the quadrilaterals ``(4, 2)`` [px] of a grid of cells on
+        it that lie in the camera's field of view (so a window half out of view is cut where the lens
+        stops imaging); none when it faces away."""
+        normal = _unit(distractor.normal)
+        centre = np.array(distractor.centre_m)
+        if np.dot(position - centre, normal) <= 0:
+            return []
+        along = np.array(distractor.along, dtype=np.float64)
+        along = _unit(along - np.dot(along, normal) * normal)
+        up = np.cross(normal, along)
+        x = np.linspace(-0.5, 0.5, _EDGE_POINTS + 1) * distractor.size_m[0]
+        y = np.linspace(-0.5, 0.5, _EDGE_POINTS + 1) * distractor.size_m[1]
+        grid = centre + x[None, :, None] * along + y[:, None, None] * up  # (rows, columns, 3)
+        camera = self.scene.true_camera
+        projection = camera.project(global_to_body(rotation, grid - position))
+        pixels, seen = projection.pixels, projection.in_fov
+        corners = np.stack([pixels[:-1, :-1], pixels[:-1, 1:], pixels[1:, 1:], pixels[1:, :-1]], axis=2)
+        inside = seen[:-1, :-1] & seen[:-1, 1:] & seen[1:, 1:] & seen[1:, :-1]
+        return list(corners[inside])
+
+    def _vignetting(self, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> FloatArray:
+        """Relative illumination ``(rows, cols)`` of the sensor's vignetting."""
+        a1, a2, a3 = self.scene.sensor.vignetting
+        camera = self.scene.true_camera
+        cu, cv = camera.principal_point
+        half_diagonal = math.hypot(camera.width_px, camera.height_px) / 2.0
+        r2 = ((cols[None, :] - cu) ** 2 + (rows[:, None] - cv) ** 2) / half_diagonal**2
+        return np.asarray(np.clip(1.0 + r2 * (a1 + r2 * (a2 + r2 * a3)), 0.0, None))
+
+    def _pixels(self, electrons: FloatArray, rng: np.random.Generator) -> NDArray[np.integer]:
+        """Pixel values of mean electrons: shot and read noise (unless an ideal sensor), gain, black
+        level, full-well and bit-depth clipping."""
+        sensor = self.scene.sensor
+        if self.noise:
+            electrons = rng.poisson(electrons) + rng.normal(0.0, sensor.read_noise_e, electrons.shape)
+        values = sensor.black_level_dn + sensor.gain_dn_per_e * np.clip(electrons, None, sensor.full_well_e)
+        return np.clip(np.rint(values), 0, sensor.max_dn).astype(self.dtype)
 
     def frame(self, index: int) -> Frame:
         """Render frame ``index`` (time ``index / fps``)."""
-        scene, sensor = self.scene, self.scene.sensor
+        scene = self.scene
         truth = self.truth(index)
         height, width = self.shape
         image = np.empty((height, width, self.channels), dtype=self.dtype)
-        for c in range(self.channels):
+        rng = np.random.default_rng([scene.seed, 2, index])
+        if self.vignetting:  # a background that varies over the sensor: drawn pixel by pixel
+            shading = self._vignetting(np.arange(height), np.arange(width))
+            for c in range(self.channels):
+                image[:, :, c] = self._pixels(self.ambient_e * shading, rng)
+        for c in range(self.channels if not self.vignetting else 0):
             if self.noise:
                 # one key per seed, frame and channel: no two coincide for fewer than 1_000_003 frames
                 key = np.uint64((scene.seed * 1_000_003 + index) * 4 + c)
                 _noise.fill_background(image[:, :, c], self.table, key)
             else:
                 image[:, :, c] = self.flat_level
-        rng = np.random.default_rng([scene.seed, 2, index])
-        boxes = []
-        reach = self.radius
-        for b in np.flatnonzero(truth.drawn):
-            u, v = truth.pixels_px[b]
-            u0, u1 = max(0, math.floor(u) - reach), min(width - 1, math.ceil(u) + reach)
-            boxes.append((int(b), u0, u1, max(0, math.floor(v) - reach), min(height - 1, math.ceil(v) + reach)))
-        for _, u0, u1, v0, v1 in boxes:  # each box with every spot that reaches into it
+        lights = self._lights(truth)
+        for u0, u1, v0, v1 in (light.box for light in lights):  # each box with every light that reaches into it
             rows, cols = np.arange(v0, v1 + 1), np.arange(u0, u1 + 1)
             # the box replaces the background drawn above, so it carries the ambient light itself
             electrons = np.full((len(rows), len(cols), self.channels), self.ambient_e, dtype=np.float64)
-            for other, a0, a1, b0, b1 in boxes:
+            for other in lights:
+                a0, a1, b0, b1 = other.box
                 if a0 <= u1 and a1 >= u0 and b0 <= v1 and b1 >= v0:
-                    electrons += self._spot(other, truth, rows, cols)
-            if self.noise:
-                electrons = rng.poisson(electrons) + rng.normal(0.0, sensor.read_noise_e, electrons.shape)
-            values = sensor.black_level_dn + sensor.gain_dn_per_e * np.clip(electrons, None, sensor.full_well_e)
-            image[v0 : v1 + 1, u0 : u1 + 1, :] = np.clip(np.rint(values), 0, sensor.max_dn).astype(self.dtype)
+                    electrons += other.electrons(rows, cols)
+            if self.vignetting:
+                electrons *= self._vignetting(rows, cols)[:, :, None]
+            image[v0 : v1 + 1, u0 : u1 + 1, :] = self._pixels(electrons, rng)
         return Frame(index, truth.time_s, image[:, :, 0] if self.channels == 1 else image, truth)
 
     def frames(self, start: int = 0, stop: int | None = None) -> Iterator[Frame]:
@@ -284,3 +499,12 @@ class Renderer:
         end = self.scene.frame_count if stop is None else min(stop, self.scene.frame_count)
         for index in range(start, end):
             yield self.frame(index)
+
+
+def _unit(vector: tuple[float, float, float] | FloatArray) -> FloatArray:
+    """``vector`` over its length (:class:`InputError` for a zero vector)."""
+    array = np.asarray(vector, dtype=np.float64)
+    length = float(np.linalg.norm(array))
+    if not length > 0:
+        raise InputError(f"expected a direction, got the zero vector {tuple(array.tolist())}")
+    return array / length

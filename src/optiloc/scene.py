@@ -26,6 +26,7 @@ Every field is validated (pydantic); an error names the file and the field path
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -48,9 +49,11 @@ __all__ = [
     "MAX_FPS",
     "MAX_SCENE_S",
     "CalibrationError",
+    "Distractor",
     "Identification",
     "Led",
     "Poses",
+    "Reflection",
     "Scene",
     "Sensor",
     "Trajectory",
@@ -72,10 +75,12 @@ EMBEDDED_SCENES = {
     "default": "default_scene.yaml",
     "imperfect": "imperfect_scene.yaml",
     "rolling-photo": "rolling_photo_scene.yaml",
+    "phone-photo": "phone_photo_scene.yaml",
 }
 """Scenes shipped with optiloc, by the name that stands for them: paper 000's experiment filmed at 240
 fps, the same filmed by a camera whose calibration is off by about the paper's 1 deg, and one
-rolling-shutter photo of the same beacons (stripe identification)."""
+rolling-shutter photo of the same beacons (stripe identification), and a 12 MP phone JPEG of five PWM
+LEDs with a window and a reflection (what a real phone records)."""
 FloatArray = NDArray[np.float64]
 
 
@@ -98,12 +103,16 @@ class Identification(_Settings):
     """Time between fixes [s]; default half the window."""
     waveform: Literal["sine", "square"] = "sine"
     depth: float = Field(0.8, gt=0, le=1)
-    """Modulation depth: the LED swings between ``1 - depth`` and ``1 + depth`` times its mean."""
+    """Modulation depth: the LED swings between ``1 - depth`` and ``1 + depth`` times its mid level."""
+    duty_cycle: float = Field(0.5, ge=0.05, le=0.95)
+    """Square wave (PWM): the share of each period the LED is at its high level."""
     guard_bins: int = Field(2, ge=1)
     min_stripes: float = Field(4.0, gt=0)
     """Stripes: the lowest identifier draws this many stripes across a spot; the others one more each."""
     frequency_error_hz: float = Field(0.0, ge=0)
     """Each LED runs off its planned frequencies by a random amount up to this [Hz] (a real driver)."""
+    frequency_error_fraction: float = Field(0.0, ge=0, le=0.2)
+    """... and by up to this share of each frequency (a driver's clock tolerance, e.g. 0.03)."""
 
 
 class Led(_Settings):
@@ -115,6 +124,8 @@ class Led(_Settings):
     lambertian_order: float = Field(1.0, ge=0)
     colour: tuple[float, float, float] = (1.0, 1.0, 1.0)
     """Relative power of the red, green and blue emitters (each carries its colour's code)."""
+    diameter_m: float = Field(0.0, ge=0, le=2)
+    """A round, uniformly bright emitter this wide, facing down [m]; 0: a point (the spot is the PSF)."""
 
 
 class Sensor(_Settings):
@@ -134,6 +145,11 @@ class Sensor(_Settings):
     """Background light on every pixel [electrons/s]."""
     crosstalk: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]] | None = None
     """RGB sensors: ``observed = crosstalk @ emitted`` (default none)."""
+    vignetting: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Relative illumination ``1 + a1 r^2 + a2 r^4 + a3 r^6`` of every light (``r``: distance from the
+    principal point over the half-diagonal), e.g. ``[-0.3, 0, 0]`` for a 30 % darker corner."""
+    jpeg_quality: int = Field(95, ge=1, le=100)
+    """Quality of a JPEG still (``optiloc render -o photo.jpg``; chroma subsampled 4:2:0 for RGB)."""
 
     @property
     def max_dn(self) -> int:
@@ -147,6 +163,33 @@ class CalibrationError(_Settings):
     k_scale: float = Field(1.0, gt=0)
     """The true radial scale over the assumed one (``k``, ``k_rad_per_m`` or the focal length in pixels)."""
     principal_point_offset_px: tuple[float, float] = (0.0, 0.0)
+    row_rate_scale: float = Field(1.0, ge=0.5, le=2.0)
+    """The true rolling-shutter row rate over the camera file's (a readout clock off by some percent)."""
+
+
+class Distractor(_Settings):
+    """A bright, unmodulated rectangle that is not a beacon: a window, a screen, a lamp."""
+
+    name: str = "distractor"
+    centre_m: tuple[float, float, float]
+    size_m: tuple[float, float] = Field(description="width along ``along``, and height")
+    normal: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    """The side it shines to (a ceiling lamp: down)."""
+    along: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    """The direction of its width (made perpendicular to the normal)."""
+    radiance_e_per_s: float = Field(gt=0)
+    """Electrons per second it puts in each pixel it covers (a uniform radiance images to a uniform level)."""
+
+
+class Reflection(_Settings):
+    """A beacon's mirror image in a glossy plane (a floor, a wall, a glass pane): its code and a share of
+    its light, from where no beacon is."""
+
+    beacon: str
+    plane_point_m: tuple[float, float, float]
+    plane_normal: tuple[float, float, float]
+    """Pointing to the side the camera and the beacon are on."""
+    reflectance: float = Field(gt=0, le=1)
 
 
 class Waypoint(_Settings):
@@ -175,6 +218,8 @@ class _SceneFile(_Settings):
     camera: str | dict[str, Any]
     sensor: Sensor
     calibration_error: CalibrationError = CalibrationError()
+    distractors: list[Distractor] = []
+    reflections: list[Reflection] = []
     trajectory: list[Waypoint] = Field(min_length=1)
 
 
@@ -277,6 +322,8 @@ class Scene:
     trajectory: Trajectory
     plan: Plan | None
     source: str
+    distractors: tuple[Distractor, ...] = ()
+    reflections: tuple[Reflection, ...] = ()
 
     @property
     def duration_s(self) -> float:
@@ -317,6 +364,15 @@ class Scene:
         angle = angle_between(self.camera.unproject(projected.pixels[seen]), body[seen])
         return float(np.sqrt(np.mean(angle**2)))
 
+    @property
+    def frequency_tolerance(self) -> float:
+        """The largest share by which an LED's frequency may be off its nominal one, as the scene's
+        drivers are declared (``frequency_error_fraction``, and ``frequency_error_hz`` at the lowest
+        identifier)."""
+        ids = self.identification
+        lowest = min((f for code in self.beacons.codes.values() for v in code.values() for f in v), default=math.inf)
+        return ids.frequency_error_fraction + (ids.frequency_error_hz / lowest if lowest > 0 else 0.0)
+
     def identifiers(self) -> dict[float, str]:
         """Stripes: identifier frequency [Hz] -> beacon id."""
         return {float(code["luma"][0]): beacon_id for beacon_id, code in self.beacons.codes.items()}
@@ -333,7 +389,17 @@ def stripe_frequencies(count: int, row_rate_hz: float | None, psf_sigma_px: floa
     return [(min_stripes + k) * row_rate_hz / extent for k in range(count)]
 
 
+def _single_frequency(code: Mapping[str, Any], beacon_id: str) -> float:
+    """The one frequency of a stripe-identified beacon's code [Hz]."""
+    values = [f for channel in code.values() for f in channel]
+    if len(values) != 1 or set(code) - {"luma"}:
+        raise InputError(f"stripes: beacon {beacon_id} needs one luma frequency ({{luma: [f]}}), got {code}")
+    return float(values[0])
+
+
 def _true_camera(camera: CameraModel, error: CalibrationError) -> CameraModel:
+    if error.row_rate_scale != 1.0 and camera.row_rate_hz is not None:
+        camera = camera.with_changes(row_rate_hz=camera.row_rate_hz * error.row_rate_scale)
     du, dv = error.principal_point_offset_px
     if camera.camera_matrix is not None:
         matrix = camera.matrix  # a fresh array: changing it leaves the assumed camera as it is
@@ -390,11 +456,12 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
     plan: Plan | None = None
     try:
         if ids.method == "stripes":
-            if beacons.codes:
-                raise InputError("stripes: beacon codes are planned from the camera; leave out the beacons' codes")
-            frequencies = stripe_frequencies(
-                len(beacons), camera.row_rate_hz, parsed.sensor.psf_sigma_px, ids.min_stripes
-            )
+            if beacons.codes:  # given: one frequency each, as a real installation's drivers are set
+                frequencies = [_single_frequency(beacons.codes.get(b, {}), b) for b in beacons.ids]
+            else:
+                frequencies = stripe_frequencies(
+                    len(beacons), camera.row_rate_hz, parsed.sensor.psf_sigma_px, ids.min_stripes
+                )
             beacons = BeaconMap(
                 beacons.ids,
                 beacons.positions,
@@ -412,6 +479,19 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
             beacons = plan.assign(beacons)
     except InputError as error:
         raise FileFormatError(path, "identification", str(error)) from None
+    for k, reflection in enumerate(parsed.reflections):
+        if reflection.beacon not in beacons.ids:
+            raise FileFormatError(path, f"reflections[{k}].beacon", f"no beacon {reflection.beacon!r} in the map")
+        if not np.linalg.norm(reflection.plane_normal) > 0:
+            raise FileFormatError(path, f"reflections[{k}].plane_normal", "expected a direction, not zero")
+    for k, distractor in enumerate(parsed.distractors):
+        normal, along = np.array(distractor.normal), np.array(distractor.along)
+        if not np.linalg.norm(normal) > 0:
+            raise FileFormatError(path, f"distractors[{k}].normal", "expected a direction, not zero")
+        if not np.linalg.norm(np.cross(normal, along)) > 1e-9 * np.linalg.norm(normal) * np.linalg.norm(along):
+            raise FileFormatError(path, f"distractors[{k}].along", "expected a direction across the normal")
+        if min(distractor.size_m) <= 0:
+            raise FileFormatError(path, f"distractors[{k}].size_m", "expected a positive width and height")
     try:
         trajectory = Trajectory(tuple(parsed.trajectory))
     except FieldError as error:
@@ -437,6 +517,8 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
         trajectory=trajectory,
         plan=plan,
         source=str(path),
+        distractors=tuple(parsed.distractors),
+        reflections=tuple(parsed.reflections),
     )
 
 

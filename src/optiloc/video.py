@@ -43,7 +43,7 @@ __all__ = [
     "rgb_from_yuv",
 ]
 
-CODECS = ("ffv1", "h264", "png")
+CODECS = ("ffv1", "h264", "png", "jpeg")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
 _VIDEO_JSON = "video.json"
 _LUMA_FORMATS = {"gray", "gray10le", "gray12le", "gray16le", "gray16be"}
@@ -356,9 +356,13 @@ class VideoWriter:
     ----------
     path : path
         ``.mkv``, ``.avi`` (FFV1 or H.264), ``.mp4``, ``.mov`` (H.264); a folder (PNG frames); ``.png``
-        (one still: only the first frame is kept).
-    codec : {"ffv1", "h264", "png"}
-        Default: ``png`` for a folder or ``.png``, otherwise ``ffv1`` (lossless).
+        or ``.jpg`` (one still: only the first frame is kept).
+    codec : {"ffv1", "h264", "png", "jpeg"}
+        Default: ``png`` for a folder or ``.png``, ``jpeg`` for ``.jpg``, otherwise ``ffv1`` (lossless).
+    quality : int
+        JPEG quality (1-100); RGB chroma is subsampled 4:2:0, as phones write it.
+    exif : dict, optional
+        EXIF tags of a JPEG still, by number (e.g. ``0xA405``, the 35 mm equivalent focal length).
     crf : int
         H.264 quality (0 lossless luma ... 51); ``preset`` its speed.
     first_frame : int
@@ -378,15 +382,27 @@ class VideoWriter:
         crf: int = 12,
         preset: str = "ultrafast",
         first_frame: int = 0,
+        quality: int = 95,
+        exif: dict[int, Any] | None = None,
     ) -> None:
         self.path = Path(path)
         self.first_frame = int(first_frame)
         suffix = self.path.suffix.lower()
-        self.codec = codec or ("png" if suffix in ("", ".png") else "ffv1")
+        jpeg = suffix in (".jpg", ".jpeg")
+        self.codec = codec or ("png" if suffix in ("", ".png") else "jpeg" if jpeg else "ffv1")
         self.colour, self.bit_depth, self.count = colour, bit_depth, 0
         self.fps = fps
+        self.quality, self.exif = quality, dict(exif or {})
         if self.codec not in CODECS:
             raise InputError(f"unknown codec {self.codec!r}; expected one of {', '.join(CODECS)}")
+        if self.codec == "jpeg" or jpeg:
+            if not jpeg or self.codec != "jpeg":
+                raise OutputError(self.path, "a JPEG still goes to .jpg or .jpeg, with the jpeg codec")
+            if bit_depth != 8:
+                raise InputError("JPEG holds 8-bit pixels; use png for deeper ones")
+            if not 1 <= quality <= 100:
+                raise InputError(f"JPEG quality: expected 1 to 100, got {quality}")
+            return
         if self.codec == "png":
             if suffix not in ("", ".png"):
                 raise OutputError(self.path, "PNG frames go to a folder (no suffix) or one still (.png)")
@@ -440,8 +456,11 @@ class VideoWriter:
                 f"{self.path}: a {colour} {'16' if deep else '8'}-bit frame, but the writer was opened for "
                 f"{self.colour} {self.bit_depth}-bit video"
             )
-        if self.codec == "png":
-            self._write_png(image)
+        if self.codec in ("png", "jpeg"):
+            if self.codec == "png":
+                self._write_png(image)
+            elif not self.count:
+                self._write_jpeg(image)
             self.count += 1
             return
         frame = self._video_frame(image)
@@ -485,8 +504,23 @@ class VideoWriter:
         if not ok:
             raise OutputError(target, "cannot write the image")
 
+    def _write_jpeg(self, image: NDArray[Any]) -> None:
+        from PIL import Image
+
+        exif = Image.Exif()
+        exif_ifd = exif.get_ifd(0x8769)  # the EXIF sub-IFD holds the camera tags
+        for tag, value in self.exif.items():
+            (exif_ifd if tag >= 0x8000 else exif)[tag] = value
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            Image.fromarray(image).save(self.path, "JPEG", quality=self.quality, subsampling="4:2:0", exif=exif)
+        except (OSError, ValueError) as error:
+            raise OutputError(self.path, f"cannot write the image: {error}") from None
+
     def close(self) -> None:
         """Flush the encoder and close the file (a PNG folder gets its ``video.json``)."""
+        if self.codec == "jpeg":
+            return
         if self.codec == "png":
             if self.path.suffix.lower() != ".png":
                 document = {"fps": self.fps, "frames": self.count, "first_frame": self.first_frame}

@@ -33,7 +33,10 @@ __all__ = ["evaluate", "locate", "locate_image", "render", "scene_app"]
 scene_app = typer.Typer(rich_markup_mode=None, help="Scene files: the embedded default, and what a scene holds.")
 
 SceneArgument = Annotated[
-    str, typer.Argument(help="A scene file (.yaml, .json), or an embedded scene: default, imperfect, rolling-photo.")
+    str,
+    typer.Argument(
+        help="A scene file (.yaml, .json), or an embedded scene: default, imperfect, rolling-photo, phone-photo."
+    ),
 ]
 
 
@@ -45,7 +48,7 @@ def _mm(metres: float) -> str:
 def scene_default(
     output: Annotated[Path, typer.Option("-o", "--output", help="Where to write the scene (.yaml).")],
     name: Annotated[
-        str, typer.Option("--name", help="Which embedded scene: default, imperfect, rolling-photo.")
+        str, typer.Option("--name", help="Which embedded scene: default, imperfect, rolling-photo, phone-photo.")
     ] = "default",
 ) -> None:
     """Write an embedded scene to a file, to read or edit (every field is commented)."""
@@ -112,11 +115,15 @@ def scene_show(scene: SceneArgument = "default", as_json: JsonOption = False) ->
 def render(
     scene: SceneArgument = "default",
     output: Annotated[
-        Path, typer.Option("-o", "--output", help="clip.mkv/.mp4/.mov/.avi, a folder (PNG frames), or photo.png.")
+        Path,
+        typer.Option("-o", "--output", help="clip.mkv/.mp4/.mov/.avi, a folder (PNG frames), or photo.png/.jpg."),
     ] = Path("clip.mkv"),
     truth: Annotated[Path | None, typer.Option("--truth", help="Write the ground truth CSV.")] = None,
     codec: Annotated[str | None, typer.Option("--codec", help="ffv1 (lossless, default for video), h264, png.")] = None,
     crf: Annotated[int, typer.Option("--crf", help="H.264 quality: 0 (lossless luma) to 51.")] = 12,
+    quality: Annotated[
+        int | None, typer.Option("--quality", help="JPEG quality 1-100; default the scene's sensor.jpeg_quality.")
+    ] = None,
     start_s: Annotated[float, typer.Option("--start-s", help="First frame's time [s] (a still: its time).")] = 0.0,
     duration_s: Annotated[float | None, typer.Option("--duration-s", help="Render this long [s]; default all.")] = None,
     ideal_sensor: Annotated[bool, typer.Option("--ideal-sensor", help="No noise: each pixel its mean.")] = False,
@@ -132,7 +139,7 @@ def render(
     if not (math.isfinite(start_s) and start_s >= 0):
         raise InputError(f"--start-s must be a time >= 0 s, got {start_s}")
     first = round(start_s * loaded.fps)
-    still = output.suffix.lower() == ".png"
+    still = output.suffix.lower() in (".png", ".jpg", ".jpeg")
     count = 1 if still else loaded.frame_count - first
     if duration_s is not None:
         if not (math.isfinite(duration_s) and duration_s > 0):
@@ -145,6 +152,7 @@ def render(
     writer = VideoWriter(
         output, loaded.fps, camera.width_px, camera.height_px, colour=loaded.sensor.colour,
         bit_depth=loaded.sensor.bit_depth, codec=codec, crf=crf, first_frame=first,
+        quality=loaded.sensor.jpeg_quality if quality is None else quality, exif=_exif(camera, loaded.name),
     )  # fmt: skip
     truth_writer = TruthWriter(truth, loaded.beacons.ids) if truth is not None else None
     try:
@@ -164,6 +172,16 @@ def render(
         f"wrote {count} frame{'s' if count > 1 else ''} of {loaded.name} to {output} ({writer.codec})"
         + (f", truth to {truth}" if truth is not None else "")
     ))  # fmt: skip
+
+
+def _exif(camera: Any, scene_name: str) -> dict[int, Any]:
+    """EXIF tags of a rendered still: who made it and, for a camera in pixels, the 35 mm equivalent
+    focal length (over the diagonal, as :func:`optiloc.camera.camera_from_photo` reads it back)."""
+    tags: dict[int, Any] = {0x010F: "optiloc", 0x0110: f"render {scene_name}"}  # Make, Model
+    if camera.camera_matrix is not None:
+        focal_px = math.sqrt(camera.camera_matrix[0][0] * camera.camera_matrix[1][1])
+        tags[0xA405] = round(focal_px * math.hypot(36.0, 24.0) / math.hypot(camera.width_px, camera.height_px))
+    return tags
 
 
 def _inputs(scene: str | None, beacons: Path | None, camera: Path | None) -> tuple[Any, Any, Any]:
@@ -364,25 +382,63 @@ def locate_image(
     camera: Annotated[Path | None, typer.Option("--camera", help="Camera file with row_rate_hz.")] = None,
     method_name: Annotated[str, typer.Option("--method", help="Orientation-free solver: pose, adoa.")] = "pose",
     sigma_deg: Annotated[float, typer.Option("--sigma-deg", help="Smallest angular error of a bearing [deg].")] = 0.05,
+    rate_tolerance: Annotated[
+        float, typer.Option("--rate-tolerance", help="Largest share the true row rate is off the camera file's.")
+    ] = 0.02,
+    frequency_tolerance: Annotated[
+        float | None,
+        typer.Option(
+            "--frequency-tolerance",
+            help="Largest share an LED's frequency is off its nominal one; default the scene's drivers, or 0.03.",
+        ),
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
-    """The pose from one rolling-shutter photo: spots, stripe frequencies, bearings, 6-DoF pose."""
+    """The pose from one rolling-shutter photo: spots, stripe frequencies, bearings, 6-DoF pose.
+
+    Every bright blob is listed with what became of it (used, rejected by the solver, or why it is no
+    beacon: cut by the edge, no stripes, no beacon's frequency, too small), and the row-rate scale read
+    from all the stripes together."""
     from optiloc.locate import locate_image as run
     from optiloc.records import fix_row
     from optiloc.solve import method
 
-    _, beacon_map, camera_model = _inputs(scene, beacons, camera)
+    loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
+    if frequency_tolerance is None:
+        frequency_tolerance = loaded.frequency_tolerance if loaded is not None else 0.03
     entry = method(method_name)
     if entry.needs_orientation:
         raise InputError(
             f"a photo has no known orientation: use an orientation-free method (pose, adoa), not {entry.name}"
         )
-    located = run(photo, beacon_map, camera_model, method_name=entry.name, sigma_floor_deg=sigma_deg)
+    located = run(
+        photo, beacon_map, camera_model, method_name=entry.name, sigma_floor_deg=sigma_deg,
+        rate_tolerance=rate_tolerance, frequency_tolerance=frequency_tolerance,
+    )  # fmt: skip
     fix = located.fix
+    report = located.photo
+    assert report is not None  # locate_image always reports the photo
     euler = fix.orientation.as_euler("xyz", degrees=True).tolist() if fix.orientation is not None else None
-    document = {"photo": str(photo), **fix_row(located), "rotation_deg": euler, "spot_decodes": list(located.decodes)}
+    document = {
+        "photo": str(photo), **fix_row(located), "rotation_deg": euler, "row_rate_scale": report.row_rate_scale,
+        "background": report.background, "noise": report.noise, "bridge_rows": report.bridge_rows,
+        "spots_found": [spot.as_dict() for spot in report.spots],
+    }  # fmt: skip
 
     def render_text() -> None:
+        table = Table(title=f"{photo.name}: {located.spots} bright blobs")
+        for column in ("u, v [px]", "size [px]", "stripes", "frequency [Hz]", "beacon", "status", "why"):
+            table.add_column(column, justify="left" if column in ("status", "why") else "right")
+        for spot in report.spots:
+            u0, u1, v0, v1 = spot.box
+            frequency = spot.stripes.frequency_hz
+            table.add_row(
+                " ".join(f"{v:.1f}" for v in spot.centroid_px), f"{u1 - u0 + 1}x{v1 - v0 + 1}",
+                f"{spot.stripes.stripes:.1f}", f"{frequency:.0f}" if spot.stripes.detected else "-",
+                spot.beacon_id or "-", spot.status, spot.reason,
+            )  # fmt: skip
+        stdout.print(table)
+        stdout.print(f"row rate {report.row_rate_scale:.4f} x the camera file's (from all the stripes together)")
         stdout.print(f"{photo.name}: {located.spots} spots, identified {', '.join(located.identified) or 'none'}")
         stdout.print(f"status {fix.status.value}; position {' '.join(f'{v:.4f}' for v in fix.position_m)} m")
         if euler is not None:

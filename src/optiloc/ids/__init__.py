@@ -3,7 +3,14 @@
 from optiloc.ids.alias import PAPER_FIG4, Fig4Fit, alias_bin, alias_frequency, fit_paper_fig4
 from optiloc.ids.codes import COLOURS, SCHEMES, Code, assign_codes, capacity, code_table, enumerate_codes
 from optiloc.ids.planner import DEFAULT_FLICKER_FLOOR_HZ, Plan, PlanError, plan_frequencies, plan_from_codes
-from optiloc.ids.rolling import StripeDecode, decode_stripes, stripe_profile, stripe_spot
+from optiloc.ids.rolling import (
+    StripeDecode,
+    StripeMeasure,
+    decode_stripes,
+    measure_stripes,
+    stripe_profile,
+    stripe_spot,
+)
 from optiloc.ids.temporal import Decode, DecodeStatus, decode_series, simulate_series
 
 __all__ = [
@@ -18,6 +25,7 @@ __all__ = [
     "Plan",
     "PlanError",
     "StripeDecode",
+    "StripeMeasure",
     "alias_bin",
     "alias_frequency",
     "assign_codes",
@@ -27,6 +35,7 @@ __all__ = [
     "decode_stripes",
     "enumerate_codes",
     "fit_paper_fig4",
+    "measure_stripes",
     "plan_frequencies",
     "plan_from_codes",
     "simulate_series",

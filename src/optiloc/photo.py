@@ -1,0 +1,369 @@
+"""The front end of one rolling-shutter photo: spots as real sensors make them, named by their stripes.
+
+A phone photo of ceiling LEDs is not what a tracker sees in a video: each LED is a blob tens to
+hundreds of pixels across, its bright stripes clipped, crossed by dark stripes as wide as half a
+modulation period or more (PWM), on a background that vignetting and room light make uneven, saved
+as an 8-bit JPEG; windows, screens and unmodulated lamps are as bright. Every scale here comes from
+the camera and the beacon plan, none from a pixel constant:
+
+* the background is smooth (room light times vignetting): a low-order polynomial fitted to block
+  means with the bright blocks left out (:func:`photo_background`); the noise is the blocks' own;
+* pixels above it by :data:`THRESHOLD_SIGMA` noise levels are bridged along the readout axis only,
+  across the longest dark stretch the lowest identifier can paint (a whole period at the slowest row
+  rate and LED clock allowed), so a striped LED is one blob (:func:`find_photo_spots`);
+* each blob's stripe frequency (:func:`optiloc.ids.measure_stripes`), then one common row-rate scale
+  for all of a photo's blobs (:func:`row_rate_scale`): a readout clock a few percent off moves every
+  frequency by the same factor, while each LED's own clock error does not;
+* blobs that are cut by the image edge, too small to carry the stripes that would separate the
+  identifiers, unmodulated (a window), or whose frequency is no identifier's are listed with the
+  reason and never used; two blobs with one identifier (a reflection) both go to the solver, whose
+  blunder rejection keeps one.
+
+The centroid is the background-subtracted intensity-weighted mean over the blob's box (other blobs
+masked out); its standard deviation (:func:`centroid_sigma_px`) adds the pixel noise and what the
+stripes leave in a weighted mean of a blob they cut.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+from optiloc.errors import InputError
+from optiloc.ids import StripeMeasure, measure_stripes
+
+__all__ = [
+    "FREQUENCY_TOLERANCE",
+    "ROW_RATE_TOLERANCE",
+    "THRESHOLD_SIGMA",
+    "PhotoSpot",
+    "bridge_rows",
+    "centroid_sigma_px",
+    "find_photo_spots",
+    "name_spots",
+    "photo_background",
+    "photo_spots",
+    "row_rate_scale",
+    "separable_spacing_hz",
+]
+
+FloatArray = NDArray[np.float64]
+THRESHOLD_SIGMA = 8.0
+"""A spot's pixels stand this many background noise levels above the background."""
+ROW_RATE_TOLERANCE = 0.02
+"""Default largest share by which the true row rate differs from the camera file's."""
+FREQUENCY_TOLERANCE = 0.03
+"""Default largest share by which an LED's frequency differs from its nominal value."""
+MIN_SPOT_PX = 5
+"""Blobs narrower than this (in either direction) are noise, a hot pixel or a star-like glint [px]."""
+_BLOCK_PX = 64
+"""Side of the blocks the background is fitted to [px]."""
+_BACKGROUND_DEGREE = 4
+"""Degree of the background polynomial in u and v (vignetting is radial: ``r^2``, ``r^4``)."""
+_EDGE_PX = 2
+"""A blob this close to the image edge may be cut by it (its faint rim lies below the threshold) [px]."""
+_MIN_STRIPES = 2.0
+"""Fewest stripe periods across a spot for its frequency to be read at all."""
+
+
+@dataclass(frozen=True)
+class PhotoSpot:
+    """One blob of a photo and what became of it.
+
+    Attributes
+    ----------
+    box : tuple of int
+        ``u0, u1, v0, v1``, inclusive [px].
+    area_px : int
+        Pixels above the threshold (after bridging).
+    centroid_px : ndarray, shape (2,)
+        Background-subtracted intensity-weighted centroid ``(u, v)`` [px].
+    sigma_px : float
+        Its standard deviation per axis (:func:`centroid_sigma_px`) [px].
+    clipped : bool
+        Pixels at the image's largest value (a saturated core).
+    stripes : StripeMeasure
+        Its stripe frequency at the camera file's row rate.
+    beacon_id : str or None
+        The beacon it was named after (``None``: unidentified).
+    status : str
+        ``identified``, ``used``, ``rejected`` (by the solver's blunder test), or why it is not a beacon:
+        ``edge``, ``small``, ``no-stripes``, ``no-identifier``, ``ambiguous``, ``unresolved``.
+    reason : str
+        The reason in words.
+    """
+
+    box: tuple[int, int, int, int]
+    area_px: int
+    centroid_px: FloatArray
+    sigma_px: float
+    clipped: bool
+    stripes: StripeMeasure
+    beacon_id: str | None = None
+    status: str = "unidentified"
+    reason: str = ""
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "box_px": list(self.box), "area_px": self.area_px,
+            "centroid_px": [round(float(v), 3) for v in self.centroid_px], "sigma_px": round(self.sigma_px, 4),
+            "clipped": self.clipped, "frequency_hz": _rounded(self.stripes.frequency_hz),
+            "stripes": round(self.stripes.stripes, 2), "extent_rows": self.stripes.extent_rows,
+            "beacon_id": self.beacon_id, "status": self.status, "reason": self.reason,
+        }  # fmt: skip
+
+
+def _rounded(value: float) -> float | None:
+    return round(value, 2) if math.isfinite(value) else None
+
+
+def photo_background(plane: NDArray[np.generic]) -> tuple[NDArray[np.float32], float]:
+    """The smooth background of a photo ``(H, W)`` and its noise standard deviation [pixel values].
+
+    Block means (:data:`_BLOCK_PX` square) are fitted by a polynomial of degree
+    :data:`_BACKGROUND_DEGREE` in ``u, v``, first to the darker half of the blocks, then to every block
+    within 3 robust deviations above the fit (spots and windows stay out), until the blocks kept
+    settle. The noise is the median over the kept blocks of each block's own standard deviation (at
+    least a value quantum's ``1/sqrt(12)``).
+    """
+    image = np.asarray(plane, dtype=np.float32)
+    height, width = image.shape
+    rows, cols = max(height // _BLOCK_PX, 1), max(width // _BLOCK_PX, 1)
+    cropped = image[: rows * _BLOCK_PX, : cols * _BLOCK_PX] if height >= _BLOCK_PX and width >= _BLOCK_PX else image
+    means = cv2.resize(cropped, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
+    squares = cv2.resize(cropped * cropped, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
+    spread = np.sqrt(np.clip(squares - means**2, 0.0, None))
+    v, u = np.mgrid[0:rows, 0:cols]
+    x, y = (u.ravel() + 0.5) / cols - 0.5, (v.ravel() + 0.5) / rows - 0.5
+    terms = np.column_stack(
+        [x**i * y**j for i in range(_BACKGROUND_DEGREE + 1) for j in range(_BACKGROUND_DEGREE + 1 - i)]
+    )
+    values = means.ravel()
+    # start from the darker half: windows and spots can cover a good part of a photo, never most of it
+    keep = values <= np.median(values)
+    for _ in range(8):
+        if np.count_nonzero(keep) < terms.shape[1] * 2:
+            fit = np.full(len(values), float(np.median(values)))
+            break
+        coefficients, *_ = np.linalg.lstsq(terms[keep], values[keep], rcond=None)
+        fit = terms @ coefficients
+        residual = values - fit
+        deviation = 1.4826 * float(np.median(np.abs(residual[keep]))) + 1e-6
+        updated = residual < 3.0 * deviation  # only blocks brighter than the fit are light, not background
+        if np.array_equal(updated, keep):
+            break
+        keep = updated
+    noise = max(float(np.median(spread.ravel()[keep])) if keep.any() else 0.0, 1.0 / math.sqrt(12.0))
+    background = cv2.resize(fit.reshape(rows, cols).astype(np.float32), (width, height), interpolation=cv2.INTER_LINEAR)
+    return np.asarray(background, dtype=np.float32), noise
+
+
+def bridge_rows(row_rate_hz: float, lowest_hz: float, rate_tolerance: float, frequency_tolerance: float) -> int:
+    """The longest dark stretch along the readout axis inside one spot [rows]: a whole period of the
+    lowest identifier at the slowest LED clock and the fastest row rate allowed (any duty cycle's off
+    part is shorter)."""
+    period = row_rate_hz * (1.0 + rate_tolerance) / (lowest_hz * (1.0 - frequency_tolerance))
+    return math.ceil(period) + 1
+
+
+def find_photo_spots(
+    plane: NDArray[np.generic], background: NDArray[np.float32], noise: float, bridge: int, readout: str = "rows"
+) -> tuple[NDArray[np.int32], FloatArray]:
+    """Blobs of a photo: labels ``(H, W)`` and their statistics ``(n, 5)``: ``u0, v0, width, height,
+    area`` (OpenCV's ``CC_STAT`` order), label ``k + 1`` for row ``k``.
+
+    Pixels more than :data:`THRESHOLD_SIGMA` noise levels above the background are closed along the
+    readout axis by ``bridge`` pixels (rows: a vertical line), then 8-connected; blobs narrower than
+    :data:`MIN_SPOT_PX` either way are dropped.
+    """
+    mask = ((np.asarray(plane, dtype=np.float32) - background) > THRESHOLD_SIGMA * noise).astype(np.uint8)
+    kernel = np.ones((bridge, 1) if readout == "rows" else (1, bridge), dtype=np.uint8)
+    # OpenCV's default border: a blob cut by the image edge stays in touch with it after the closing
+    closed = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(closed, connectivity=8, ltype=cv2.CV_32S)
+    stats = stats[1:].astype(np.float64)  # row 0 is the background
+    keep = (stats[:, 2] >= MIN_SPOT_PX) & (stats[:, 3] >= MIN_SPOT_PX)
+    relabel = np.zeros(count, dtype=np.int32)
+    relabel[1:][keep] = np.arange(1, np.count_nonzero(keep) + 1, dtype=np.int32)
+    return relabel[np.asarray(labels, dtype=np.intp)], stats[keep, :5]
+
+
+def centroid_sigma_px(weights: FloatArray, u: FloatArray, v: FloatArray, noise: float, bias_px: float) -> float:
+    """Standard deviation of a weighted centroid per axis [px]: the pixel noise through the weighted
+    mean, ``sqrt(sum (x - x_c)^2) noise / sum w`` (the larger axis), and a bias term in quadrature.
+    """
+    total = float(weights.sum())
+    if not total > 0:
+        return math.inf
+    cu, cv = float((weights * u).sum() / total), float((weights * v).sum() / total)
+    spread = max(float(((u - cu) ** 2).sum()), float(((v - cv) ** 2).sum()))
+    return math.hypot(math.sqrt(spread) * noise / total, bias_px)
+
+
+def separable_spacing_hz(
+    frequency_hz: float, extent_rows: float, row_rate_hz: float, frequency_tolerance: float
+) -> float:
+    """The smallest spacing of two identifiers near ``frequency_hz`` that a spot ``extent_rows`` long
+    tells apart [Hz]: each LED may be ``frequency_tolerance`` off, and the frequency read from the spot
+    is uncertain by a quarter of its spectral resolution ``row_rate / extent`` (after the common row-rate
+    scale is taken out)."""
+    return 2.0 * (frequency_tolerance * frequency_hz + 0.25 * row_rate_hz / max(extent_rows, 1.0))
+
+
+def row_rate_scale(
+    measured_hz: FloatArray, nominal_hz: FloatArray, rate_tolerance: float, frequency_tolerance: float
+) -> tuple[float, int]:
+    """The common factor ``s`` that maps the frequencies read at the camera file's row rate onto
+    identifiers, and how many it maps: ``s`` within ``1 +- rate_tolerance`` maximising the spots
+    whose ``s f`` is within ``frequency_tolerance`` of an identifier, then refined by least squares
+    over those (``1.0`` with no frequency).
+
+    Notes
+    -----
+    ``s`` is the true row rate over the file's: a spot of ``c`` stripes per row at ``f = c
+    row_rate_file`` is really at ``c row_rate_true``.
+    """
+    measured = np.asarray(measured_hz, dtype=np.float64)
+    nominal = np.sort(np.asarray(nominal_hz, dtype=np.float64))
+    measured = measured[np.isfinite(measured)]
+    if len(measured) == 0 or len(nominal) == 0:
+        return 1.0, 0
+    candidates = (nominal[None, :] / measured[:, None]).ravel()
+    candidates = np.concatenate([[1.0], candidates[np.abs(candidates - 1.0) <= rate_tolerance]])
+    best, best_count, best_cost = 1.0, -1, math.inf
+    for scale in candidates:
+        scaled = scale * measured
+        nearest = nominal[np.argmin(np.abs(scaled[:, None] - nominal[None, :]), axis=1)]
+        inside = np.abs(scaled - nearest) <= frequency_tolerance * nearest
+        count = int(np.count_nonzero(inside))
+        if count == 0:
+            continue
+        # least squares over the spots it maps: s = sum f n / sum f^2, kept inside the allowed range
+        refined = float(np.clip((measured[inside] * nearest[inside]).sum() / (measured[inside] ** 2).sum(),
+                                1.0 - rate_tolerance, 1.0 + rate_tolerance))  # fmt: skip
+        cost = float((((refined * measured[inside] - nearest[inside]) / nearest[inside]) ** 2).sum())
+        if count > best_count or (count == best_count and cost < best_cost):
+            best, best_count, best_cost = refined, count, cost
+    return best, max(best_count, 0)
+
+
+def name_spots(
+    spots: list[PhotoSpot],
+    identifiers: dict[float, str],
+    row_rate_hz: float,
+    *,
+    rate_tolerance: float = ROW_RATE_TOLERANCE,
+    frequency_tolerance: float = FREQUENCY_TOLERANCE,
+) -> tuple[list[PhotoSpot], float]:
+    """Each spot named by its stripes after one common row-rate scale (:func:`row_rate_scale`); the
+    spots that cannot be named say why. Returns the spots and the scale."""
+    if not identifiers:
+        raise InputError("identifiers: need at least one frequency")
+    nominal = np.array(sorted(identifiers))
+    readable = [
+        s for s in spots if s.status == "unidentified" and s.stripes.detected and s.stripes.stripes >= _MIN_STRIPES
+    ]
+    scale, _ = row_rate_scale(
+        np.array([s.stripes.frequency_hz for s in readable]), nominal, rate_tolerance, frequency_tolerance
+    )
+    # one spot alone cannot tell the row rate's error from its LED's: both tolerances apply to it
+    if len(readable) < 2:
+        scale, frequency_tolerance = 1.0, frequency_tolerance + rate_tolerance
+    named = []
+    for spot in spots:
+        if spot.status != "unidentified":
+            named.append(spot)
+            continue
+        found = spot.stripes
+        if not found.detected:
+            named.append(
+                replace(spot, status="no-stripes", reason="no stripes stand out of the noise (unmodulated light)")
+            )
+            continue
+        if found.stripes < _MIN_STRIPES:
+            why = f"{found.stripes:.1f} stripes across {found.extent_rows} rows; a frequency needs {_MIN_STRIPES:g}"
+            named.append(replace(spot, status="small", reason=why))
+            continue
+        frequency = scale * found.frequency_hz
+        nearest_index = int(np.argmin(np.abs(nominal - frequency)))
+        nearest = float(nominal[nearest_index])
+        neighbours = np.diff(nominal)
+        spacing = min(
+            [float(neighbours[nearest_index - 1])] if nearest_index > 0 else [math.inf],
+            default=math.inf,
+        )
+        if nearest_index < len(neighbours):
+            spacing = min(spacing, float(neighbours[nearest_index]))
+        needed = separable_spacing_hz(nearest, found.extent_rows, row_rate_hz, frequency_tolerance)
+        if spacing < needed:
+            why = (f"{found.extent_rows} rows cannot tell {nearest:g} Hz from a neighbour {spacing:g} Hz away "
+                   f"(needs {needed:.0f} Hz)")  # fmt: skip
+            named.append(replace(spot, status="unresolved", reason=why))
+            continue
+        reach = frequency_tolerance * nominal + 0.25 * row_rate_hz / found.extent_rows
+        within = np.flatnonzero(np.abs(frequency - nominal) <= reach)
+        if len(within) == 0:
+            named.append(replace(spot, status="no-identifier", reason=f"{frequency:.0f} Hz is no beacon's frequency"))
+            continue
+        if len(within) > 1:
+            why = f"{frequency:.0f} Hz could be {' or '.join(f'{nominal[w]:g}' for w in within)} Hz"
+            named.append(replace(spot, status="ambiguous", reason=why))
+            continue
+        named.append(
+            replace(
+                spot,
+                status="identified",
+                reason=f"{frequency:.0f} Hz at the photo's row rate",
+                beacon_id=identifiers[nearest],
+            )
+        )
+    return named, scale
+
+
+def photo_spots(
+    plane: NDArray[np.generic],
+    background: NDArray[np.float32],
+    noise: float,
+    labels: NDArray[np.int32],
+    stats: FloatArray,
+    row_rate_hz: float,
+    band_hz: tuple[float, float],
+    margin: int,
+    *,
+    readout: str = "rows",
+    top: float = 255.0,
+) -> list[PhotoSpot]:
+    """Each blob measured: its box grown by ``margin`` (its faint rim), other blobs masked out, the
+    background subtracted; centroid, its sigma, stripes. A blob touching the image edge is marked
+    ``edge`` (its centroid is cut)."""
+    image = np.asarray(plane, dtype=np.float32)
+    height, width = image.shape
+    spots = []
+    for k, (u0, v0, w, h, area) in enumerate(stats.astype(np.int64)):
+        box = (int(u0), int(u0 + w - 1), int(v0), int(v0 + h - 1))
+        a0, a1 = max(box[0] - margin, 0), min(box[1] + margin, width - 1)
+        b0, b1 = max(box[2] - margin, 0), min(box[3] + margin, height - 1)
+        own = labels[b0 : b1 + 1, a0 : a1 + 1]
+        free = (own == 0) | (own == k + 1)
+        patch = np.where(free, image[b0 : b1 + 1, a0 : a1 + 1] - background[b0 : b1 + 1, a0 : a1 + 1], 0.0)
+        weights = np.clip(patch, 0.0, None).astype(np.float64)  # noise below the background would weigh negatively
+        rows, cols = np.mgrid[b0 : b1 + 1, a0 : a1 + 1]
+        total = float(weights.sum())
+        centroid = (
+            np.array([(weights * cols).sum() / total, (weights * rows).sum() / total])
+            if total > 0
+            else np.full(2, np.nan)
+        )
+        sigma = centroid_sigma_px(weights, cols.astype(np.float64), rows.astype(np.float64), noise, 0.0)
+        clipped = bool(np.any(image[b0 : b1 + 1, a0 : a1 + 1][own == k + 1] >= top - 0.5))
+        found = measure_stripes(patch, row_rate_hz, band_hz, readout=readout)
+        spot = PhotoSpot(box, int(area), centroid, sigma, clipped, found)
+        near = _EDGE_PX
+        if box[0] < near or box[2] < near or box[1] > width - 1 - near or box[3] > height - 1 - near:
+            spot = replace(spot, status="edge", reason="cut by the image edge: its centroid would be biased")
+        spots.append(spot)
+    return spots
