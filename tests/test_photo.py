@@ -174,7 +174,7 @@ def test_a_rendered_jpeg_carries_the_exif_a_first_camera_comes_from(capsys, tmp_
     camera, source = camera_from_photo(tmp_path / "photo.jpg")
     assert (camera.width_px, camera.height_px) == (4000, 3000) and not source["calibrated"]
     # the 35 mm equivalent is a whole number of millimetres: the focal length comes back within 2 %
-    assert camera.camera_matrix[0][0] == pytest.approx(2900.0, rel=0.02)
+    assert camera.camera_matrix is not None and camera.camera_matrix[0][0] == pytest.approx(2900.0, rel=0.02)
     result = run_json(capsys, "locate-image", str(tmp_path / "photo.jpg"), "--scene", "phone-photo")
     assert result["status"] == "ok" and result["identified"] == 5
     assert {spot["status"] for spot in result["spots_found"]} >= {"used", "rejected"}
@@ -195,3 +195,34 @@ def test_a_rendered_jpeg_carries_the_exif_a_first_camera_comes_from(capsys, tmp_
 def test_bad_photo_scene_fields_are_named(changes, field):
     with pytest.raises(FileFormatError, match=field.replace("[", r"\[").replace("]", r"\]")):
         _phone(**changes)
+
+
+@pytest.mark.parametrize(("diameter_m", "statuses"), [(0.006, ("small", "no-stripes")), (0.3, ("used",))])
+def test_a_striped_blob_is_one_blob_whatever_its_size(tmp_path, diameter_m, statuses):
+    """10 px across (too few stripes to read: listed as such) to 500 px (read and used)."""
+    # the same surface brightness: the light grows with the LED's area
+    scene = _phone(led={"diameter_m": diameter_m, "flux_e_per_s": 3.0e13 * (diameter_m / 0.12) ** 2})
+    frame = _photo(scene, tmp_path / "photo.jpg")
+    located = locate_image(tmp_path / "photo.jpg", scene.beacons, scene.camera, led_diameter_m=diameter_m,
+                           frequency_tolerance=0.01)  # fmt: skip
+    assert located.photo is not None
+    spots = located.photo.spots
+    for b in np.flatnonzero(frame.truth.visible):
+        u, v = frame.truth.pixels_px[b]
+        holding = [s for s in spots if s.box[0] <= u <= s.box[1] and s.box[2] <= v <= s.box[3]]
+        assert len(holding) == 1, (scene.beacons.ids[b], [s.box for s in holding])  # never split by its stripes
+        size = max(holding[0].box[1] - holding[0].box[0], holding[0].box[3] - holding[0].box[2]) + 1
+        assert (size < 30) if diameter_m < 0.01 else (size > 350)
+        assert holding[0].status in statuses, holding[0].reason
+
+
+def test_the_photo_study_counts_what_it_sees():
+    from optiloc.bench.photos import photo_trials
+
+    trials = photo_trials({}, 2, seed=3)
+    assert len(trials) == 2
+    for trial in trials:
+        assert trial.in_view >= 3 and trial.named == trial.in_view and trial.misnamed == 0
+        assert trial.locate_s > 0 and trial.read_s > 0
+        if trial.status == "ok":
+            assert trial.error_m < 5e-3 and trial.nees < 16.27

@@ -813,6 +813,9 @@ def _phone_photo(runs: Sequence[Run]) -> str:
     identified = fix["identified_ids"].split()
     position = math.dist([fix["x_m"], fix["y_m"], fix["z_m"]], [float(truth[k]) for k in ("x_m", "y_m", "z_m")])
     sigma = math.sqrt(sum(fix[k] ** 2 for k in ("sigma_x_m", "sigma_y_m", "sigma_z_m")))
+    bare = runs[2].document
+    bare_error = math.dist([bare["x_m"], bare["y_m"], bare["z_m"]], [float(truth[k]) for k in ("x_m", "y_m", "z_m")])
+    bare_sigma = math.sqrt(sum(bare[k] ** 2 for k in ("sigma_x_m", "sigma_y_m", "sigma_z_m")))
     spots = fix["spots_found"]
     rejected = [s for s in spots if s["status"] == "rejected"]
     others = sorted({s["status"] for s in spots if s["beacon_id"] is None})
@@ -830,7 +833,12 @@ def _phone_photo(runs: Sequence[Run]) -> str:
         f"beacon): `locate-image` finds {len(spots)} bright blobs and names {named}; {reflection}and the "
         f"others are listed as {', '.join(others)}. The row rate comes out {fix['row_rate_scale']:.4f} times "
         f"the camera file's, and the position {mm(position, 1)} mm from the truth, with a predicted sigma of "
-        f"{mm(sigma, 1)} mm (status {fix['status']})."
+        f"{mm(sigma, 1)} mm (status {fix['status']})"
+        + (": the 0.05 deg calibration allowance dominates it." if sigma > 2 * bare_sigma else ".")
+        + " With the "
+        f"centroid model alone (`--sigma-deg 0`: noise, stripes, shading, the perspective term taken out for "
+        f"LEDs 12 cm across) the position is {mm(bare_error, 1)} mm off with a predicted sigma of "
+        f"{mm(bare_sigma, 1)} mm."
     )
 
 
@@ -1173,6 +1181,7 @@ BLOCKS: dict[str, Block] = _blocks(
         (
             cli("render phone-photo -o {tmp}/phone.jpg --truth {tmp}/phone.csv --json"),
             cli("locate-image {tmp}/phone.jpg --scene phone-photo --json"),
+            cli("locate-image {tmp}/phone.jpg --scene phone-photo --sigma-deg 0 --json"),
         ),
         _phone_photo,
     ),

@@ -41,6 +41,7 @@ __all__ = [
     "body_to_global",
     "direction_from_azimuth_polar",
     "directions_and_ranges",
+    "disc_rim",
     "global_to_body",
     "tangent_basis",
     "unit_vectors",
@@ -354,3 +355,13 @@ def tangent_basis(u: ArrayLike) -> tuple[FloatArray, FloatArray]:
         axis=-1,
     )
     return e1, e2
+
+
+def disc_rim(centres_m: ArrayLike, normals: ArrayLike, radius_m: float, points: int = 64) -> FloatArray:
+    """``points`` points ``(n, points, 3)`` on the rims of discs of ``radius_m`` at ``centres_m``
+    ``(n, 3)``, perpendicular to ``normals`` ``(n, 3)`` (a round LED's outline)."""
+    centres = np.asarray(centres_m, dtype=np.float64)
+    e1, e2 = tangent_basis(unit_vectors(normals))
+    angle = np.linspace(0.0, 2 * math.pi, points, endpoint=False)
+    ring = np.cos(angle)[None, :, None] * e1[:, None, :] + np.sin(angle)[None, :, None] * e2[:, None, :]
+    return np.asarray(centres[:, None, :] + radius_m * ring)

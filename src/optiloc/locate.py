@@ -41,6 +41,7 @@ from optiloc.photo import (
     bridge_rows,
     find_photo_spots,
     name_spots,
+    perspective_offsets,
     photo_background,
     photo_spots,
 )
@@ -309,6 +310,7 @@ def locate_image(
     sigma_floor_deg: float = DEFAULT_SIGMA_FLOOR_DEG,
     rate_tolerance: float = ROW_RATE_TOLERANCE,
     frequency_tolerance: float = FREQUENCY_TOLERANCE,
+    led_diameter_m: float = 0.0,
     solver_options: dict[str, Any] | None = None,
 ) -> Located:
     """The pose from one rolling-shutter photo (:mod:`optiloc.photo`).
@@ -319,7 +321,9 @@ def locate_image(
     ``rate_tolerance`` of the camera file's; each LED within ``frequency_tolerance`` of its
     frequency); the named ones become bearings whose sigma adds the centroid's to the floor. Two blobs
     named alike (a reflection) both go to the solver, whose blunder test rejects one. The result's
-    ``photo`` lists every blob and what became of it, and the scale.
+    ``photo`` lists every blob and what became of it, and the scale. Given the LEDs' diameter (round,
+    facing down), each centroid's perspective term is taken out after a first pose and the pose solved
+    again (:func:`optiloc.photo.perspective_offsets`).
 
     Raises
     ------
@@ -333,6 +337,8 @@ def locate_image(
     for name, value in (("rate_tolerance", rate_tolerance), ("frequency_tolerance", frequency_tolerance)):
         if not (math.isfinite(value) and 0 <= value < 0.5):
             raise InputError(f"{name}: expected a share in [0, 0.5), got {value!r}")
+    if not (math.isfinite(led_diameter_m) and 0 <= led_diameter_m <= 2):
+        raise InputError(f"led_diameter_m: expected 0 (unknown) to 2 m, got {led_diameter_m!r}")
     identifiers: dict[float, str] = {}
     for beacon_id in beacons.ids:
         code = beacons.codes.get(beacon_id, {})
@@ -372,9 +378,21 @@ def locate_image(
     spots, scale = name_spots(found, identifiers, row_rate_hz, rate_tolerance=rate_tolerance,
                               frequency_tolerance=frequency_tolerance)  # fmt: skip
     named = [k for k, spot in enumerate(spots) if spot.status == "identified" and camera.in_image(spot.centroid_px)]
-    fix, chosen = _solve_choices(
-        spots, named, beacons, camera, method(method_name).name, math.radians(sigma_floor_deg), solver_options or {}
-    )
+    solver, floor, options = method(method_name).name, math.radians(sigma_floor_deg), solver_options or {}
+    # until the perspective term is taken out it is an error of the centroid: up to R^2 / (2 f) at 45 deg
+    # off the disc's axis (f (r / d)^2 sin cos), about half that RMS over the views of a ceiling
+    measured = {k: spots[k] for k in named}
+    for k in named:
+        radius = math.sqrt(spots[k].area_px / math.pi)
+        focal = 1.0 / float(_rad_per_px(camera, spots[k].centroid_px[None])[0])
+        spots[k] = replace(spots[k], sigma_px=math.hypot(spots[k].sigma_px, radius**2 / (4.0 * focal)))
+    fix, chosen = _solve_choices(spots, named, beacons, camera, solver, floor, options)
+    if led_diameter_m > 0 and fix.status.consistent and fix.orientation is not None and named:  # one pose
+        centres = beacons.positions[[beacons.row_of[str(spots[k].beacon_id)] for k in named]]
+        offsets = perspective_offsets(camera, centres, fix.position_m, fix.orientation, led_diameter_m)
+        for k, offset in zip(named, offsets, strict=True):
+            spots[k] = replace(measured[k], centroid_px=measured[k].centroid_px - offset)
+        fix, chosen = _solve_choices(spots, named, beacons, camera, solver, floor, options)
     used, rejected = set(fix.used_ids), set(fix.rejected_ids)
     for k in named:
         beacon_id = str(spots[k].beacon_id)

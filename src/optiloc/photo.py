@@ -20,8 +20,10 @@ the camera and the beacon plan, none from a pixel constant:
   blunder rejection keeps one.
 
 The centroid is the background-subtracted intensity-weighted mean over the blob's box (other blobs
-masked out); its standard deviation (:func:`centroid_sigma_px`) adds the pixel noise and what the
-stripes leave in a weighted mean of a blob they cut.
+masked out); its standard deviation (:func:`centroid_sigma_px`) adds the pixel noise, what the stripes
+leave in a weighted mean of a blob they cut, and the pull of shading across it. Given the LEDs'
+diameter, the perspective term (the image of a disc's centre is not its image's centroid) is taken
+out after a first pose (:func:`perspective_offsets`), and the pose solved again.
 """
 
 from __future__ import annotations
@@ -32,8 +34,11 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
+from optiloc.camera import CameraModel
 from optiloc.errors import InputError
+from optiloc.geometry import disc_rim, global_to_body, unit_vectors
 from optiloc.ids import StripeMeasure, measure_stripes
 
 __all__ = [
@@ -45,6 +50,7 @@ __all__ = [
     "centroid_sigma_px",
     "find_photo_spots",
     "name_spots",
+    "perspective_offsets",
     "photo_background",
     "photo_spots",
     "row_rate_scale",
@@ -192,16 +198,54 @@ def find_photo_spots(
     return relabel[np.asarray(labels, dtype=np.intp)], stats[keep, :5]
 
 
-def centroid_sigma_px(weights: FloatArray, u: FloatArray, v: FloatArray, noise: float, bias_px: float) -> float:
-    """Standard deviation of a weighted centroid per axis [px]: the pixel noise through the weighted
-    mean, ``sqrt(sum (x - x_c)^2) noise / sum w`` (the larger axis), and a bias term in quadrature.
+def centroid_sigma_px(
+    weights: FloatArray, u: FloatArray, v: FloatArray, noise: float, stripes: StripeMeasure, row_rate_hz: float,
+    shading: tuple[float, float],
+) -> float:  # fmt: skip
+    """Standard deviation of a blob's weighted centroid [px] (the larger axis), three terms in quadrature.
+
+    * Pixel noise through the weighted mean: ``sqrt(sum (x - x_c)^2) noise / sum w``.
+    * The stripes: a weighted mean of a blob they cut is pulled towards its brighter rows. For a round
+      blob of radius ``R`` rows (a chord profile ``2 sqrt(R^2 - y^2)``) lit at ``1 + m cos(k y + phi)``
+      the pull is ``2 m J2(k R) / k``; over the stripes' unknown phase, and with ``|J2(x)| <=
+      sqrt(2 / (pi x))``, its RMS is at most ``sqrt(2) m sqrt(2 / (pi k R)) / k`` (``m`` the measured
+      depth, ``k = 2 pi f / row_rate``). A Gaussian blob is pulled far less (``exp(-k^2 s^2 / 2)``):
+      the bound is conservative for it.
+    * Shading (vignetting, uneven room light) across the blob: a relative gradient ``g`` pulls a weighted
+      mean of a round blob by ``R^2 g / 4`` per axis (``shading``: the background's relative gradient
+      ``(g_u, g_v)`` [1/px]).
     """
     total = float(weights.sum())
     if not total > 0:
         return math.inf
     cu, cv = float((weights * u).sum() / total), float((weights * v).sum() / total)
     spread = max(float(((u - cu) ** 2).sum()), float(((v - cv) ** 2).sum()))
-    return math.hypot(math.sqrt(spread) * noise / total, bias_px)
+    lit = weights > 0
+    radius_u = 0.5 * (float(u[lit].max() - u[lit].min()) + 1.0) if lit.any() else 0.0
+    radius_v = max(0.5 * stripes.extent_rows, 1.0)
+    pull = 0.0
+    if stripes.detected and math.isfinite(stripes.depth):
+        k = 2 * math.pi * stripes.frequency_hz / row_rate_hz
+        pull = math.sqrt(2.0) * stripes.depth * math.sqrt(2.0 / (math.pi * k * radius_v)) / k
+    shade = math.hypot(radius_u**2 * shading[0], radius_v**2 * shading[1]) / 4.0
+    return math.sqrt((math.sqrt(spread) * noise / total) ** 2 + pull**2 + shade**2)
+
+
+def perspective_offsets(
+    camera: CameraModel, centres_m: FloatArray, position_m: FloatArray, rotation: Rotation, diameter_m: float
+) -> FloatArray:
+    """How far ``(n, 2)`` [px] the centroid of a round LED's image (facing down, ``diameter_m`` across)
+    lies from the image of its centre, seen from a pose: the perspective term a blob's centroid carries,
+    of order ``f (r / d)^2`` (the area centroid of the projected rim, by the shoelace formula)."""
+    rim = disc_rim(centres_m, np.broadcast_to([0.0, 0.0, -1.0], np.shape(centres_m)), diameter_m / 2.0)
+    pixels = camera.model_pixels(unit_vectors(global_to_body(rotation, rim - position_m)))
+    centres = camera.model_pixels(unit_vectors(global_to_body(rotation, centres_m - position_m)))
+    x, y = pixels[..., 0], pixels[..., 1]
+    x1, y1 = np.roll(x, -1, axis=-1), np.roll(y, -1, axis=-1)
+    cross = x * y1 - x1 * y
+    area = cross.sum(axis=-1) / 2.0
+    centroid = np.stack([((x + x1) * cross).sum(-1), ((y + y1) * cross).sum(-1)], axis=-1) / (6.0 * area[:, None])
+    return np.asarray(np.nan_to_num(centroid - centres))
 
 
 def separable_spacing_hz(
@@ -358,9 +402,17 @@ def photo_spots(
             if total > 0
             else np.full(2, np.nan)
         )
-        sigma = centroid_sigma_px(weights, cols.astype(np.float64), rows.astype(np.float64), noise, 0.0)
         clipped = bool(np.any(image[b0 : b1 + 1, a0 : a1 + 1][own == k + 1] >= top - 0.5))
         found = measure_stripes(patch, row_rate_hz, band_hz, readout=readout)
+        level = float(background[(b0 + b1) // 2, (a0 + a1) // 2])
+        shading = (
+            abs(float(background[(b0 + b1) // 2, a1] - background[(b0 + b1) // 2, a0])) / max(a1 - a0, 1),
+            abs(float(background[b1, (a0 + a1) // 2] - background[b0, (a0 + a1) // 2])) / max(b1 - b0, 1),
+        )
+        sigma = centroid_sigma_px(
+            weights, cols.astype(np.float64), rows.astype(np.float64), noise, found, row_rate_hz,
+            (shading[0] / max(level, 1e-9), shading[1] / max(level, 1e-9)),
+        )  # fmt: skip
         spot = PhotoSpot(box, int(area), centroid, sigma, clipped, found)
         near = _EDGE_PX
         if box[0] < near or box[2] < near or box[1] > width - 1 - near or box[3] > height - 1 - near:

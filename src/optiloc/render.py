@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 from optiloc import _noise
 from optiloc.channel import DOWN, lambertian_gain
 from optiloc.errors import InputError
-from optiloc.geometry import global_to_body, unit_vectors
+from optiloc.geometry import disc_rim, global_to_body, unit_vectors
 from optiloc.ids import COLOURS
 from optiloc.scene import Distractor, Scene
 
@@ -274,17 +274,7 @@ class Renderer:
     ) -> FloatArray:
         """Projected outlines ``(n, k, 2)`` [px] of round LEDs at ``centres_m`` facing ``normals`` (NaN where
         a point is out of view)."""
-        radius = self.scene.led.diameter_m / 2.0
-        first = np.cross(normals, [0.0, 1.0, 0.0])
-        first = np.where(
-            np.linalg.norm(first, axis=-1, keepdims=True) < 1e-6, np.cross(normals, [1.0, 0.0, 0.0]), first
-        )
-        first = unit_vectors(first)
-        second = np.cross(normals, first)
-        angle = np.linspace(0.0, 2 * math.pi, _OUTLINE_POINTS, endpoint=False)
-        rim = centres_m[:, None, :] + radius * (
-            np.cos(angle)[None, :, None] * first[:, None, :] + np.sin(angle)[None, :, None] * second[:, None, :]
-        )
+        rim = disc_rim(centres_m, normals, self.scene.led.diameter_m / 2.0, _OUTLINE_POINTS)
         body = global_to_body(rotation, rim - position)
         return self.scene.true_camera.model_pixels(unit_vectors(body))
 

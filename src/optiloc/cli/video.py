@@ -392,6 +392,13 @@ def locate_image(
             help="Largest share an LED's frequency is off its nominal one; default the scene's drivers, or 0.03.",
         ),
     ] = None,
+    led_diameter_m: Annotated[
+        float | None,
+        typer.Option(
+            "--led-diameter-m",
+            help="Round LEDs this wide: their perspective term is taken out; default the scene's, or 0 (unknown).",
+        ),
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """The pose from one rolling-shutter photo: spots, stripe frequencies, bearings, 6-DoF pose.
@@ -414,6 +421,7 @@ def locate_image(
     located = run(
         photo, beacon_map, camera_model, method_name=entry.name, sigma_floor_deg=sigma_deg,
         rate_tolerance=rate_tolerance, frequency_tolerance=frequency_tolerance,
+        led_diameter_m=led_diameter_m if led_diameter_m is not None else loaded.led.diameter_m if loaded else 0.0,
     )  # fmt: skip
     fix = located.fix
     report = located.photo
