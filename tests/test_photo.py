@@ -1,5 +1,7 @@
 """Photos as real phones take them: the renderer draws them, the photo front end reads them."""
 
+import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -200,8 +202,15 @@ def test_bad_photo_scene_fields_are_named(changes, field):
 @pytest.mark.parametrize(("diameter_m", "statuses"), [(0.006, ("small", "no-stripes")), (0.3, ("used",))])
 def test_a_striped_blob_is_one_blob_whatever_its_size(tmp_path, diameter_m, statuses):
     """10 px across (too few stripes to read: listed as such) to 500 px (read and used)."""
-    # the same surface brightness: the light grows with the LED's area
-    scene = _phone(led={"diameter_m": diameter_m, "flux_e_per_s": 3.0e13 * (diameter_m / 0.12) ** 2})
+    # the same surface brightness: the light grows with the LED's area. The planner refuses a scene of
+    # tiny LEDs (their spots cannot separate the frequencies); the photo of one is drawn all the same
+    led = {"diameter_m": diameter_m, "flux_e_per_s": 3.0e13 * (diameter_m / 0.12) ** 2}
+    if diameter_m < 0.01:
+        with pytest.raises(FileFormatError, match="closer than a spot"):
+            _phone(led=led)
+        scene = dataclasses.replace(_phone(), led=_phone().led.model_copy(update=led))
+    else:
+        scene = _phone(led=led)
     frame = _photo(scene, tmp_path / "photo.jpg")
     located = locate_image(tmp_path / "photo.jpg", scene.beacons, scene.camera, led_diameter_m=diameter_m,
                            frequency_tolerance=0.01)  # fmt: skip
@@ -226,3 +235,16 @@ def test_the_photo_study_counts_what_it_sees():
         assert trial.locate_s > 0 and trial.read_s > 0
         if trial.status == "ok":
             assert trial.error_m < 5e-3 and trial.nees < 16.27
+
+
+def test_the_stripe_planner_spaces_for_the_leds_tolerance_and_refuses_what_it_cannot_separate():
+    from optiloc.photo import separable_spacing_hz
+    from optiloc.scene import stripe_frequencies
+
+    planned = stripe_frequencies(6, 47500.0, 10.0, 4.0, tolerance=0.03)
+    extent = 2.0 * 10.0 * math.sqrt(2.0 * math.log(10.0))
+    for low, high in itertools.pairwise(planned):
+        assert high - low >= separable_spacing_hz(high, extent, 47500.0, 0.03) - 1e-9
+        assert high - low >= 47500.0 / extent - 1e-9  # at least a stripe more
+    with pytest.raises(FileFormatError, match="closer than a spot"):
+        _phone(identification={"frequency_error_fraction": 0.08})

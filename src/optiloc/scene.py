@@ -25,6 +25,7 @@ Every field is validated (pydantic); an error names the file and the field path
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -43,6 +44,7 @@ from optiloc.camera import CameraModel, camera_from_document, load_camera
 from optiloc.errors import FieldError, FileFormatError, InputError
 from optiloc.geometry import angle_between, global_to_body, unit_vectors
 from optiloc.ids import Plan, plan_frequencies, plan_from_codes
+from optiloc.photo import separable_spacing_hz
 
 __all__ = [
     "DEFAULT_SCENE",
@@ -378,15 +380,50 @@ class Scene:
         return {float(code["luma"][0]): beacon_id for beacon_id, code in self.beacons.codes.items()}
 
 
-def stripe_frequencies(count: int, row_rate_hz: float | None, psf_sigma_px: float, min_stripes: float) -> list[float]:
+def stripe_frequencies(
+    count: int, row_rate_hz: float | None, psf_sigma_px: float, min_stripes: float, tolerance: float = 0.0
+) -> list[float]:
     """Identifier frequencies [Hz] for a rolling-shutter camera reading ``row_rate_hz`` rows a second:
-    the ``k``-th draws ``min_stripes + k`` stripes across a focal spot's 10 %-of-peak extent
-    (``2 sigma sqrt(2 ln 10)``), one stripe apart (what the rolling-shutter decoder tells apart:
-    :func:`optiloc.ids.roc.rolling_rates`)."""
+    the lowest draws ``min_stripes`` stripes across a focal spot's 10 %-of-peak extent
+    (``2 sigma sqrt(2 ln 10)``), each next one a stripe more (what the rolling-shutter decoder tells
+    apart: :func:`optiloc.ids.roc.rolling_rates`), or farther when LEDs ``tolerance`` off their
+    frequency need it (:func:`optiloc.photo.separable_spacing_hz`)."""
     if row_rate_hz is None:
         raise InputError("camera: row_rate_hz is needed for stripe identification (rows read per second)")
     extent = 2.0 * psf_sigma_px * math.sqrt(2.0 * math.log(10.0))
-    return [(min_stripes + k) * row_rate_hz / extent for k in range(count)]
+    frequencies = [min_stripes * row_rate_hz / extent]
+    for _ in range(count - 1):
+        # the next f with f - previous >= 2 (tolerance f + rate / (4 extent)), and at least one stripe more
+        separable = (frequencies[-1] + 0.5 * row_rate_hz / extent) / (1.0 - 2.0 * tolerance)
+        frequencies.append(max(frequencies[-1] + row_rate_hz / extent, separable))
+    return frequencies
+
+
+def _check_separable(frequencies: list[float], camera: CameraModel, extent_rows: float, tolerance: float) -> None:
+    """Refuse identifier frequencies closer than the rolling-shutter decoder separates at a spot
+    ``extent_rows`` long with LEDs ``tolerance`` off (:func:`optiloc.photo.separable_spacing_hz`)."""
+    assert camera.row_rate_hz is not None  # a stripe scene has one (checked before)
+    ordered = sorted(frequencies)
+    for low, high in itertools.pairwise(ordered):
+        needed = separable_spacing_hz(high, extent_rows, camera.row_rate_hz, tolerance)
+        if high - low < needed:
+            raise InputError(
+                f"stripes: {low:g} and {high:g} Hz are closer than a spot {extent_rows:.0f} rows long tells apart "
+                f"with LEDs {100 * tolerance:g} % off (needs {needed:.0f} Hz)"
+            )
+
+
+def _spot_extent_rows(camera: CameraModel, beacons: BeaconMap, led: Led, sensor: Sensor, position: FloatArray) -> float:
+    """Rows a beacon's spot spans, seen from ``position``: the focal spot's 10 %-of-peak extent, or a round
+    LED's image at the median distance to the beacons."""
+    extent = 2.0 * sensor.psf_sigma_px * math.sqrt(2.0 * math.log(10.0))
+    if led.diameter_m > 0:
+        point = np.array(camera.principal_point)
+        centre, beside = camera.unproject(point), camera.unproject(point + np.array([0.0, 1.0]))
+        focal = 1.0 / max(float(angle_between(centre, beside)), 1e-12)
+        distance = float(np.median(np.linalg.norm(beacons.positions - position, axis=1)))
+        extent = max(extent, focal * led.diameter_m / distance)
+    return extent
 
 
 def _single_frequency(code: Mapping[str, Any], beacon_id: str) -> float:
@@ -456,11 +493,16 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
     plan: Plan | None = None
     try:
         if ids.method == "stripes":
+            tolerance = ids.frequency_error_fraction
             if beacons.codes:  # given: one frequency each, as a real installation's drivers are set
                 frequencies = [_single_frequency(beacons.codes.get(b, {}), b) for b in beacons.ids]
+                extent = _spot_extent_rows(
+                    camera, beacons, parsed.led, parsed.sensor, np.array(parsed.trajectory[0].position_m)
+                )
+                _check_separable(frequencies, camera, extent, tolerance + ids.frequency_error_hz / min(frequencies))
             else:
                 frequencies = stripe_frequencies(
-                    len(beacons), camera.row_rate_hz, parsed.sensor.psf_sigma_px, ids.min_stripes
+                    len(beacons), camera.row_rate_hz, parsed.sensor.psf_sigma_px, ids.min_stripes, tolerance
                 )
             beacons = BeaconMap(
                 beacons.ids,
