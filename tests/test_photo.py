@@ -248,3 +248,20 @@ def test_the_stripe_planner_spaces_for_the_leds_tolerance_and_refuses_what_it_ca
         assert high - low >= 47500.0 / extent - 1e-9  # at least a stripe more
     with pytest.raises(FileFormatError, match="closer than a spot"):
         _phone(identification={"frequency_error_fraction": 0.08})
+
+
+def test_an_exif_rotation_is_noted_and_rotated_pixels_are_refused(tmp_path):
+    from PIL import Image
+
+    scene = _phone()
+    _photo(scene, tmp_path / "photo.jpg")
+    with Image.open(tmp_path / "photo.jpg") as image:
+        exif = image.getexif()
+        exif[0x0112] = 6  # "turn 90 deg clockwise to view": the pixels stay the sensor's
+        image.save(tmp_path / "tagged.jpg", quality=95, exif=exif)
+        turned = image.transpose(Image.Transpose.ROTATE_270)
+        turned.save(tmp_path / "turned.jpg", quality=95)
+    located = locate_image(tmp_path / "tagged.jpg", scene.beacons, scene.camera, frequency_tolerance=0.01)
+    assert "EXIF orientation 6 (90 deg clockwise) not applied" in located.note and located.fix.ok
+    with pytest.raises(InputError, match="turned a quarter"):
+        locate_image(tmp_path / "turned.jpg", scene.beacons, scene.camera)

@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
 from optiloc.camera import CameraModel
+from optiloc.camera.exif import exif_orientation
 from optiloc.errors import InputError
 from optiloc.extract import ExtractSettings, Tracker, WindowSeries
 from optiloc.ids import DecodeStatus, Plan, decode_series
@@ -360,6 +361,17 @@ def locate_image(
         planes = next(iter(reader.frames()))
     image = np.asarray(planes.luma, dtype=np.float32)
     scaled = ""
+    tag, meaning = exif_orientation(path)
+    # the pixels are read as stored, the sensor's own rows: the camera and its readout need no turning
+    turned = (
+        f"EXIF orientation {tag} ({meaning}) not applied: the pixels are the sensor's, as stored" if tag != 1 else ""
+    )
+    if image.shape == (camera.width_px, camera.height_px) and camera.width_px != camera.height_px:
+        raise InputError(
+            f"{path}: {image.shape[1]}x{image.shape[0]} pixels, the camera's {camera.width_px}x{camera.height_px} "
+            "turned a quarter: the photo was rotated after it was taken; give it as the camera stored it "
+            "(its rows are the rolling shutter's) or a camera file for the turned pixels"
+        )
     if image.shape != (camera.height_px, camera.width_px):
         try:
             camera = camera.scaled_to(image.shape[1], image.shape[0])
@@ -405,7 +417,7 @@ def locate_image(
     extra = tuple(str(spots[k].beacon_id) for k in named if k not in chosen)
     fix = replace(fix, rejected_ids=(*fix.rejected_ids, *extra))
     ids = sorted({str(spots[k].beacon_id) for k in named})
-    note = "; ".join(part for part in (scaled, "" if len(spots) else "no spots") if part)
+    note = "; ".join(part for part in (scaled, turned, "" if len(spots) else "no spots") if part)
     report = PhotoReport(tuple(spots), scale, float(np.median(background)), noise, bridge)
     return Located(
         fix, 0.0, 0.0, len(spots), tuple(ids), len(spots) - len(named), note,

@@ -6,7 +6,8 @@ or the focal length with the focal plane's resolution (``FocalLength``, ``FocalP
 image centre and no distortion: good to start with, not a calibration (``optiloc camera calibrate``
 is). The 35 mm equivalent is taken over the diagonal (CIPA DC-008): ``f_px = f35 * hypot(w, h) /
 hypot(36, 24)``. The camera describes the pixels as stored, which optiloc reads; an ``Orientation``
-tag that rotates the displayed photo is reported, not applied.
+tag that rotates the displayed photo is reported, not applied (a rolling shutter reads the sensor's own
+rows: :func:`optiloc.locate.locate_image` says so in its note).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 from optiloc.camera.model import CameraModel
 from optiloc.errors import FileFormatError
 
-__all__ = ["EXIF_TAGS", "camera_from_photo"]
+__all__ = ["EXIF_TAGS", "camera_from_photo", "exif_orientation"]
 
 EXIF_TAGS = {"Orientation": 0x0112, "ExifIFD": 0x8769, "FocalLength": 0x920A, "FocalLengthIn35mmFilm": 0xA405,
              "FocalPlaneXResolution": 0xA20E, "FocalPlaneResolutionUnit": 0xA210}  # fmt: skip
@@ -84,3 +85,16 @@ def camera_from_photo(path: str | Path) -> tuple[CameraModel, dict[str, Any]]:
     rotation = _ROTATIONS.get(orientation, "unknown")
     return camera, {"calibrated": False, "focal_px": focal_px, "focal_from": source, "orientation": orientation,
                     "orientation_means": rotation}  # fmt: skip
+
+
+def exif_orientation(path: str | Path) -> tuple[int, str]:
+    """A photo's EXIF ``Orientation`` tag and what it asks a viewer to do (``(1, "none")`` without one,
+    or for a file that is not an image Pillow reads)."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(Path(path)) as image:
+            tag = int(image.getexif().get(EXIF_TAGS["Orientation"], 1))
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, TypeError):
+        return 1, _ROTATIONS[1]
+    return tag, _ROTATIONS.get(tag, "unknown")
