@@ -91,6 +91,8 @@ class Located:
     """Each spot's decode status (the order of the window's tracks)."""
     photo: PhotoReport | None = field(default=None, repr=False)
     """A photo's blobs, each with what became of it, and its row-rate scale (``locate_image``)."""
+    dropped_frames: int = 0
+    """Frames missing from the video's frame grid up to this window (dropped, or late past their slot)."""
 
 
 @dataclass(frozen=True)
@@ -229,7 +231,7 @@ def locate_video(
             # only a sound fix steers the next choice among candidate poses
             if located.fix.status.consistent:
                 prior = located.fix.position_m
-            yield located
+            yield replace(located, dropped_frames=reader.dropped)
 
 
 def _locate_window(
@@ -241,7 +243,9 @@ def _locate_window(
     start, end = float(window.times_s[0]), float(window.times_s[-1])
     if not window.evenly_spaced:
         fix = no_fix(FixStatus.TOO_FEW_BEACONS, method_name, (), time)
-        return Located(fix, start, end, len(window.tracks), (), len(window.tracks), "gap in the frame times")
+        missing = round((end - start) * plan.fps) + 1 - len(window.times_s)
+        note = f"gap in the frame times: {missing} frame(s) of the window dropped or late"
+        return Located(fix, start, end, len(window.tracks), (), len(window.tracks), note)
     if len(window.tracks) == 0:
         return Located(no_fix(FixStatus.TOO_FEW_BEACONS, method_name, (), time), start, end, 0, (), 0, "no spots")
     decodes = decode_series(window.series, plan, table, mixing=mixing)

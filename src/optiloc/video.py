@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
@@ -45,6 +47,8 @@ __all__ = [
 
 CODECS = ("ffv1", "h264", "png", "jpeg")
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp")
+_STREAM_TIMEOUT_S = 10.0
+"""A stream URL that sends nothing for this long is an error [s]."""
 _VIDEO_JSON = "video.json"
 _LUMA_FORMATS = {"gray", "gray10le", "gray12le", "gray16le", "gray16be"}
 _YUV_FORMATS = {  # planar YUV: chroma subsampling (columns, rows)
@@ -176,15 +180,40 @@ def _check_size(path: Path, width: int, height: int) -> None:
         raise VideoError(path, "", f"{width}x{height} px frames; optiloc takes at most {MAX_SIDE_PX} px a side")
 
 
+_URL = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*://")
+
+
+def video_source(text: str) -> str | Path:
+    """What a command line's video argument names: a stream URL FFmpeg opens (``rtsp://``, ``http://``,
+    ``udp://``, ...), a camera device (``/dev/video0``) or a camera index (``0``: OpenCV
+    ``VideoCapture``) as given; a file, a folder or ``-`` (standard input) as a path."""
+    if _URL.match(text) or text.startswith("/dev/video") or text.isdigit():
+        return text
+    return Path(text)
+
+
 class VideoReader:
-    """Frames of a video file or an image folder, decoded one at a time (:func:`open_video`)."""
+    """Frames of a video file, an image folder, standard input, a stream URL or a camera, decoded one at
+    a time (:func:`open_video`)."""
 
     def __init__(self, path: str | Path, fps: float | None = None) -> None:
         self.path = Path(path)
+        self.source = str(path)
         self._container: Any = None
+        self._capture: Any = None
         self._first = 0
         self.damaged = 0
         """Frames the decoder reported errors in (it conceals them: a CRC mismatch, a broken slice)."""
+        self.dropped = 0
+        """Frames missing from the frame grid so far: dropped, or so late that their slot stayed empty."""
+        live = isinstance(path, str) and video_source(path) == path
+        if live and self.source.isdigit():
+            self._open_capture(int(self.source), fps)
+            return
+        if live:
+            self._images = []
+            self._open_stream(fps)
+            return
         if self.path.is_dir():
             self._images = sorted(p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
             if not self._images:
@@ -207,10 +236,23 @@ class VideoReader:
             self.info = VideoInfo(str(self.path), fps or 1.0, first.width, first.height, 1, first.format.name, "image")
             return
         self._images = []
-        try:  # "-": standard input, read once as it comes (a pipe from ffmpeg or a camera)
-            self._container = av.open(sys.stdin.buffer if self.path == STDIN else str(self.path))
+        self._open_stream(fps)
+
+    def _open_stream(self, fps: float | None) -> None:
+        """A file, standard input (``-``, read once as it comes), a stream URL or a camera device, by FFmpeg."""
+        try:
+            if self.path == STDIN:
+                self._container = av.open(sys.stdin.buffer)
+            elif self.source.startswith("/dev/video"):
+                if not Path(self.source).exists():
+                    raise VideoError(self.source, "", "no such camera device")
+                self._container = av.open(self.source, format="v4l2")
+            elif _URL.match(self.source):
+                self._container = av.open(self.source, timeout=_STREAM_TIMEOUT_S)
+            else:
+                self._container = av.open(str(self.path))
         except (av.FFmpegError, OSError, UnicodeDecodeError) as error:
-            raise VideoError(self.path, "", f"cannot open the video: {_message(error)}") from None
+            raise VideoError(self.source, "", f"cannot open the video: {_message(error)}") from None
         if not self._container.streams.video:
             self._container.close()
             raise VideoError(self.path, "", "the file has no video stream")
@@ -236,6 +278,44 @@ class VideoReader:
             context.name,
         )  # fmt: skip
 
+    def _open_capture(self, index: int, fps: float | None) -> None:
+        """Camera ``index`` through OpenCV's ``VideoCapture`` (its own log silenced: the error says it)."""
+        self._images = []
+        level = cv2.utils.logging.getLogLevel()
+        cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+        try:
+            capture = cv2.VideoCapture(index)
+            opened = capture.isOpened()
+        finally:
+            cv2.utils.logging.setLogLevel(level)
+        if not opened:
+            capture.release()
+            raise VideoError(self.source, "", f"no camera at index {index} (OpenCV VideoCapture could not open it)")
+        self._capture = capture
+        width, height = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH)), int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        rate = fps or float(capture.get(cv2.CAP_PROP_FPS) or 0)
+        if not rate > 0:
+            capture.release()
+            raise VideoError(self.source, "", "the camera does not say its frame rate; give one (--fps)")
+        self.info = VideoInfo(self.source, rate, width, height, None, "bgr24", "VideoCapture")
+
+    def _capture_frames(self, colour: bool) -> Iterator[FramePlanes]:
+        """Frames of an OpenCV camera, timed by the capture's clock (else the arrival time)."""
+        rate, index, previous, start = self.info.fps, 0, -math.inf, time.monotonic()
+        while True:
+            ok, image = self._capture.read()
+            if not ok:
+                return
+            stamp = float(self._capture.get(cv2.CAP_PROP_POS_MSEC) or 0.0) / 1000.0 or time.monotonic() - start
+            moment = round(stamp * rate) / rate
+            if moment <= previous:  # late: its slot is taken; the next free one
+                moment = previous + 1.0 / rate
+            self.dropped += max(round((moment - previous) * rate) - 1, 0) if index else 0
+            previous = moment
+            frame = av.VideoFrame.from_ndarray(cv2.cvtColor(image, cv2.COLOR_BGR2RGB), format="rgb24")
+            yield _planes(frame, index, moment, colour)
+            index += 1
+
     def _decode_image(self, path: Path) -> av.VideoFrame:
         try:
             with av.open(str(path)) as container:
@@ -255,6 +335,9 @@ class VideoReader:
             A frame cannot be decoded (corrupt or truncated data), naming the frame.
         """
         rate = self.info.fps
+        if self._capture is not None:
+            yield from self._capture_frames(colour)
+            return
         if self._images:
             for index, path in enumerate(self._images):
                 frame = self._decode_image(path)
@@ -286,6 +369,8 @@ class VideoReader:
                             f"at {time:g} s, not after the frame before ({previous:g} s): the frame rate "
                             f"rises above the {rate:g} fps the stream announced (give the real one with --fps)",
                         )  # fmt: skip
+                    if index:  # slots of the frame grid left empty: frames dropped on the way
+                        self.dropped += max(round((time - previous) * rate) - 1, 0)
                     previous = time
                     planes = _planes(frame, index, time, colour)
                     if len(complaints) > reported or frame.is_corrupt:
@@ -311,6 +396,8 @@ class VideoReader:
     def close(self) -> None:
         if self._container is not None:
             self._container.close()
+        if self._capture is not None:
+            self._capture.release()
 
     def __enter__(self) -> VideoReader:
         return self

@@ -175,3 +175,64 @@ def test_damaged_frames_are_flagged_not_hidden(capsys, tmp_path):
     assert any("damaged frame" in note for note in notes)
     clean = run_json(capsys, "locate", str(clip), "--scene", scene)
     assert not any("damaged" in row["note"] for row in clean["fixes"])
+
+
+def test_a_stream_url_a_camera_device_and_a_camera_index(capsys, tmp_path):
+    """A stream URL FFmpeg opens gives the file's fixes; a missing device or camera index: one clear line."""
+    import functools
+    import http.server
+    import threading
+
+    from tests.scenes import STATIC, small_scene_file
+
+    scene = str(small_scene_file(tmp_path, STATIC))
+    clip = tmp_path / "clip.mkv"
+    run_json(capsys, "render", scene, "-o", str(clip), "--duration-s", "0.75")
+    from_file = run_json(capsys, "locate", str(clip), "--scene", scene)["fixes"]
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp_path))
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{server.server_address[1]}/clip.mkv"
+        from_url = run_json(capsys, "locate", url, "--scene", scene)
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert from_url["video"] == url and from_url["dropped_frames"] == 0
+    assert [f["x_m"] for f in from_url["fixes"]] == pytest.approx([f["x_m"] for f in from_file], abs=1e-12)
+    for source, message in (("/dev/video97", "no such camera device"), ("97", "no camera at index 97")):
+        code, _, err = run(capsys, "locate", source, "--scene", scene)
+        assert code == 2 and message in err and err.count("\n") == 1, err
+
+
+def test_frames_dropped_from_a_stream_are_counted_and_reported(capsys, tmp_path):
+    """A stream whose timestamps skip frames: the windows across the gap say how many are missing, and
+    the run reports the count (never a fix over mis-timed frames)."""
+    from fractions import Fraction
+
+    import av
+
+    from optiloc.render import Renderer
+    from tests.scenes import STATIC, small_scene, small_scene_file
+
+    scene_file = str(small_scene_file(tmp_path, STATIC))
+    scene = small_scene(trajectory=STATIC)
+    renderer = Renderer(scene)
+    clip = tmp_path / "gappy.mkv"
+    with av.open(str(clip), "w") as container:
+        stream = container.add_stream("ffv1", rate=Fraction(240))
+        stream.width, stream.height, stream.pix_fmt = 640, 360, "gray"
+        stream.time_base = Fraction(1, 240)
+        for k in [*range(0, 100), *range(105, 240)]:  # frames 100-104 never arrive
+            frame = av.VideoFrame.from_ndarray(renderer.frame(k).image, format="gray")
+            frame.pts = k
+            for packet in stream.encode(frame):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    result = run_json(capsys, "locate", str(clip), "--scene", scene_file)
+    assert result["dropped_frames"] == 5
+    gapped = [f for f in result["fixes"] if "dropped or late" in f["note"]]
+    assert gapped and all("5 frame(s)" in f["note"] and f["status"] == "too_few_beacons" for f in gapped)
+    code, _, err = run(capsys, "locate", str(clip), "--scene", scene_file)
+    assert code == 0 and "5 frame(s) missing from the frame grid" in err

@@ -226,7 +226,11 @@ def _orientation_option(text: str, scene: Any) -> Any:
 
 def locate(
     video: Annotated[
-        Path, typer.Argument(help="A video (mp4, mov, mkv, avi, ...), an image folder, an image, or - (stdin).")
+        str,
+        typer.Argument(
+            help="A video (mp4, mov, mkv, avi, ...), an image folder, an image, - (stdin), a stream URL "
+            "(rtsp://, http://, udp://), a camera device (/dev/video0) or a camera index (0)."
+        ),
     ],
     scene: Annotated[str | None, typer.Option("--scene", help="The scene it was filmed in ('default' too).")] = None,
     beacons: Annotated[Path | None, typer.Option("--beacons", help="Beacon map with codes (.yaml, .json).")] = None,
@@ -273,8 +277,9 @@ def locate(
     from optiloc.records import FixesWriter, fix_row
     from optiloc.solve import method
     from optiloc.solve.fix import apply_alert_limit, check_alert_limit
-    from optiloc.video import open_video
+    from optiloc.video import open_video, video_source
 
+    source = video_source(video)
     check_alert_limit(alert_limit_m)  # before the work, not after it
     streaming = output == STDIN
     if streaming and as_json:
@@ -286,12 +291,12 @@ def locate(
     if loaded is not None and window_s is None and loaded.plan is not None:
         plan = loaded.plan
     else:
-        if video == STDIN:  # read once: its rate is not probed ahead
+        if source == STDIN:  # read once: its rate is not probed ahead
             if fps is None:
                 raise InputError("standard input is read once: give its frame rate (--fps) or a --scene with its plan")
             rate = fps
         else:
-            with open_video(video, fps) as reader:
+            with open_video(source, fps) as reader:
                 rate = reader.info.fps
         window = window_s if window_s is not None else (loaded.identification.window_s if loaded else 0.5)
         waveform: Literal["sine", "square"] = loaded.identification.waveform if loaded else "sine"
@@ -306,15 +311,17 @@ def locate(
     rotation = _orientation_option(text, loaded) if entry.needs_orientation else None
     writer = FixesWriter(output) if output is not None and not streaming else None
     rows: list[dict[str, Any]] = []
+    dropped = 0
     try:
         with progress_bar(f"locating ({entry.name})", not as_json) as advance:
             for located in locate_video(
-                video, beacon_map, camera_model, plan, method_name=entry.name, hop_s=hop, orientation=rotation,
+                source, beacon_map, camera_model, plan, method_name=entry.name, hop_s=hop, orientation=rotation,
                 sigma_floor_deg=sigma_deg, fps=fps, mixing=mixing, on_frame=advance,
             ):  # fmt: skip
                 if alert_limit_m is not None:
                     located = replace(located, fix=apply_alert_limit(located.fix, alert_limit_m))
                 rows.append(fix_row(located))
+                dropped = located.dropped_frames
                 if writer is not None:
                     writer.write(located)
                 if streaming:  # one JSON object per fix, flushed: a reader sees each as it comes
@@ -323,7 +330,7 @@ def locate(
     except OptilocError:
         # with an output file (or stream) the fixes so far are already out, row by row; without one, show them
         if rows and not output:
-            _report_fixes(rows, video, entry.name, as_json)
+            _report_fixes(rows, video, entry.name, as_json, dropped=dropped)
         raise
     finally:
         if writer is not None:
@@ -333,28 +340,30 @@ def locate(
     damaged = sum(1 for row in rows if "damaged" in row["note"])
     if damaged and not as_json:
         stderr.print(f"optiloc: warning: {video}: {damaged} window(s) hold frames the decoder reported damaged")
+    if dropped and not as_json:
+        stderr.print(f"optiloc: warning: {video}: {dropped} frame(s) missing from the frame grid (dropped or late)")
     if all(row["spots"] == 0 for row in rows):
         if not streaming:
-            _report_fixes(rows, video, entry.name, as_json)
+            _report_fixes(rows, video, entry.name, as_json, dropped=dropped)
         raise InputError(f"{video}: no beacon spots in any window (every fix too_few_beacons)")
     if streaming:  # stdout holds the fixes alone
         statuses = ", ".join(f"{s} {n}" for s, n in sorted(Counter(row["status"] for row in rows).items()))
         stderr.print(f"{len(rows)} fixes streamed ({statuses})")
         return
-    _report_fixes(rows, video, entry.name, as_json, output)
+    _report_fixes(rows, video, entry.name, as_json, output, dropped)
 
 
 def _report_fixes(
-    rows: list[dict[str, Any]], video: Path, name: str, as_json: bool, output: Path | None = None
+    rows: list[dict[str, Any]], video: str, name: str, as_json: bool, output: Path | None = None, dropped: int = 0
 ) -> None:
     statuses: dict[str, int] = {}
     for row in rows:
         statuses[row["status"]] = statuses.get(row["status"], 0) + 1
-    document = {"video": str(video), "method": name, "fixes": rows, "statuses": statuses,
-                "csv": None if output is None else str(output)}  # fmt: skip
+    document = {"video": video, "method": name, "fixes": rows, "statuses": statuses,
+                "csv": None if output is None else str(output), "dropped_frames": dropped}  # fmt: skip
 
     def render_text() -> None:
-        table = Table(title=f"{len(rows)} fixes of {video.name} by {name}")
+        table = Table(title=f"{len(rows)} fixes of {Path(video).name or video} by {name}")
         for column in ("t [s]", "status", "x [m]", "y [m]", "z [m]", "sigma [mm]", "DOP", "spots", "ids", "rejected"):
             table.add_column(column, justify="right")
         shown = rows if len(rows) <= 30 else rows[:12] + rows[-12:]
