@@ -265,3 +265,28 @@ def test_an_exif_rotation_is_noted_and_rotated_pixels_are_refused(tmp_path):
     assert "EXIF orientation 6 (90 deg clockwise) not applied" in located.note and located.fix.ok
     with pytest.raises(InputError, match="turned a quarter"):
         locate_image(tmp_path / "turned.jpg", scene.beacons, scene.camera)
+
+
+def test_photos_without_a_position_say_why_and_exit_2(capsys, tmp_path):
+    from tests.cli._helpers import run
+
+    dark = tmp_path / "dark.jpg"
+    scene = load_scene("phone-photo")
+    with VideoWriter(dark, 10, 4000, 3000, colour="rgb") as writer:
+        writer.write(np.full((3000, 4000, 3), 40, dtype=np.uint8))
+    code, out, err = run(capsys, "locate-image", str(dark), "--scene", "phone-photo")
+    assert code == 2 and "no position (too_few_beacons): 0 beacon(s)" in err and err.count("\n") == 1
+    # only distractors: the LEDs off, the window listed (cut by the edge), nothing used
+    unlit = _phone(led={"flux_e_per_s": 1.0})
+    _photo(unlit, tmp_path / "window.jpg")
+    code, out, err = run(capsys, "locate-image", str(tmp_path / "window.jpg"), "--scene", "phone-photo", "--json")
+    assert code == 2 and "no position" in err
+    import json
+
+    listed = json.loads(out)["spots_found"]
+    assert listed and all(spot["beacon_id"] is None for spot in listed)
+    broken = tmp_path / "broken.jpg"
+    broken.write_bytes((tmp_path / "window.jpg").read_bytes()[:5000])
+    code, _, err = run(capsys, "locate-image", str(broken), "--scene", "phone-photo")
+    assert code == 2 and "broken.jpg" in err and err.count("\n") == 1
+    assert scene.camera.row_rate_hz == 47500

@@ -8,9 +8,10 @@ import json
 import math
 import os
 import platform
+import sys
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 import yaml
@@ -249,7 +250,7 @@ STDIN = Path("-")
 
 class CsvStream:
     """A CSV file written a row at a time and flushed, so that the rows written survive whatever
-    happens later (use as a context manager).
+    happens later (use as a context manager); ``-`` writes to standard output (left open).
 
     Raises
     ------
@@ -259,14 +260,18 @@ class CsvStream:
 
     def __init__(self, path: str | Path, header: Iterable[str]) -> None:
         self.path = Path(path)
-        if self.path.is_dir():
+        self._owned = self.path != STDIN
+        if not self._owned:
+            self._file: TextIO = sys.stdout
+        elif self.path.is_dir():
             raise OutputError(self.path, "is a folder; expected a CSV file name")
-        try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            # newline="": the csv writer writes its own line ends, which text mode must not translate
-            self._file = self.path.open("w", newline="", encoding="utf-8")
-        except OSError as error:
-            raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
+        else:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                # newline="": the csv writer writes its own line ends, which text mode must not translate
+                self._file = self.path.open("w", newline="", encoding="utf-8")
+            except OSError as error:
+                raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
         self._writer = csv.writer(self._file)
         self._writer.writerow(list(header))
         self.count = 0
@@ -277,7 +282,10 @@ class CsvStream:
         self.count += 1
 
     def close(self) -> None:
-        self._file.close()
+        if self._owned:
+            self._file.close()
+        else:
+            self._file.flush()
 
     def __enter__(self) -> CsvStream:
         return self

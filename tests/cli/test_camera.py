@@ -62,3 +62,31 @@ def test_camera_calibrate_command(capsys, tmp_path):
     )  # fmt: skip
     assert document["camera"]["k_rad_per_m"] == pytest.approx(300.0, rel=0.005)
     assert (tmp_path / "fitted.yaml").exists()
+
+
+def test_a_scenes_camera_and_simulated_spots_calibrate_back(capsys, tmp_path):
+    """``camera from-scene`` and ``camera spots`` make the files ``camera calibrate`` needs."""
+    from optiloc.camera import load_camera, load_observations
+
+    room = tmp_path / "room.yaml"
+    run_json(capsys, "beacons", "tessellate", "--layout", "hexagon", "--a", "1.2", "--height", "2.2", "--area",
+             "0,0,6,4", "-o", str(room))  # fmt: skip
+    camera = tmp_path / "cam.yaml"
+    run_json(capsys, "camera", "from-scene", "default", "-o", str(camera))
+    assert load_camera(camera).model == "fisheye"
+    spots = tmp_path / "spots.csv"
+    made = run_json(capsys, "camera", "spots", "--camera", str(camera), "--beacons", str(room), "--poses", "12",
+                    "--sigma-px", "0.0", "-o", str(spots))  # fmt: skip
+    observations = load_observations(spots)
+    assert made["spots"] == len(observations) > 50
+    # noiseless spots are the camera's projections of the beacons from those poses, exactly
+    truth = load_camera(camera)
+    from optiloc.beacons import load_beacons
+
+    beacons = load_beacons(room)
+    offsets = beacons.positions[[beacons.row_of[i] for i in observations.ids]] - observations.positions_m
+    pixels = truth.project(observations.rotations.inv().apply(offsets)).pixels
+    np.testing.assert_allclose(observations.pixels, pixels, atol=1e-9)
+    code, _, err = run(capsys, "camera", "spots", "--camera", str(camera), "--beacons", str(room), "--poses", "0",
+                       "-o", str(spots))  # fmt: skip
+    assert code == 2 and "--poses" in err

@@ -107,3 +107,20 @@ def test_experiment_and_montecarlo_commands(capsys, tmp_path):
             assert key in summary
         assert 0.7 < summary["ratio"] < 1.3
     assert plot.exists()
+
+
+def test_simulated_bearings_solve_back_to_their_pose(capsys, tmp_path):
+    room, bearings = tmp_path / "room.yaml", tmp_path / "bearings.csv"
+    run_json(capsys, "beacons", "tessellate", "--layout", "hexagon", "--a", "1.2", "--height", "2.2", "--area",
+             "0,0,6,4", "-o", str(room))  # fmt: skip
+    made = run_json(capsys, "solve", "simulate", "--beacons", str(room), "--position", "2.5,1.8,0.9",
+                    "--rotation-deg", "5,-3,40", "-o", str(bearings))  # fmt: skip
+    assert made["bearings"] >= 6 and made["epochs"] == 1
+    fixes = run_json(capsys, "solve", "--beacons", str(room), "--bearings", str(bearings), "--method", "pose")
+    assert fixes[0]["status"] == "ok" and fixes[0]["position_m"] == pytest.approx([2.5, 1.8, 0.9], abs=1e-9)
+    noisy = run_json(capsys, "solve", "simulate", "--beacons", str(room), "--position", "2.5,1.8,0.9",
+                     "--sigma-deg", "0.5", "--epochs", "3", "-o", str(tmp_path / "noisy.csv"))  # fmt: skip
+    assert noisy["epochs"] == 3
+    code, _, err = run(capsys, "solve", "simulate", "--beacons", str(room), "--position", "2.5,1.8", "-o",
+                       str(bearings))  # fmt: skip
+    assert code == 2 and "--position" in err

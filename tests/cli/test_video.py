@@ -38,6 +38,10 @@ def test_a_video_piped_in_gives_fixes_streamed_out_as_json_lines(capsys, tmp_pat
     streamed = [json.loads(line) for line in done.stdout.splitlines()]
     assert [row["status"] for row in streamed] == ["ok", "ok"] and "2 fixes streamed" in done.stderr
     assert [row["x_m"] for row in streamed] == pytest.approx([row["x_m"] for row in from_file], abs=1e-9)
+    as_csv = piped("--scene", "default", "-o", "-", "--stream-format", "csv")
+    assert as_csv.returncode == 0, as_csv.stderr
+    lines = as_csv.stdout.splitlines()
+    assert lines[0].startswith("t_s,") and len(lines) == 3  # the fixes CSV's header and a row per fix
     refused = piped("--beacons", str(tmp_path / "missing.yaml"))
     assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1
     code, _, err = run(capsys, "locate", str(clip), "--scene", "default", "-o", "-", "--json")
@@ -224,7 +228,7 @@ def test_frames_dropped_from_a_stream_are_counted_and_reported(capsys, tmp_path)
         stream.width, stream.height, stream.pix_fmt = 640, 360, "gray"
         stream.time_base = Fraction(1, 240)
         for k in [*range(0, 100), *range(105, 240)]:  # frames 100-104 never arrive
-            frame = av.VideoFrame.from_ndarray(renderer.frame(k).image, format="gray")
+            frame = av.VideoFrame.from_ndarray(np.asarray(renderer.frame(k).image, dtype=np.uint8), format="gray")
             frame.pts = k
             for packet in stream.encode(frame):
                 container.mux(packet)

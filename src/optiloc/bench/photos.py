@@ -46,6 +46,8 @@ PHOTO_VARIATIONS: dict[str, dict[str, Any]] = {
 """Scene changes of each variation of ``phone-photo``."""
 TRIALS = 50
 """Photos per variation."""
+_MISLEADING_NEES = 25.0
+"""A squared Mahalanobis distance above this is an error beyond 5 sigma."""
 
 
 @dataclass(frozen=True)
@@ -56,7 +58,9 @@ class PhotoTrial:
     named: int
     """Beacons in view that were named (used or rejected as a second blob)."""
     misnamed: int
-    """Blobs used under a beacon's id that are not that beacon's image (nor its reflection)."""
+    """Blobs used under a beacon's id that are neither that beacon's image nor its reflection."""
+    reflections: int
+    """Reflections used as their beacon (the solver could not tell them: too few other beacons)."""
     status: str
     error_m: float
     """3D error of the fix [m] (NaN without a position)."""
@@ -117,15 +121,19 @@ def photo_trials(changes: dict[str, Any], count: int, seed: int = 0) -> list[Pho
             truth = frame.truth
             in_view = {b for b, seen in zip(scene.beacons.ids, truth.visible, strict=True) if seen}
             named = {s.beacon_id for s in report.spots if s.beacon_id in in_view and s.status in ("used", "rejected")}
-            misnamed = 0
+            misnamed = reflections = 0
+            emitters = renderer._emitters(truth)  # the beacons drawn, then their mirror images
+            real = len(np.flatnonzero(truth.drawn))
             for spot in report.spots:
                 if spot.status != "used" or spot.beacon_id is None:
                     continue
                 row = scene.beacons.row_of[spot.beacon_id]
-                # a blob used under an id: that beacon's spot if its true centre lies in the blob's box
-                u, v = truth.pixels_px[row]
                 u0, u1, v0, v1 = spot.box
-                misnamed += not (math.isfinite(u) and u0 <= u <= u1 and v0 <= v <= v1)
+                inside = [k for k, e in enumerate(emitters)
+                          if e.beacon == row and u0 <= e.pixel_px[0] <= u1 and v0 <= e.pixel_px[1] <= v1]  # fmt: skip
+                if not any(k < real for k in inside):  # not that beacon's own spot
+                    reflections += bool(inside)
+                    misnamed += not inside
             fix = located.fix
             error, nees, sigma = math.nan, math.nan, math.nan
             if fix.status.has_position:
@@ -137,8 +145,8 @@ def photo_trials(changes: dict[str, Any], count: int, seed: int = 0) -> list[Pho
                 except np.linalg.LinAlgError:
                     nees = math.inf
             true_scale = scene.calibration_error.row_rate_scale
-            trials.append(PhotoTrial(len(in_view), len(named), misnamed, fix.status.value, error, nees, sigma,
-                                     report.row_rate_scale, true_scale, took, read))  # fmt: skip
+            trials.append(PhotoTrial(len(in_view), len(named), misnamed, reflections, fix.status.value, error, nees,
+                                     sigma, report.row_rate_scale, true_scale, took, read))  # fmt: skip
     return trials
 
 
@@ -157,16 +165,25 @@ def _bench_photo(repeats: int) -> list[BenchRow]:
         rows.append(BenchRow.rate(f"{name}: beacons in view named, {TRIALS} photos", named, "%", 100.0, "every one"))
         rows.append(BenchRow.better_when_lower(f"{name}: blobs used under another beacon's id", misnamed, "blobs",
                                                1.0, "one"))  # fmt: skip
-        consistent = [t for t in trials if t.status in CONSISTENT_STATUSES and math.isfinite(t.nees)]
-        if consistent:
-            ratio = float(np.mean([t.nees for t in consistent])) / 3.0
-            error = 1000.0 * float(np.median([t.error_m for t in consistent]))
-            sigma = 1000.0 * float(np.median([t.sigma_m for t in consistent]))
+        rows.append(BenchRow.better_when_lower(f"{name}: reflections used as their beacon", float(
+            sum(t.reflections for t in trials)), "blobs", 1.0, "one"))  # fmt: skip
+        verified = [t for t in trials if t.status == "ok" and math.isfinite(t.nees)]
+        if verified:
+            nees = np.array([t.nees for t in verified])
+            error = 1000.0 * float(np.median([t.error_m for t in verified]))
+            sigma = 1000.0 * float(np.median([t.sigma_m for t in verified]))
             rows.append(BenchRow.better_when_lower(
-                f"{name}: mean NEES / 3 over {len(consistent)} consistent fixes", ratio, "", 1.0, "consistent",
+                f"{name}: median NEES / 3 over {len(verified)} ok fixes (mean {float(nees.mean()) / 3:.3g})",
+                float(np.median(nees)) / 3.0, "", 1.0, "consistent",
             ))  # fmt: skip
-            rows.append(BenchRow.better_when_lower(f"{name}: median 3D error of consistent fixes", error, "mm", sigma,
+            rows.append(BenchRow.better_when_lower(f"{name}: median 3D error of ok fixes", error, "mm", sigma,
                                                    "their median predicted sigma"))  # fmt: skip
+        unverified = [t for t in trials if t.status in CONSISTENT_STATUSES and t.status != "ok"]
+        misleading = sum(1 for t in trials if t.status in CONSISTENT_STATUSES and t.nees > _MISLEADING_NEES)
+        rows.append(BenchRow.better_when_lower(
+            f"{name}: consistent fixes off by over 5 sigma ({len(verified)} ok, {len(unverified)} unverified)",
+            float(misleading), "fixes", 1.0, "one",
+        ))  # fmt: skip
         scale_error = [abs(t.scale - t.true_scale) for t in trials if t.named >= 2]
         if scale_error:
             median_error = 100.0 * float(np.median(scale_error))

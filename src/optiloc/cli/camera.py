@@ -97,6 +97,60 @@ def camera_from_photo(
     emit(as_json, document, render)
 
 
+@camera_app.command("from-scene")
+def camera_from_scene(
+    scene: Annotated[str, typer.Argument(help="A scene file, or an embedded scene (default, phone-photo, ...).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The camera file to write (.yaml, .json).")],
+    as_json: JsonOption = False,
+) -> None:
+    """The camera a scene assumes, as a camera file (to edit, calibrate or pass as --camera)."""
+    from optiloc.scene import load_scene
+
+    camera = load_scene(scene).camera
+    written = save_camera(camera, output)
+    emit(as_json, {**camera.as_dict(), "written": str(written)}, lambda: stdout.print(f"wrote {written}"))
+
+
+@camera_app.command("spots")
+def camera_spots(
+    camera_file: CameraArgument,
+    beacons: Annotated[Path, typer.Option("--beacons", help="Beacon map (.yaml, .json, .csv).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The observations CSV to write.")],
+    poses: Annotated[int, typer.Option("--poses", help="Known poses the camera is placed at.")] = 12,
+    sigma_px: Annotated[float, typer.Option("--sigma-px", help="Centroid noise per axis [px].")] = 0.3,
+    tilt_deg: Annotated[float, typer.Option("--tilt-deg", help="Largest roll, pitch and yaw [deg].")] = 10.0,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 1,
+    as_json: JsonOption = False,
+) -> None:
+    """Spots of the beacons seen from known poses, with centroid noise: the observations a calibration
+    needs (measured, with a real camera, by filming the beacons from poses you know)."""
+    from scipy.spatial.transform import Rotation
+
+    from optiloc.camera import Observations, save_observations
+
+    camera, beacon_map = load_camera(camera_file), load_beacons(beacons)
+    if not 1 <= poses <= 10_000:
+        raise InputError(f"--poses must be 1 to 10000, got {poses}")
+    if not (math.isfinite(sigma_px) and 0 <= sigma_px <= 100) or not (math.isfinite(tilt_deg) and 0 <= tilt_deg <= 90):
+        raise InputError("--sigma-px must be 0 to 100 px and --tilt-deg 0 to 90 deg")
+    rng = np.random.default_rng(seed)
+    low, high = beacon_map.positions.min(axis=0), beacon_map.positions.max(axis=0)
+    rows = []
+    for _ in range(poses):  # under the beacons, below the lowest of them
+        position = rng.uniform([low[0], low[1], 0.0], [high[0], high[1], max(low[2] - 0.5, 0.0)])
+        tilt = Rotation.from_euler("xyz", rng.uniform(-tilt_deg, tilt_deg, 3), degrees=True)
+        seen = camera.project(tilt.inv().apply(beacon_map.positions - position))
+        rows += [(position, tilt.as_quat(), beacon_map.ids[i], seen.pixels[i] + rng.normal(0.0, sigma_px, 2))
+                 for i in np.flatnonzero(seen.visible)]  # fmt: skip
+    if not rows:
+        raise InputError(f"{camera_file}: no beacon of {beacons} is in view from any of the {poses} poses")
+    position, quaternion, ids, pixels = zip(*rows, strict=True)
+    observations = Observations(np.array(position), Rotation.from_quat(quaternion), ids, np.array(pixels))
+    written = save_observations(observations, output)
+    document = {"written": str(written), "poses": poses, "spots": len(rows)}
+    emit(as_json, document, lambda: stdout.print(f"wrote {written}: {len(rows)} spots from {poses} poses"))
+
+
 @camera_app.command("calibrate")
 def camera_calibrate(
     camera_file: CameraArgument,

@@ -162,6 +162,48 @@ def _report(fixes: list[Fix], name: str, summary: str, as_json: bool) -> None:
     emit(as_json, [fix.as_dict() for fix in fixes], render)
 
 
+@solve_app.command("simulate")
+def simulate(
+    beacons: Annotated[Path, typer.Option("--beacons", help="Beacon map (.yaml, .json, .csv).")],
+    position: Annotated[str, typer.Option("--position", help="The receiver's position x,y,z [m].")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="The bearings CSV to write.")],
+    rotation_deg: Annotated[
+        str, typer.Option("--rotation-deg", help="Roll, pitch, yaw [deg] (body to global, Rz Ry Rx).")
+    ] = "0,0,0",
+    fov_deg: Annotated[float, typer.Option("--fov-deg", help="Full field of view [deg].")] = 120.0,
+    sigma_deg: Annotated[float, typer.Option("--sigma-deg", help="Angular noise [deg]; 0 for exact bearings.")] = 0.0,
+    epochs: Annotated[int, typer.Option("--epochs", help="Epochs, 1 s apart (fresh noise each).")] = 1,
+    seed: Annotated[int, typer.Option("--seed", help="Random seed.")] = 0,
+    as_json: JsonOption = False,
+) -> None:
+    """Bearings a receiver at a known pose would measure: a bearings CSV to solve, or to test with."""
+    from optiloc.geometry import FieldOfView
+    from optiloc.records import save_bearings
+    from optiloc.simulate import simulate_bearings
+
+    beacon_map = load_beacons(beacons)
+    point = np.array(parse_floats(position, 3, ",", "--position"))
+    turn = Rotation.from_euler("xyz", parse_floats(rotation_deg, 3, ",", "--rotation-deg"), degrees=True)
+    if not (math.isfinite(fov_deg) and 0 < fov_deg <= 360):
+        raise InputError(f"--fov-deg must be in (0, 360], got {fov_deg:g}")
+    if not (math.isfinite(sigma_deg) and 0 <= sigma_deg <= 90):
+        raise InputError(f"--sigma-deg must be 0 to 90 deg, got {sigma_deg:g}")
+    if not 1 <= epochs <= 100_000:
+        raise InputError(f"--epochs must be 1 to 100000, got {epochs}")
+    rng = np.random.default_rng(seed)
+    field = FieldOfView(math.radians(fov_deg / 2.0))
+    sigma = math.radians(sigma_deg)
+    simulated = [
+        simulate_bearings(point, beacon_map, orientation=turn, sigma_rad=sigma, fov=field, rng=rng, time_s=float(k))
+        for k in range(epochs)
+    ]
+    written = save_bearings(simulated, output)
+    document = {"written": str(written), "epochs": epochs, "bearings": sum(len(b.ids) for b in simulated)}
+    emit(as_json, document, lambda: stdout.print(
+        f"wrote {written}: {document['bearings']} bearings in {epochs} epoch(s) from {tuple(point.tolist())}"
+    ))  # fmt: skip
+
+
 @solve_app.command("experiment")
 def experiment(
     positions: Annotated[int, typer.Option("--positions", help="Random receiver positions (paper: 12).")] = 12,

@@ -260,8 +260,11 @@ def locate(
         float | None, typer.Option("--fps", help="Frame rate of an image folder without video.json.")
     ] = None,
     output: Annotated[
-        Path | None, typer.Option("-o", "--output", help="Write the fixes CSV; - streams them as JSON lines.")
+        Path | None, typer.Option("-o", "--output", help="Write the fixes CSV; - streams them to stdout.")
     ] = None,
+    stream_format: Annotated[
+        str, typer.Option("--stream-format", help="What -o - streams: json (an object per line) or csv.")
+    ] = "json",
     alert_limit_m: Annotated[
         float | None,
         typer.Option("--alert-limit", help="Fixes whose protection level exceeds this [m] become 'unavailable'."),
@@ -284,6 +287,8 @@ def locate(
     streaming = output == STDIN
     if streaming and as_json:
         raise InputError("-o - streams the fixes as JSON lines on stdout; leave out --json")
+    if stream_format not in ("json", "csv"):
+        raise InputError(f"--stream-format: expected json or csv, got {stream_format!r}")
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
     entry = method(method_name)
     if loaded is not None and loaded.identification.method == "stripes":
@@ -309,7 +314,8 @@ def locate(
     if not entry.needs_orientation and orientation is not None:
         raise InputError(f"--method {entry.name} estimates the orientation; --orientation is for the AOA methods")
     rotation = _orientation_option(text, loaded) if entry.needs_orientation else None
-    writer = FixesWriter(output) if output is not None and not streaming else None
+    as_csv = streaming and stream_format == "csv"
+    writer = FixesWriter(output) if output is not None and (not streaming or as_csv) else None
     rows: list[dict[str, Any]] = []
     dropped = 0
     try:
@@ -324,7 +330,7 @@ def locate(
                 dropped = located.dropped_frames
                 if writer is not None:
                     writer.write(located)
-                if streaming:  # one JSON object per fix, flushed: a reader sees each as it comes
+                if streaming and not as_csv:  # one JSON object per fix, flushed: a reader sees each as it comes
                     sys.stdout.write(json.dumps(jsonable(rows[-1])) + "\n")
                     sys.stdout.flush()
     except OptilocError:
@@ -463,6 +469,11 @@ def locate_image(
         stdout.print(f"DOP {fix.dop:.3f}, RMS residual {math.degrees(fix.residual_rms_rad):.4f} deg")
 
     emit(as_json, document, render_text)
+    if not fix.status.has_position:  # printed above: the blobs and why; then the one line and exit 2
+        raise InputError(
+            f"{photo}: no position ({fix.status.value}): {len(located.identified)} beacon(s) named of the "
+            f"{entry.min_beacons} the {entry.name} solver needs"
+        )
 
 
 def evaluate(
