@@ -73,6 +73,8 @@ COMMANDS: tuple[Command, ...] = tuple(
         ("observations.csv",
          "camera calibrate --camera {camera.yaml} --beacons {beacons.yaml} --observations {file} -o {out}/cal.yaml"),
         ("scene.yaml", "scene show {file} --json"),
+        ("phone.yaml", "scene show {file} --json"),
+        ("photo.jpg", "locate-image {file} --scene rolling-photo --json"),
         ("rss-long.csv", "rss locate --beacons {leds.csv} --measurements {file} --json"),
         ("rss-long.csv", "rss calibrate --beacons {leds.csv} --measurements {file} -o {out}/model.yaml --json"),
         ("rss-wide.csv", "rss locate --beacons {leds.csv} --measurements {file} --fingerprints {rss-long.csv} --json"),
@@ -118,6 +120,10 @@ def make_seeds(folder: Path) -> dict[str, Path]:
     with contextlib.redirect_stdout(io.StringIO()):
         _optiloc(["scene", "default", "-o", str(folder / "scene.yaml")])
     paths["scene.yaml"] = folder / "scene.yaml"
+    with contextlib.redirect_stdout(io.StringIO()):  # a phone photo's scene: distractors, reflections
+        _optiloc(["scene", "default", "--name", "phone-photo", "-o", str(folder / "phone.yaml")])
+        _optiloc(["render", "rolling-photo", "-o", str(folder / "photo.jpg"), "--json"])
+    paths["phone.yaml"], paths["photo.jpg"] = folder / "phone.yaml", folder / "photo.jpg"
     leds = grid_layout(3, 2, 2.0, 2.8, center=(3.0, 2.0))
     paths["leds.csv"] = save_beacons(leds, folder / "leds.csv")
     model = RssModel(gains=dict.fromkeys(leds.ids, 1.0), orders={"B1": 1.2})
@@ -272,9 +278,19 @@ MUTATIONS: dict[str, Callable[[str, random.Random], bytes]] = {
 }
 
 
-def mutate(text: str, mutation: str, seed: int) -> bytes:
-    """``text`` with ``mutation`` applied, reproducibly for ``seed``."""
-    return MUTATIONS[mutation](text, random.Random(seed))
+_BINARY = (".jpg", ".png")
+"""Seed formats read byte for byte (as Latin-1 text, so each byte is one character the mutations move)."""
+
+
+def mutate(text: str, mutation: str, seed: int, binary: bool = False) -> bytes:
+    """``text`` with ``mutation`` applied, reproducibly for ``seed`` (``binary``: Latin-1 back to bytes)."""
+    mutated = MUTATIONS[mutation](text, random.Random(seed))
+    if not binary:
+        return mutated
+    try:  # the text mutations encode UTF-8; a mutation of raw bytes (garbage) is kept as it is
+        return mutated.decode("utf-8").encode("latin-1", errors="replace")
+    except UnicodeDecodeError:
+        return mutated
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -327,7 +343,9 @@ def run_case(case: Case, seeds: dict[str, Path], folder: Path, time_limit_s: flo
     """Mutate the case's seed file into ``folder``, run its command, judge what it printed."""
     seed = seeds[case.command.format]
     target = folder / f"fuzzed{seed.suffix}"
-    target.write_bytes(mutate(seed.read_text(encoding="utf-8"), case.mutation, case.seed))
+    binary = seed.suffix in _BINARY
+    text = seed.read_bytes().decode("latin-1") if binary else seed.read_text(encoding="utf-8")  # no newline mapping
+    target.write_bytes(mutate(text, case.mutation, case.seed, binary))
     names = {f"{{{name}}}": str(path) for name, path in seeds.items()} | {"{file}": str(target), "{out}": str(folder)}
     argv = [names.get(part, part) for part in case.command.argv]
     argv = [part.replace("{out}", str(folder)) for part in argv]
