@@ -70,6 +70,9 @@ class PhotoTrial:
     """The fix's predicted 3D standard deviation, ``sqrt(trace C)`` [m] (NaN without a position)."""
     scale: float
     true_scale: float
+    centroid_ratios: tuple[float, ...]
+    """Each used blob's centroid error over its modelled sigma, ``|e| / (sigma sqrt 2)`` (1 on average
+    for a sigma that fits, squared)."""
     locate_s: float
     read_s: float
 
@@ -122,6 +125,7 @@ def photo_trials(changes: dict[str, Any], count: int, seed: int = 0) -> list[Pho
             in_view = {b for b, seen in zip(scene.beacons.ids, truth.visible, strict=True) if seen}
             named = {s.beacon_id for s in report.spots if s.beacon_id in in_view and s.status in ("used", "rejected")}
             misnamed = reflections = 0
+            ratios = []
             emitters = renderer._emitters(truth)  # the beacons drawn, then their mirror images
             real = len(np.flatnonzero(truth.drawn))
             for spot in report.spots:
@@ -134,6 +138,9 @@ def photo_trials(changes: dict[str, Any], count: int, seed: int = 0) -> list[Pho
                 if not any(k < real for k in inside):  # not that beacon's own spot
                     reflections += bool(inside)
                     misnamed += not inside
+                else:  # the centroid (its perspective term taken out) against the centre's true projection
+                    miss = float(np.linalg.norm(spot.centroid_px - truth.pixels_px[row]))
+                    ratios.append(miss / (spot.sigma_px * math.sqrt(2.0)))
             fix = located.fix
             error, nees, sigma = math.nan, math.nan, math.nan
             if fix.status.has_position:
@@ -146,7 +153,7 @@ def photo_trials(changes: dict[str, Any], count: int, seed: int = 0) -> list[Pho
                     nees = math.inf
             true_scale = scene.calibration_error.row_rate_scale
             trials.append(PhotoTrial(len(in_view), len(named), misnamed, reflections, fix.status.value, error, nees,
-                                     sigma, report.row_rate_scale, true_scale, took, read))  # fmt: skip
+                                     sigma, report.row_rate_scale, true_scale, tuple(ratios), took, read))  # fmt: skip
     return trials
 
 
@@ -184,6 +191,12 @@ def _bench_photo(repeats: int) -> list[BenchRow]:
             f"{name}: consistent fixes off by over 5 sigma ({len(verified)} ok, {len(unverified)} unverified)",
             float(misleading), "fixes", 1.0, "one",
         ))  # fmt: skip
+        ratios = np.array([r for t in trials for r in t.centroid_ratios])
+        if len(ratios):
+            fit = float(np.sqrt(np.mean(ratios**2)))
+            rows.append(BenchRow.better_when_lower(
+                f"{name}: RMS centroid error / modelled sigma over {len(ratios)} blobs", fit, "", 1.0, "a fitting sigma",
+            ))  # fmt: skip
         scale_error = [abs(t.scale - t.true_scale) for t in trials if t.named >= 2]
         if scale_error:
             median_error = 100.0 * float(np.median(scale_error))
