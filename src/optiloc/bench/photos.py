@@ -195,7 +195,7 @@ def _bench_photo(repeats: int) -> list[BenchRow]:
         if len(ratios):
             fit = float(np.sqrt(np.mean(ratios**2)))
             rows.append(BenchRow.better_when_lower(
-                f"{name}: RMS centroid error / modelled sigma over {len(ratios)} blobs", fit, "", 1.0, "a fitting sigma",
+                f"{name}: RMS centroid error / modelled sigma, {len(ratios)} blobs", fit, "", 1.0, "a fitting sigma",
             ))  # fmt: skip
         scale_error = [abs(t.scale - t.true_scale) for t in trials if t.named >= 2]
         if scale_error:
