@@ -29,6 +29,7 @@ import itertools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
@@ -36,6 +37,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from scipy.interpolate import BSpline, make_interp_spline
 from scipy.spatial.transform import Rotation
 
 from optiloc._files import field_path, parse_document, read_text
@@ -53,7 +55,10 @@ __all__ = [
     "CalibrationError",
     "Distractor",
     "Identification",
+    "Imu",
+    "Kinematics",
     "Led",
+    "Motion",
     "Poses",
     "Reflection",
     "Scene",
@@ -209,6 +214,38 @@ class Waypoint(_Settings):
         return Rotation.from_euler("xyz", self.rotation_deg, degrees=True)
 
 
+class Motion(_Settings):
+    """How the receiver moves between waypoints."""
+
+    interpolation: Literal["linear", "spline"] = "linear"
+    """``linear``: straight, at constant speed; ``spline``: smoothly, at rest at each hold and at both ends."""
+
+
+class Imu(_Settings):
+    """An IMU rigidly on the camera: what ``optiloc render --imu`` samples (needs a ``spline`` motion).
+
+    Noise densities are continuous-time (Kalibr's convention): a sample's white noise is the density
+    times ``sqrt(rate)``; a bias random walk adds the walk times ``sqrt(1 / rate)`` per sample.
+    """
+
+    rate_hz: float = Field(200.0, gt=0, le=10_000)
+    gyro_noise_density: float = Field(0.0, ge=0, le=1)
+    """[rad/s/sqrt(Hz)], e.g. 1.7e-4 for a consumer MEMS gyro."""
+    accel_noise_density: float = Field(0.0, ge=0, le=10)
+    """[m/s^2/sqrt(Hz)], e.g. 2.0e-3."""
+    gyro_bias_walk: float = Field(0.0, ge=0, le=1)
+    """[rad/s^2/sqrt(Hz)], e.g. 2.0e-5."""
+    accel_bias_walk: float = Field(0.0, ge=0, le=10)
+    """[m/s^3/sqrt(Hz)], e.g. 3.0e-3."""
+    gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Initial gyro bias [rad/s]."""
+    accel_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Initial accelerometer bias [m/s^2]."""
+    misalignment_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Roll, pitch, yaw of the IMU's axes in the camera's body frame [deg] (the lever arm is neglected)."""
+    gravity_m_s2: float = Field(9.80665, gt=0, le=30)
+
+
 class _SceneFile(_Settings):
     name: str = "scene"
     description: str = ""
@@ -222,6 +259,8 @@ class _SceneFile(_Settings):
     calibration_error: CalibrationError = CalibrationError()
     distractors: list[Distractor] = []
     reflections: list[Reflection] = []
+    motion: Motion = Motion()
+    imu: Imu | None = None
     trajectory: list[Waypoint] = Field(min_length=1)
 
 
@@ -238,8 +277,61 @@ class Poses:
 
 
 @dataclass(frozen=True)
+class Kinematics:
+    """A smooth trajectory's poses and their derivatives at some times."""
+
+    poses: Poses
+    velocities_m_s: FloatArray
+    """(n, 3) in the global frame [m/s]."""
+    accelerations_m_s2: FloatArray
+    """(n, 3) in the global frame [m/s^2]."""
+    angular_rates_rad_s: FloatArray
+    """(n, 3) in the body frame [rad/s]: what a gyro on the body measures."""
+
+
+def _resting_spline(times_s: FloatArray, values: FloatArray) -> BSpline:
+    """The quintic spline through ``values`` at ``times_s`` with zero first and second derivatives at
+    both ends: it starts and stops at rest without a jump in acceleration (no infinite jerk)."""
+    rest = [(1, np.zeros(values.shape[1])), (2, np.zeros(values.shape[1]))]
+    return make_interp_spline(times_s, values, k=5, bc_type=(rest, rest))  # type: ignore[arg-type]  # scipy's stubs lag
+
+
+@dataclass(frozen=True)
+class _Run:
+    """A stretch of a spline trajectory between stops: knots (times, waypoint indices) and its splines."""
+
+    times_s: FloatArray
+    indices: NDArray[np.int64]
+    positions: BSpline
+    quaternions: BSpline
+    """Of the knots' quaternions (signs kept continuous), at rest at the ends: normalised, the orientation."""
+
+    def orientation(self, times_s: FloatArray) -> tuple[Rotation, FloatArray]:
+        """The orientations and body angular rates [rad/s] at ``times_s`` (inside the run).
+
+        Notes
+        -----
+        With ``s`` the spline and ``q = s / |s|``, ``dq/dt = (s' - q (q . s')) / |s|`` and the body rate
+        is ``omega = 2 vec(q* (x) dq/dt)`` (``dq/dt = q (x) (omega, 0) / 2`` for a body-to-global ``q``).
+        """
+        spline, slope = self.quaternions(times_s), self.quaternions(times_s, 1)
+        size = np.linalg.norm(spline, axis=1, keepdims=True)
+        q = spline / size
+        dq = (slope - q * np.sum(q * slope, axis=1, keepdims=True)) / size
+        v, w, dv, dw = q[:, :3], q[:, 3:], dq[:, :3], dq[:, 3:]
+        rates = 2.0 * (w * dv - dw * v - np.cross(v, dv))
+        return Rotation.from_quat(q), np.asarray(rates)
+
+
+@dataclass(frozen=True)
 class Trajectory:
-    """Waypoints in time: each reached by a straight move (orientation slerped) of ``move_s``, then held.
+    """Waypoints in time: each reached in ``move_s``, then held ``hold_s``.
+
+    ``interpolation``: ``linear`` moves straight (orientation slerped), at constant speed;
+    ``spline`` passes through the waypoints smoothly, as a hand or a cart moves: quintic splines of the
+    positions and of the orientations' quaternions (normalised), both at rest (no velocity, no
+    acceleration) at each hold and at both ends; its velocities, accelerations and angular rates are
+    exact (:meth:`kinematics`), so an IMU can be simulated whose readings never jump.
 
     Raises
     ------
@@ -248,6 +340,7 @@ class Trajectory:
     """
 
     waypoints: tuple[Waypoint, ...]
+    interpolation: str = "linear"
 
     def __post_init__(self) -> None:
         if not self.waypoints:
@@ -263,8 +356,85 @@ class Trajectory:
     def duration_s(self) -> float:
         return float(sum(w.move_s + w.hold_s for w in self.waypoints))
 
+    @cached_property
+    def _spline(self) -> tuple[list[_Run], list[tuple[float, float, int]]]:
+        """The runs between stops, and the stops ``(start, end, waypoint index)``."""
+        runs: list[_Run] = []
+        holds: list[tuple[float, float, int]] = []
+        clock, knots, indices = 0.0, [0.0], [0]
+
+        def close() -> None:
+            if len(knots) > 1:
+                times = np.array(knots)
+                at = [self.waypoints[i] for i in indices]
+                positions = _resting_spline(times, np.array([w.position_m for w in at]))
+                quaternions = np.array([w.rotation.as_quat() for w in at])
+                for k in range(1, len(quaternions)):  # q and -q are one orientation: the nearer to the last
+                    if np.dot(quaternions[k], quaternions[k - 1]) < 0:
+                        quaternions[k] = -quaternions[k]
+                runs.append(_Run(times, np.array(indices), positions, _resting_spline(times, quaternions)))
+
+        for index, waypoint in enumerate(self.waypoints):
+            if waypoint.move_s > 0:
+                clock += waypoint.move_s
+                knots.append(clock)
+                indices.append(index)
+            if waypoint.hold_s > 0:
+                if waypoint.move_s == 0:  # a hold somewhere else without a move: the pose jumps there
+                    knots[-1:], indices[-1:] = [clock], [index]
+                close()
+                holds.append((clock, clock + waypoint.hold_s, index))
+                clock += waypoint.hold_s
+                knots, indices = [clock], [index]
+        close()
+        return runs, holds
+
+    def kinematics(self, times_s: ArrayLike) -> Kinematics:
+        """Poses, velocities, accelerations and body angular rates at ``times_s`` [s] (clamped to the
+        trajectory) of a ``spline`` trajectory.
+
+        Raises
+        ------
+        InputError
+            A ``linear`` trajectory: its corners have no acceleration to sample.
+        """
+        if self.interpolation != "spline":
+            raise InputError("the trajectory moves in straight lines (no acceleration at its corners): "
+                             "give the scene motion: {interpolation: spline}")  # fmt: skip
+        times = np.clip(np.atleast_1d(np.asarray(times_s, dtype=np.float64)), 0.0, self.duration_s)
+        count = len(times)
+        positions, velocities, accelerations, rates = (np.zeros((count, 3)) for _ in range(4))
+        rotations = [Rotation.identity()] * count if count else []
+        segment, moving = np.zeros(count, dtype=np.int64), np.zeros(count, dtype=bool)
+        runs, holds = self._spline
+        done = np.zeros(count, dtype=bool)
+        for run in runs:
+            inside = ~done & (times >= run.times_s[0]) & (times <= run.times_s[-1])
+            t = times[inside]
+            positions[inside], velocities[inside] = run.positions(t), run.positions(t, 1)
+            turned, rates[inside] = run.orientation(t)
+            accelerations[inside] = run.positions(t, 2)
+            for k, r in zip(np.flatnonzero(inside), turned, strict=True):
+                rotations[k] = r
+            knot = np.clip(np.searchsorted(run.times_s, t, side="left"), 1, len(run.times_s) - 1)
+            segment[inside], moving[inside] = run.indices[knot], True
+            done |= inside
+        for start, end, index in holds:
+            inside = ~done & (times >= start) & (times <= end)
+            waypoint = self.waypoints[index]
+            positions[inside] = waypoint.position_m
+            for k in np.flatnonzero(inside):
+                rotations[k] = waypoint.rotation
+            segment[inside] = index
+            done |= inside
+        rotation = Rotation.concatenate(rotations) if count else Rotation.identity(0)
+        poses = Poses(times, positions, rotation, segment, moving)
+        return Kinematics(poses, velocities, accelerations, rates)
+
     def poses(self, times_s: ArrayLike) -> Poses:
         """Poses at ``times_s`` [s] (clamped to the trajectory)."""
+        if self.interpolation == "spline":
+            return self.kinematics(times_s).poses
         times = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
         starts, ends, begin, finish, segment, moving = [], [], [], [], [], []
         clock = 0.0
@@ -326,6 +496,7 @@ class Scene:
     source: str
     distractors: tuple[Distractor, ...] = ()
     reflections: tuple[Reflection, ...] = ()
+    imu: Imu | None = None
 
     @property
     def duration_s(self) -> float:
@@ -521,6 +692,8 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
             beacons = plan.assign(beacons)
     except InputError as error:
         raise FileFormatError(path, "identification", str(error)) from None
+    if parsed.imu is not None and parsed.motion.interpolation != "spline":
+        raise FileFormatError(path, "imu", "an IMU needs a smooth trajectory: add motion: {interpolation: spline}")
     for k, reflection in enumerate(parsed.reflections):
         if reflection.beacon not in beacons.ids:
             raise FileFormatError(path, f"reflections[{k}].beacon", f"no beacon {reflection.beacon!r} in the map")
@@ -535,7 +708,7 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
         if min(distractor.size_m) <= 0:
             raise FileFormatError(path, f"distractors[{k}].size_m", "expected a positive width and height")
     try:
-        trajectory = Trajectory(tuple(parsed.trajectory))
+        trajectory = Trajectory(tuple(parsed.trajectory), parsed.motion.interpolation)
     except FieldError as error:
         raise FileFormatError(path, error.field, error.message) from None
     if ids.hop_s is not None and ids.method == "temporal" and ids.hop_s > ids.window_s:
@@ -561,6 +734,7 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
         source=str(path),
         distractors=tuple(parsed.distractors),
         reflections=tuple(parsed.reflections),
+        imu=parsed.imu,
     )
 
 

@@ -119,6 +119,9 @@ def render(
         typer.Option("-o", "--output", help="clip.mkv/.mp4/.mov/.avi, a folder (PNG frames), or photo.png/.jpg."),
     ] = Path("clip.mkv"),
     truth: Annotated[Path | None, typer.Option("--truth", help="Write the ground truth CSV.")] = None,
+    imu: Annotated[
+        Path | None, typer.Option("--imu", help="Write the scene's IMU samples (CSV) over the whole trajectory.")
+    ] = None,
     codec: Annotated[str | None, typer.Option("--codec", help="ffv1 (lossless, default for video), h264, png.")] = None,
     crf: Annotated[int, typer.Option("--crf", help="H.264 quality: 0 (lossless luma) to 51.")] = 12,
     quality: Annotated[
@@ -147,6 +150,11 @@ def render(
         count = min(count, max(1, round(duration_s * loaded.fps)))
     if count < 1 or first >= loaded.frame_count:
         raise InputError(f"--start-s {start_s:g} s is past the scene's end ({loaded.duration_s:g} s)")
+    written_imu = None
+    if imu is not None:  # first: a scene without an IMU is refused before the frames take their time
+        from optiloc.imu import save_imu, simulate_imu
+
+        written_imu = save_imu(simulate_imu(loaded), imu)
     renderer = Renderer(loaded, noise=not ideal_sensor)
     camera = loaded.true_camera
     writer = VideoWriter(
@@ -167,10 +175,12 @@ def render(
         if truth_writer is not None:
             truth_writer.close()
     document = {"scene": loaded.name, "output": str(output), "codec": writer.codec, "frames": count,
-                "fps": loaded.fps, "truth": None if truth is None else str(truth)}  # fmt: skip
+                "fps": loaded.fps, "truth": None if truth is None else str(truth),
+                "imu": None if written_imu is None else str(written_imu)}  # fmt: skip
     emit(as_json, document, lambda: stdout.print(
         f"wrote {count} frame{'s' if count > 1 else ''} of {loaded.name} to {output} ({writer.codec})"
         + (f", truth to {truth}" if truth is not None else "")
+        + (f", IMU samples to {written_imu}" if written_imu is not None else "")
     ))  # fmt: skip
 
 
