@@ -126,3 +126,25 @@ def test_render_writes_the_imu_beside_the_frames(capsys, tmp_path):
     assert done["imu"] == str(tmp_path / "imu.csv") and len(load_imu(tmp_path / "imu.csv")) == 801
     code, _, err = run(capsys, "render", "default", "-o", str(tmp_path / "x.png"), "--imu", str(tmp_path / "i.csv"))
     assert code == 2 and "no imu: block" in err
+
+
+def test_the_walk_is_a_hand_carrying_a_camera_with_two_outages():
+    from optiloc.render import Renderer
+    from optiloc.scene import load_scene
+
+    scene = load_scene("walk")
+    assert scene.duration_s == pytest.approx(30.0) and scene.fps == 240 and len(scene.beacons) == 15
+    times = np.arange(0.0, scene.duration_s, 0.05)
+    state = scene.trajectory.kinematics(times)
+    speed = np.linalg.norm(state.velocities_m_s, axis=1)[state.poses.moving]
+    assert 1.0 <= float(np.median(speed)) <= 1.5
+    tilt = np.degrees(np.arccos(state.poses.rotations.apply([0.0, 0.0, 1.0])[:, 2]))
+    assert tilt.max() <= 20.0
+    yaw = np.unwrap(state.poses.rotations.as_euler("xyz")[:, 2])
+    assert np.degrees(yaw.max() - yaw.min()) > 180.0  # the yaw turns freely
+    renderer = Renderer(scene, noise=False)
+    in_view = np.array([renderer.truth(min(round(t * scene.fps), scene.frame_count - 1)).visible.sum() for t in times])
+    starts = np.flatnonzero(np.diff((in_view < 2).astype(int)) == 1)
+    assert len(starts) == 2  # two stretches with fewer than two beacons in view
+    samples = simulate_imu(scene)
+    assert len(samples) == 6001 and scene.imu is not None and scene.imu.rate_hz == 200

@@ -64,7 +64,8 @@ def simulate_imu(scene: Scene) -> ImuSamples:
     spec = scene.imu
     if spec is None:
         raise InputError(f"scene {scene.name}: no imu: block (rate, noise densities, biases)")
-    times = np.arange(math.floor(scene.duration_s * spec.rate_hz) + 1) / spec.rate_hz
+    # 1e-9: the summed hold and move times' rounding drops no last sample
+    times = np.arange(math.floor(scene.duration_s * spec.rate_hz + 1e-9) + 1) / spec.rate_hz
     state = scene.trajectory.kinematics(times)
     gravity = np.array([0.0, 0.0, -spec.gravity_m_s2])
     force = state.poses.rotations.inv().apply(state.accelerations_m_s2 - gravity)

@@ -83,11 +83,12 @@ EMBEDDED_SCENES = {
     "imperfect": "imperfect_scene.yaml",
     "rolling-photo": "rolling_photo_scene.yaml",
     "phone-photo": "phone_photo_scene.yaml",
+    "walk": "walk_scene.yaml",
 }
 """Scenes shipped with optiloc, by the name that stands for them: paper 000's experiment filmed at 240
 fps, the same filmed by a camera whose calibration is off by about the paper's 1 deg, and one
 rolling-shutter photo of the same beacons (stripe identification), and a 12 MP phone JPEG of five PWM
-LEDs with a window and a reflection (what a real phone records)."""
+LEDs with a window and a reflection (what a real phone records), and a 30 s handheld walk with an IMU."""
 FloatArray = NDArray[np.float64]
 
 

@@ -35,7 +35,7 @@ scene_app = typer.Typer(rich_markup_mode=None, help="Scene files: the embedded d
 SceneArgument = Annotated[
     str,
     typer.Argument(
-        help="A scene file (.yaml, .json), or an embedded scene: default, imperfect, rolling-photo, phone-photo."
+        help="A scene file (.yaml, .json), or an embedded scene: default, imperfect, rolling-photo, phone-photo, walk."
     ),
 ]
 
@@ -48,7 +48,7 @@ def _mm(metres: float) -> str:
 def scene_default(
     output: Annotated[Path, typer.Option("-o", "--output", help="Where to write the scene (.yaml).")],
     name: Annotated[
-        str, typer.Option("--name", help="Which embedded scene: default, imperfect, rolling-photo, phone-photo.")
+        str, typer.Option("--name", help="Which embedded scene: default, imperfect, rolling-photo, phone-photo, walk.")
     ] = "default",
 ) -> None:
     """Write an embedded scene to a file, to read or edit (every field is commented)."""
