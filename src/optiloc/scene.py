@@ -741,7 +741,7 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
 
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file (``.yaml``, ``.yml`` or ``.json``); the name of an embedded scene
-    (``"default"``, ``"imperfect"``, ``"rolling-photo"``) stands for it.
+    (``"default"``, ``"imperfect"``, ``"rolling-photo"``, ``"phone-photo"``, ``"walk"``) stands for it.
 
     A file may start from another scene: ``extends: default`` (or a path to a scene file) takes every
     section from that scene, and the file's own sections replace the base's, section by section, or
