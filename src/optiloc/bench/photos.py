@@ -32,9 +32,10 @@ PHOTO_VARIATIONS: dict[str, dict[str, Any]] = {
         "identification": {"duty_cycle": 0.2, "frequency_error_fraction": 0.03},
         "calibration_error": {"row_rate_scale": 1.02},
     },
-    "duty 80 %, row rate -1.5 %, a second window": {
+    "duty 80 %, row rate -1.5 %, a bright room, a screen": {
         "identification": {"duty_cycle": 0.8},
         "calibration_error": {"row_rate_scale": 0.985},
+        "sensor": {"ambient_e_per_s": 6.0e7},  # the background at about 140 of 255
         "distractors": [
             {"name": "window", "centre_m": [-0.3, 0.8, 2.0], "size_m": [0.6, 0.5], "normal": [1.0, 0.0, 0.0],
              "along": [0.0, 1.0, 0.0], "radiance_e_per_s": 3.0e8},
