@@ -210,3 +210,26 @@ def test_colour_codes_and_deep_pixels(tmp_path, changes, codec, share):
     result = evaluate_fixes(_locate(scene, clip, tmp_path), load_truth(truth))
     assert result.identified >= share * result.in_view
     assert result.static.count == 4 and result.static.mean_m < 3e-3
+
+
+def test_a_fix_at_every_frame_with_the_ids_of_its_window(tmp_path):
+    """``rate="frame"``: one fix per frame, each frame's centroids with the ids their window decoded."""
+    scene = small_scene(trajectory=STATIC)
+    clip, truth_path = _film(scene, tmp_path)
+    plan = scene.temporal_plan
+    windows = list(locate_video(clip, scene.beacons, scene.camera, plan, hop_s=scene.hop_s))
+    frames = list(locate_video(clip, scene.beacons, scene.camera, plan, hop_s=scene.hop_s, rate="frame"))
+    assert len(frames) == scene.frame_count and [f.fix.time_s for f in frames] == pytest.approx(
+        [k / scene.fps for k in range(scene.frame_count)]
+    )
+    truth = load_truth(truth_path)
+    hop = round(scene.hop_s * scene.fps)
+    for k, located in enumerate(frames):
+        window = windows[min(k // hop, len(windows) - 1)]
+        assert set(located.identified) <= set(window.identified)  # its window's ids, where its spots are lit
+        if located.fix.ok:
+            error = np.linalg.norm(located.fix.position_m - truth.positions_m[k])
+            assert error < 5e-3
+    assert sum(f.fix.ok for f in frames) >= 0.6 * len(frames)
+    with pytest.raises(InputError, match="rate"):
+        next(locate_video(clip, scene.beacons, scene.camera, plan, rate="sometimes"))

@@ -23,7 +23,7 @@ gives them almost no weight (at a tenth of the window, 0.1).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -182,6 +182,12 @@ class WindowSeries:
         Frames in which each track was bright.
     tracks : ndarray of int, shape (k,)
         Track numbers.
+    frame_centroids_px : ndarray, shape (k, W, 2)
+        Each track's centroid in each frame (where it was bright: ``frame_weights > 0``).
+    frame_weights : ndarray, shape (k, W)
+        Each track's weight (background-subtracted sum) in each frame; 0 where it was not bright.
+    frame_sigma_px : ndarray, shape (k,)
+        Standard deviation of one frame's centroid about the track's fitted path [px].
     """
 
     start_index: int
@@ -194,6 +200,9 @@ class WindowSeries:
     tracks: NDArray[np.int64]
     damaged: int = 0
     """Frames of the window the decoder reported errors in."""
+    frame_centroids_px: FloatArray = field(default_factory=lambda: np.empty((0, 0, 2)), repr=False)
+    frame_weights: FloatArray = field(default_factory=lambda: np.empty((0, 0)), repr=False)
+    frame_sigma_px: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
 
     @property
     def centre_time_s(self) -> float:
@@ -417,16 +426,17 @@ class Tracker:
             mean = (series * valid[..., None]).sum(1, keepdims=True) / valid.sum(1)[:, None, None]
             series = np.where(valid[..., None], series, mean)
         centroid = self.centroid[slots][:, rows]
-        fitted, sigma = _centre_fit(centroid, weight)
+        fitted, sigma, scatter = _centre_fit(centroid, weight)
         damaged = int(np.count_nonzero(self.damaged[rows]))
-        return WindowSeries(start, end, times, series, fitted, sigma, bright, self.number[slots], damaged)
+        return WindowSeries(start, end, times, series, fitted, sigma, bright, self.number[slots], damaged,
+                            centroid, weight, scatter)  # fmt: skip
 
 
-def _centre_fit(centroid: FloatArray, weight: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Each track's centroid at the window's centre ``(k, 2)`` and its standard error ``(k,)`` [px]: a
-    weighted quadratic in time through its bright frames (a moving receiver's spot follows a curve in
-    the image; a straight line would place it off its path). Tracks with fewer than 4 bright frames:
-    their weighted mean."""
+def _centre_fit(centroid: FloatArray, weight: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Each track's centroid at the window's centre ``(k, 2)``, its standard error ``(k,)`` and one
+    frame's scatter about the fitted path ``(k,)`` [px]: a weighted quadratic in time through its
+    bright frames (a moving receiver's spot follows a curve in the image; a straight line would place
+    it off its path). Tracks with fewer than 4 bright frames: their weighted mean."""
     frames = centroid.shape[1]
     # time scaled to [-1, 1] about the centre: the intercept is the centre-time centroid, and the normal
     # matrix stays well conditioned
@@ -453,4 +463,4 @@ def _centre_fit(centroid: FloatArray, weight: FloatArray) -> tuple[FloatArray, F
     # residual variance over its 2 (bright - 3) degrees of freedom (u and v, 3 coefficients each), then
     # the standard error of the fitted centre, about that over the number of frames
     sigma = np.sqrt(scatter / np.maximum(2 * (bright - 3), 1) / np.maximum(bright, 1))
-    return fitted, sigma
+    return fitted, sigma, np.sqrt(scatter / np.maximum(2 * (bright - 3), 1))

@@ -161,8 +161,9 @@ def locate_video(
     solver_options: dict[str, Any] | None = None,
     mixing: FloatArray | None = None,
     on_frame: Callable[[int, int | None], None] | None = None,
+    rate: str = "window",
 ) -> Iterator[Located]:
-    """Fixes of a video, one per window, as the windows complete.
+    """Fixes of a video, one per window (or per frame), as the windows complete.
 
     Parameters
     ----------
@@ -184,6 +185,10 @@ def locate_video(
         Smallest angular error credited to a bearing [deg]; the centroid's own scatter is added.
     on_frame : callable, optional
         ``on_frame(frames_done, frames_total_or_None)`` after every frame (a progress bar).
+    rate : {"window", "frame"}
+        ``window``: a fix per window (its tracks' centroids at its centre); ``frame``: a fix at every
+        frame (:func:`_locate_frames`): each window's first hop of frames when it completes, the last
+        window all of its frames.
 
     Raises
     ------
@@ -194,6 +199,8 @@ def locate_video(
         The video cannot be opened or a frame cannot be decoded (the fixes before it have been yielded).
     """
     entry = method(method_name)
+    if rate not in ("window", "frame"):
+        raise InputError(f"rate: expected 'window' or 'frame', got {rate!r}")
     if not (math.isfinite(sigma_floor_deg) and sigma_floor_deg > 0):
         raise InputError(f"sigma_floor_deg must be a positive angle, got {sigma_floor_deg!r}")
     if hop_s is not None and not (math.isfinite(hop_s) and 0 < hop_s <= plan.window_s):
@@ -216,22 +223,74 @@ def locate_video(
             info.width, info.height, info.fps, plan.colours, plan.frames, hop, settings or ExtractSettings()
         )
         prior: FloatArray | None = None
-        seen_any = False
+        floor, options = math.radians(sigma_floor_deg), solver_options or {}
+        last: WindowSeries | None = None
         for planes in reader.frames(colour=plan.colours != ("luma",)):
             window = tracker.update(planes)
             if on_frame is not None:
                 on_frame(tracker.count, info.frames)
             if window is None:
                 continue
-            seen_any |= len(window.tracks) > 0
+            if rate == "frame":
+                last, first_hop = window, range(min(hop, len(window.times_s)))
+                for located in _locate_frames(window, first_hop, plan, table, beacons, camera, entry.name, floor,
+                                              orientation, prior, options, mixing):  # fmt: skip
+                    if located.fix.status.consistent:
+                        prior = located.fix.position_m
+                    yield replace(located, dropped_frames=reader.dropped)
+                continue
             located = _locate_window(
-                window, plan, table, beacons, camera, entry.name, math.radians(sigma_floor_deg), orientation,
-                prior, solver_options or {}, mixing,
-            )  # fmt: skip
+                window, plan, table, beacons, camera, entry.name, floor, orientation, prior, options, mixing
+            )
             # only a sound fix steers the next choice among candidate poses
             if located.fix.status.consistent:
                 prior = located.fix.position_m
             yield replace(located, dropped_frames=reader.dropped)
+        if last is not None and len(last.times_s) > hop:  # the last window's frames after its first hop
+            for located in _locate_frames(last, range(hop, len(last.times_s)), plan, table, beacons, camera,
+                                          entry.name, floor, orientation, prior, options, mixing):  # fmt: skip
+                yield replace(located, dropped_frames=reader.dropped)
+
+
+def _identify(
+    window: WindowSeries, plan: Plan, table: dict[Any, str], mixing: FloatArray | None
+) -> tuple[dict[str, int], list[Any]]:
+    """The window's decodes, and for each beacon named the track that carries it (of two spots of one
+    beacon, a reflection, the stronger modulation)."""
+    decodes = decode_series(window.series, plan, table, mixing=mixing)
+    best: dict[str, int] = {}
+    for k, decode in enumerate(decodes):
+        if decode.status is DecodeStatus.OK and decode.beacon_id is not None:
+            name = decode.beacon_id
+            if name not in best or window.series[k].std() > window.series[best[name]].std():
+                best[name] = k
+    return best, list(decodes)
+
+
+def _locate_frames(
+    window: WindowSeries, columns: range, plan: Plan, table: dict[Any, str], beacons: BeaconMap,
+    camera: CameraModel, method_name: str, sigma_floor_rad: float, orientation: Orientation,
+    prior: FloatArray | None, options: dict[str, Any], mixing: FloatArray | None,
+) -> Iterator[Located]:  # fmt: skip
+    """A fix at each frame ``columns`` of the window: the ids its decode gave the tracks (decided over
+    the whole window, applied back to each of its frames), each track's centroid in that frame, whose
+    sigma is its scatter about the track's path (:attr:`WindowSeries.frame_sigma_px`)."""
+    start, end = float(window.times_s[0]), float(window.times_s[-1])
+    best = _identify(window, plan, table, mixing)[0] if window.evenly_spaced and len(window.tracks) else {}
+    for column in columns:
+        time = float(window.times_s[column])
+        lit = [k for k in best.values() if window.frame_weights[k, column] > 0
+               and camera.in_image(window.frame_centroids_px[k, column])]  # fmt: skip
+        ids = [name for name, k in best.items() if k in lit]
+        tracks = [best[name] for name in ids]
+        fix = _solve(
+            ids, window.frame_centroids_px[tracks, column].reshape(-1, 2), window.frame_sigma_px[tracks], time,
+            beacons, camera, method_name, sigma_floor_rad, orientation, prior, options,
+        )  # fmt: skip
+        if fix.status.consistent:
+            prior = fix.position_m
+        note = "" if window.evenly_spaced else "gap in the frame times: no ids for this window's frames"
+        yield Located(fix, start, end, len(window.tracks), tuple(sorted(ids)), len(window.tracks) - len(ids), note)
 
 
 def _locate_window(
@@ -248,13 +307,7 @@ def _locate_window(
         return Located(fix, start, end, len(window.tracks), (), len(window.tracks), note)
     if len(window.tracks) == 0:
         return Located(no_fix(FixStatus.TOO_FEW_BEACONS, method_name, (), time), start, end, 0, (), 0, "no spots")
-    decodes = decode_series(window.series, plan, table, mixing=mixing)
-    best: dict[str, int] = {}
-    for k, decode in enumerate(decodes):
-        if decode.status is DecodeStatus.OK and decode.beacon_id is not None:
-            name = decode.beacon_id
-            if name not in best or window.series[k].std() > window.series[best[name]].std():
-                best[name] = k  # two spots of one beacon (a reflection): the stronger modulation
+    best, decodes = _identify(window, plan, table, mixing)
     on_sensor = [k for k in best.values() if camera.in_image(window.centroids_px[k])]
     ids = [str(decodes[k].beacon_id) for k in on_sensor]
     fix = _solve(
