@@ -58,6 +58,8 @@ class PhotoTrial:
     in_view: int
     named: int
     """Beacons in view that were named (used or rejected as a second blob)."""
+    used: int
+    """Blobs used as beacons."""
     misnamed: int
     """Blobs used under a beacon's id that are neither that beacon's image nor its reflection."""
     reflections: int
@@ -153,8 +155,10 @@ def photo_trials(changes: dict[str, Any], count: int, seed: int = 0) -> list[Pho
                 except np.linalg.LinAlgError:
                     nees = math.inf
             true_scale = scene.calibration_error.row_rate_scale
-            trials.append(PhotoTrial(len(in_view), len(named), misnamed, reflections, fix.status.value, error, nees,
-                                     sigma, report.row_rate_scale, true_scale, tuple(ratios), took, read))  # fmt: skip
+            used = sum(1 for spot in report.spots if spot.status == "used")
+            scale = report.row_rate_scale
+            trials.append(PhotoTrial(len(in_view), len(named), used, misnamed, reflections, fix.status.value, error,
+                                     nees, sigma, scale, true_scale, tuple(ratios), took, read))  # fmt: skip
     return trials
 
 
@@ -169,12 +173,12 @@ def _bench_photo(repeats: int) -> list[BenchRow]:
         trials = photo_trials(changes, TRIALS, seed=index + 1)
         in_view = sum(t.in_view for t in trials)
         named = 100.0 * sum(t.named for t in trials) / max(in_view, 1)
-        misnamed = float(sum(t.misnamed for t in trials))
+        used = sum(t.used for t in trials)
+        misnamed, reflections = sum(t.misnamed for t in trials), sum(t.reflections for t in trials)
+        own = 100.0 * (used - misnamed - reflections) / max(used, 1)
         rows.append(BenchRow.rate(f"{name}: beacons in view named, {TRIALS} photos", named, "%", 100.0, "every one"))
-        rows.append(BenchRow.better_when_lower(f"{name}: blobs used under another beacon's id", misnamed, "blobs",
-                                               1.0, "one"))  # fmt: skip
-        rows.append(BenchRow.better_when_lower(f"{name}: reflections used as their beacon", float(
-            sum(t.reflections for t in trials)), "blobs", 1.0, "one"))  # fmt: skip
+        rows.append(BenchRow.rate(f"{name}: used blobs that are their beacon's own ({reflections} reflections, "
+                                  f"{misnamed} others of {used})", own, "%", 100.0, "every one"))  # fmt: skip
         verified = [t for t in trials if t.status == "ok" and math.isfinite(t.nees)]
         if verified:
             nees = np.array([t.nees for t in verified])
@@ -187,10 +191,11 @@ def _bench_photo(repeats: int) -> list[BenchRow]:
             rows.append(BenchRow.better_when_lower(f"{name}: median 3D error of ok fixes", error, "mm", sigma,
                                                    "their median predicted sigma"))  # fmt: skip
         unverified = [t for t in trials if t.status in CONSISTENT_STATUSES and t.status != "ok"]
-        misleading = sum(1 for t in trials if t.status in CONSISTENT_STATUSES and t.nees > _MISLEADING_NEES)
-        rows.append(BenchRow.better_when_lower(
-            f"{name}: consistent fixes off by over 5 sigma ({len(verified)} ok, {len(unverified)} unverified)",
-            float(misleading), "fixes", 1.0, "one",
+        consistent = [t for t in trials if t.status in CONSISTENT_STATUSES]
+        within = 100.0 * sum(1 for t in consistent if t.nees <= _MISLEADING_NEES) / max(len(consistent), 1)
+        rows.append(BenchRow.rate(
+            f"{name}: consistent fixes within 5 sigma ({len(verified)} ok, {len(unverified)} unverified)",
+            within, "%", 100.0, "every one",
         ))  # fmt: skip
         ratios = np.array([r for t in trials for r in t.centroid_ratios])
         if len(ratios):

@@ -275,7 +275,7 @@ def locate(
     stream_format: Annotated[
         str, typer.Option("--stream-format", help="What -o - streams: json (an object per line) or csv.")
     ] = "json",
-    rate: Annotated[
+    fix_rate: Annotated[
         str, typer.Option("--rate", help="window: a fix per window; frame: a fix at every frame (ids from its window).")
     ] = "window",
     alert_limit_m: Annotated[
@@ -335,7 +335,7 @@ def locate(
         with progress_bar(f"locating ({entry.name})", not as_json) as advance:
             for located in locate_video(
                 source, beacon_map, camera_model, plan, method_name=entry.name, hop_s=hop, orientation=rotation,
-                sigma_floor_deg=sigma_deg, fps=fps, mixing=mixing, on_frame=advance, rate=rate,
+                sigma_floor_deg=sigma_deg, fps=fps, mixing=mixing, on_frame=advance, rate=fix_rate,
             ):  # fmt: skip
                 if alert_limit_m is not None:
                     located = replace(located, fix=apply_alert_limit(located.fix, alert_limit_m))
