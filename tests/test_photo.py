@@ -165,8 +165,20 @@ def test_identifiers_closer_than_the_leds_tolerance_are_refused(tmp_path):
     _photo(scene, tmp_path / "photo.jpg")
     close = BeaconMap(scene.beacons.ids, scene.beacons.positions,
                       {b: {"luma": [2000.0 + 50.0 * k]} for k, b in enumerate(scene.beacons.ids)})  # fmt: skip
-    with pytest.raises(InputError, match="cannot be told apart"):
-        locate_image(tmp_path / "photo.jpg", close, scene.camera)
+    with pytest.raises(InputError, match="closer than the decoder tells apart"):
+        locate_image(tmp_path / "photo.jpg", close, scene.camera, frequency_tolerance=0.03)
+    # no tolerance given: as far as the spacing allows, which at 50 Hz is not even exact LEDs' share
+    located = locate_image(tmp_path / "photo.jpg", close, scene.camera)
+    assert located.photo is not None and not located.identified
+    assert any(spot.status == "unresolved" and "cannot tell" in spot.reason for spot in located.photo.spots)
+    same = BeaconMap(scene.beacons.ids, scene.beacons.positions, {b: {"luma": [2000.0]} for b in scene.beacons.ids})
+    with pytest.raises(InputError, match="both have 2000 Hz"):
+        locate_image(tmp_path / "photo.jpg", same, scene.camera)
+    for bad in (0.0, -5.0, float("nan")):
+        codes = {b: {"luma": [bad if k == 0 else 2000.0 + 500 * k]} for k, b in enumerate(scene.beacons.ids)}
+        odd = BeaconMap(scene.beacons.ids, scene.beacons.positions, codes)
+        with pytest.raises(InputError, match="positive number of Hz"):
+            locate_image(tmp_path / "photo.jpg", odd, scene.camera)
 
 
 def test_a_rendered_jpeg_carries_the_exif_a_first_camera_comes_from(capsys, tmp_path):
@@ -248,6 +260,18 @@ def test_the_stripe_planner_spaces_for_the_leds_tolerance_and_refuses_what_it_ca
         assert high - low >= 47500.0 / extent - 1e-9  # at least a stripe more
     with pytest.raises(FileFormatError, match="closer than a spot"):
         _phone(identification={"frequency_error_fraction": 0.08})
+    # a planned scene spaces for its drivers' fixed error too, and its own photos read back
+    from optiloc.photo import check_separable
+    from optiloc.scene import _embedded
+
+    drifting = _embedded(
+        "rolling-photo", identification={"frequency_error_fraction": 0.05, "frequency_error_hz": 200.0}
+    )
+    assert drifting.camera.row_rate_hz is not None
+    check_separable(drifting.identifiers(), extent, drifting.camera.row_rate_hz, drifting.frequency_tolerance)
+    # for exact LEDs the plan is a stripe apart, exactly as before: min_stripes + k stripes
+    exact = stripe_frequencies(4, 32400.0, 10.0, 4.0)
+    assert exact == [(4.0 + k) * 32400.0 / extent for k in range(4)]
 
 
 def test_an_exif_rotation_is_noted_and_rotated_pixels_are_refused(tmp_path):

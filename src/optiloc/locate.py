@@ -40,11 +40,13 @@ from optiloc.photo import (
     ROW_RATE_TOLERANCE,
     PhotoSpot,
     bridge_rows,
+    check_separable,
     find_photo_spots,
     name_spots,
     perspective_offsets,
     photo_background,
     photo_spots,
+    stripe_identifiers,
 )
 from optiloc.solve import METHODS, Fix, FixStatus, method
 from optiloc.solve.fix import no_fix
@@ -367,7 +369,7 @@ def locate_image(
     method_name: str = "pose",
     sigma_floor_deg: float = DEFAULT_SIGMA_FLOOR_DEG,
     rate_tolerance: float = ROW_RATE_TOLERANCE,
-    frequency_tolerance: float = FREQUENCY_TOLERANCE,
+    frequency_tolerance: float | None = None,
     led_diameter_m: float = 0.0,
     solver_options: dict[str, Any] | None = None,
 ) -> Located:
@@ -377,7 +379,9 @@ def locate_image(
     ``row_rate_hz`` and ``readout``. Blobs are found above the photo's smooth background, bridged
     along the readout axis; each is named by its stripes after one common row-rate scale (within
     ``rate_tolerance`` of the camera file's; each LED within ``frequency_tolerance`` of its
-    frequency); the named ones become bearings whose sigma adds the centroid's to the floor. Two blobs
+    frequency, default as far as the identifiers' spacing allows, at most 3 %:
+    :func:`optiloc.photo.name_spots`); the named ones become bearings whose sigma adds the centroid's
+    to the floor. Two blobs
     named alike (a reflection) both go to the solver, whose blunder test rejects one. The result's
     ``photo`` lists every blob and what became of it, and the scale. Given the LEDs' diameter (round,
     facing down), each centroid's perspective term is taken out after a first pose and the pose solved
@@ -392,28 +396,14 @@ def locate_image(
     """
     if camera.row_rate_hz is None:
         raise InputError("camera: row_rate_hz (rows read per second) is needed to read stripes")
-    for name, value in (("rate_tolerance", rate_tolerance), ("frequency_tolerance", frequency_tolerance)):
+    for name, value in (("rate_tolerance", rate_tolerance), ("frequency_tolerance", frequency_tolerance or 0.0)):
         if not (math.isfinite(value) and 0 <= value < 0.5):
             raise InputError(f"{name}: expected a share in [0, 0.5), got {value!r}")
     if not (math.isfinite(led_diameter_m) and 0 <= led_diameter_m <= 2):
         raise InputError(f"led_diameter_m: expected 0 (unknown) to 2 m, got {led_diameter_m!r}")
-    identifiers: dict[float, str] = {}
-    for beacon_id in beacons.ids:
-        code = beacons.codes.get(beacon_id, {})
-        values = [f for channel in code.values() for f in channel]
-        if len(values) != 1:
-            raise InputError(f"beacon {beacon_id}: stripe identification needs one frequency per beacon, got {code}")
-        identifiers[float(values[0])] = beacon_id
-    nominal = sorted(identifiers)
-    gaps = np.diff(nominal)
-    close = np.flatnonzero(gaps <= 2 * frequency_tolerance * np.array(nominal[1:]))
-    if len(close):
-        k = int(close[0])
-        raise InputError(
-            f"beacon frequencies {nominal[k]:g} and {nominal[k + 1]:g} Hz cannot be told apart when each LED "
-            f"may be {100 * frequency_tolerance:g} % off: they need more than "
-            f"{2 * frequency_tolerance * nominal[k + 1]:.0f} Hz between them"
-        )
+    identifiers = stripe_identifiers(beacons)
+    if frequency_tolerance is not None:  # the LEDs' tolerance alone must leave the identifiers apart
+        check_separable(identifiers, math.inf, camera.row_rate_hz, frequency_tolerance)
     with open_video(path) as reader:
         planes = next(iter(reader.frames()))
     image = np.asarray(planes.luma, dtype=np.float32)
@@ -438,7 +428,13 @@ def locate_image(
     row_rate_hz = camera.row_rate_hz
     assert row_rate_hz is not None  # checked above; scaling keeps it
     background, noise = photo_background(image)
-    bridge = bridge_rows(row_rate_hz, nominal[0], rate_tolerance, frequency_tolerance)
+    nominal = sorted(identifiers)
+    bridge = bridge_rows(
+        row_rate_hz,
+        nominal[0],
+        rate_tolerance,
+        FREQUENCY_TOLERANCE if frequency_tolerance is None else frequency_tolerance,
+    )
     labels, stats = find_photo_spots(image, background, noise, bridge, camera.readout)
     top = 255.0 if float(image.max(initial=0.0)) <= 255.0 else 65535.0
     band = (0.5 * nominal[0], 1.5 * nominal[-1])

@@ -20,7 +20,7 @@ the camera and the beacon plan, none from a pixel constant:
   blunder rejection keeps one.
 
 The centroid is the background-subtracted intensity-weighted mean over the blob's box (other blobs
-masked out); its standard deviation (:func:`centroid_sigma_px`) adds the pixel noise, what the stripes
+masked out); its standard deviation (:func:`blob_centroid_sigma_px`) adds the pixel noise, what the stripes
 leave in a weighted mean of a blob they cut, and the pull of shading across it. Given the LEDs'
 diameter, the perspective term (the image of a disc's centre is not its image's centroid) is taken
 out after a first pose (:func:`perspective_offsets`), and the pose solved again.
@@ -28,14 +28,18 @@ out after a first pose (:func:`perspective_offsets`), and the pose solved again.
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
+from typing import Any
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from optiloc.beacons import BeaconMap
 from optiloc.camera import CameraModel
 from optiloc.errors import InputError
 from optiloc.geometry import disc_rim, global_to_body, unit_vectors
@@ -46,8 +50,9 @@ __all__ = [
     "ROW_RATE_TOLERANCE",
     "THRESHOLD_SIGMA",
     "PhotoSpot",
+    "blob_centroid_sigma_px",
     "bridge_rows",
-    "centroid_sigma_px",
+    "check_separable",
     "find_photo_spots",
     "name_spots",
     "perspective_offsets",
@@ -55,6 +60,8 @@ __all__ = [
     "photo_spots",
     "row_rate_scale",
     "separable_spacing_hz",
+    "stripe_frequency",
+    "stripe_identifiers",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -70,6 +77,8 @@ _BLOCK_PX = 64
 """Side of the blocks the background is fitted to [px]."""
 _BACKGROUND_DEGREE = 4
 """Degree of the background polynomial in u and v (vignetting is radial: ``r^2``, ``r^4``)."""
+_J2_ENVELOPE = 1.1
+"""``|J2(x)|`` stays below this times ``sqrt(2 / (pi x))`` for all ``x > 0`` (at most 1.09 near x = 3.3)."""
 _EDGE_PX = 2
 """A blob this close to the image edge may be cut by it (its faint rim lies below the threshold) [px]."""
 _MIN_STRIPES = 2.0
@@ -89,7 +98,7 @@ class PhotoSpot:
     centroid_px : ndarray, shape (2,)
         Background-subtracted intensity-weighted centroid ``(u, v)`` [px].
     sigma_px : float
-        Its standard deviation per axis (:func:`centroid_sigma_px`) [px].
+        Its standard deviation per axis (:func:`blob_centroid_sigma_px`) [px].
     clipped : bool
         Pixels at the image's largest value (a saturated core).
     stripes : StripeMeasure
@@ -140,8 +149,11 @@ def photo_background(plane: NDArray[np.generic]) -> tuple[NDArray[np.float32], f
     height, width = image.shape
     rows, cols = max(height // _BLOCK_PX, 1), max(width // _BLOCK_PX, 1)
     cropped = image[: rows * _BLOCK_PX, : cols * _BLOCK_PX] if height >= _BLOCK_PX and width >= _BLOCK_PX else image
-    means = cv2.resize(cropped, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
-    squares = cv2.resize(cropped * cropped, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
+    # about the median: E[x^2] - E[x]^2 in float32 keeps its digits at a 16-bit level too
+    offset = float(np.median(cropped[:: _BLOCK_PX // 4, :: _BLOCK_PX // 4]))
+    centred = cropped - np.float32(offset)
+    means = cv2.resize(centred, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
+    squares = cv2.resize(centred * centred, (cols, rows), interpolation=cv2.INTER_AREA).astype(np.float64)
     spread = np.sqrt(np.clip(squares - means**2, 0.0, None))
     v, u = np.mgrid[0:rows, 0:cols]
     x, y = (u.ravel() + 0.5) / cols - 0.5, (v.ravel() + 0.5) / rows - 0.5
@@ -164,8 +176,19 @@ def photo_background(plane: NDArray[np.generic]) -> tuple[NDArray[np.float32], f
             break
         keep = updated
     noise = max(float(np.median(spread.ravel()[keep])) if keep.any() else 0.0, 1.0 / math.sqrt(12.0))
-    background = cv2.resize(fit.reshape(rows, cols).astype(np.float32), (width, height), interpolation=cv2.INTER_LINEAR)
-    return np.asarray(background, dtype=np.float32), noise
+    # the polynomial at every pixel, in the blocks' coordinates (pixel u's is (u + 1/2) / (cols B) - 1/2):
+    # sum over j of y^j times (sum over i of c_ij x^i)
+    if np.count_nonzero(keep) < terms.shape[1] * 2:
+        return np.full((height, width), np.float32(offset + float(fit[0]))), noise
+    x_px = ((np.arange(width) + 0.5) / (cols * _BLOCK_PX) - 0.5).astype(np.float32)
+    y_px = ((np.arange(height) + 0.5) / (rows * _BLOCK_PX) - 0.5).astype(np.float32)
+    background = np.full((height, width), np.float32(offset))
+    powers = [(i, j) for i in range(_BACKGROUND_DEGREE + 1) for j in range(_BACKGROUND_DEGREE + 1 - i)]
+    for j in range(_BACKGROUND_DEGREE + 1):
+        row = sum((np.float32(c) * x_px**i for (i, jj), c in zip(powers, coefficients, strict=True) if jj == j),
+                  start=np.zeros(width, dtype=np.float32))  # fmt: skip
+        background += np.outer(y_px**j, row)
+    return background, noise
 
 
 def bridge_rows(row_rate_hz: float, lowest_hz: float, rate_tolerance: float, frequency_tolerance: float) -> int:
@@ -198,36 +221,36 @@ def find_photo_spots(
     return relabel[np.asarray(labels, dtype=np.intp)], stats[keep, :5]
 
 
-def centroid_sigma_px(
+def blob_centroid_sigma_px(
     weights: FloatArray, u: FloatArray, v: FloatArray, noise: float, stripes: StripeMeasure, row_rate_hz: float,
-    shading: tuple[float, float],
+    shading: tuple[float, float], radii_px: tuple[float, float], readout: str = "rows",
 ) -> float:  # fmt: skip
     """Standard deviation of a blob's weighted centroid [px] (the larger axis), three terms in quadrature.
 
-    * Pixel noise through the weighted mean: ``sqrt(sum (x - x_c)^2) noise / sum w``.
-    * The stripes: a weighted mean of a blob they cut is pulled towards its brighter rows. For a round
-      blob of radius ``R`` rows (a chord profile ``2 sqrt(R^2 - y^2)``) lit at ``1 + m cos(k y + phi)``
-      the pull is ``2 m J2(k R) / k``; over the stripes' unknown phase, and with ``|J2(x)| <=
-      sqrt(2 / (pi x))``, its RMS is at most ``sqrt(2) m sqrt(2 / (pi k R)) / k`` (``m`` the measured
-      depth, ``k = 2 pi f / row_rate``). A Gaussian blob is pulled far less (``exp(-k^2 s^2 / 2)``):
-      the bound is conservative for it.
+    * Pixel noise through the weighted mean: ``sqrt(sum (x - x_c)^2) noise / sum w`` (the background's
+      noise: the LED's own shot noise is left out, which the stripe term below dwarfs).
+    * The stripes: a weighted mean of a blob they cut is pulled along the readout axis towards its
+      brighter lines. For a round blob of radius ``R`` lines (a chord profile ``2 sqrt(R^2 - y^2)``) lit
+      at ``1 + m cos(k y + phi)`` the pull is ``2 m J2(k R) / k``; over the stripes' unknown phase its
+      RMS is ``sqrt(2) m |J2(k R)| / k``, taken through the envelope ``1.1 sqrt(2 / (pi x))`` of
+      ``|J2(x)|`` (above it everywhere: a blob's radius is known too roughly to trust J2's zeros);
+      ``m`` the measured depth, ``k = 2 pi f / row_rate``. A Gaussian blob is pulled far less
+      (``exp(-k^2 s^2 / 2)``): the bound is conservative for it.
     * Shading (vignetting, uneven room light) across the blob: a relative gradient ``g`` pulls a weighted
       mean of a round blob by ``R^2 g / 4`` per axis (``shading``: the background's relative gradient
-      ``(g_u, g_v)`` [1/px]).
+      ``(g_u, g_v)`` [1/px]; ``radii_px``: the blob's half-widths along u and v).
     """
     total = float(weights.sum())
     if not total > 0:
         return math.inf
     cu, cv = float((weights * u).sum() / total), float((weights * v).sum() / total)
     spread = max(float(((u - cu) ** 2).sum()), float(((v - cv) ** 2).sum()))
-    lit = weights > 0
-    radius_u = 0.5 * (float(u[lit].max() - u[lit].min()) + 1.0) if lit.any() else 0.0
-    radius_v = max(0.5 * stripes.extent_rows, 1.0)
+    along = max(radii_px[1] if readout == "rows" else radii_px[0], 1.0)
     pull = 0.0
     if stripes.detected and math.isfinite(stripes.depth):
         k = 2 * math.pi * stripes.frequency_hz / row_rate_hz
-        pull = math.sqrt(2.0) * stripes.depth * math.sqrt(2.0 / (math.pi * k * radius_v)) / k
-    shade = math.hypot(radius_u**2 * shading[0], radius_v**2 * shading[1]) / 4.0
+        pull = math.sqrt(2.0) * stripes.depth * _J2_ENVELOPE * math.sqrt(2.0 / (math.pi * k * along)) / k
+    shade = math.hypot(radii_px[0] ** 2 * shading[0], radii_px[1] ** 2 * shading[1]) / 4.0
     return math.sqrt((math.sqrt(spread) * noise / total) ** 2 + pull**2 + shade**2)
 
 
@@ -295,28 +318,90 @@ def row_rate_scale(
     return best, max(best_count, 0)
 
 
+def stripe_frequency(code: Mapping[str, Any], beacon_id: str) -> float:
+    """The one identifier frequency of a stripe-identified beacon's code [Hz] (any one channel).
+
+    Raises
+    ------
+    InputError
+        Not exactly one frequency, or one that is not a finite positive number.
+    """
+    values = [f for channel in code.values() for f in channel]
+    if len(values) != 1:
+        raise InputError(f"beacon {beacon_id}: stripe identification needs one frequency per beacon, got {dict(code)}")
+    value = values[0]
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise InputError(f"beacon {beacon_id}: a stripe frequency must be a positive number of Hz, got {value!r}")
+    return float(value)
+
+
+def stripe_identifiers(beacons: BeaconMap) -> dict[float, str]:
+    """Identifier frequency [Hz] -> beacon id of a stripe-identified map (:func:`stripe_frequency`).
+
+    Raises
+    ------
+    InputError
+        A beacon without its one frequency, or two beacons with the same one.
+    """
+    identifiers: dict[float, str] = {}
+    for beacon_id in beacons.ids:
+        frequency = stripe_frequency(beacons.codes.get(beacon_id, {}), beacon_id)
+        if frequency in identifiers:
+            raise InputError(f"beacons {identifiers[frequency]} and {beacon_id} both have {frequency:g} Hz")
+        identifiers[frequency] = beacon_id
+    return identifiers
+
+
+def check_separable(frequencies: Iterable[float], extent_rows: float, row_rate_hz: float, tolerance: float) -> None:
+    """Refuse identifiers closer than a spot ``extent_rows`` long tells apart with LEDs ``tolerance`` off
+    (:func:`separable_spacing_hz` at the higher of each pair; ``inf`` rows: the LEDs' tolerance alone).
+
+    Raises
+    ------
+    InputError
+        Naming the pair and the spacing needed.
+    """
+    ordered = sorted(frequencies)
+    for low, high in itertools.pairwise(ordered):
+        needed = separable_spacing_hz(high, extent_rows, row_rate_hz, tolerance)
+        if high - low < needed * (1.0 - 1e-9):  # a plan spaced exactly so passes, its rounding aside
+            size = f"a spot {extent_rows:.0f} rows long" if math.isfinite(extent_rows) else "the decoder"
+            raise InputError(
+                f"stripes: {low:g} and {high:g} Hz are closer than {size} tells apart with LEDs "
+                f"{100 * tolerance:g} % off (needs {needed:.0f} Hz)"
+            )
+
+
 def name_spots(
     spots: list[PhotoSpot],
     identifiers: dict[float, str],
     row_rate_hz: float,
     *,
     rate_tolerance: float = ROW_RATE_TOLERANCE,
-    frequency_tolerance: float = FREQUENCY_TOLERANCE,
+    frequency_tolerance: float | None = None,
 ) -> tuple[list[PhotoSpot], float]:
     """Each spot named by its stripes after one common row-rate scale (:func:`row_rate_scale`); the
-    spots that cannot be named say why. Returns the spots and the scale."""
+    spots that cannot be named say why. Returns the spots and the scale.
+
+    ``frequency_tolerance``: how far an LED may be off its frequency (a share); ``None``: as far as the
+    identifiers' spacing lets each spot tell its neighbours apart, at most :data:`FREQUENCY_TOLERANCE`
+    (a plan made for exact LEDs is read as such).
+    """
     if not identifiers:
         raise InputError("identifiers: need at least one frequency")
     nominal = np.array(sorted(identifiers))
+    gaps = np.concatenate([[math.inf], np.diff(nominal), [math.inf]])
+    spacing = np.minimum(gaps[:-1], gaps[1:])  # each identifier's nearest neighbour
+    cap = FREQUENCY_TOLERANCE if frequency_tolerance is None else frequency_tolerance
+    # the joint scale counts a spot within the LEDs' share of an identifier, never beyond half a spacing
+    share = min(cap, float(np.min(spacing / (2.0 * nominal)))) if len(nominal) > 1 else cap
     readable = [
         s for s in spots if s.status == "unidentified" and s.stripes.detected and s.stripes.stripes >= _MIN_STRIPES
     ]
-    scale, _ = row_rate_scale(
-        np.array([s.stripes.frequency_hz for s in readable]), nominal, rate_tolerance, frequency_tolerance
-    )
-    # one spot alone cannot tell the row rate's error from its LED's: both tolerances apply to it
-    if len(readable) < 2:
-        scale, frequency_tolerance = 1.0, frequency_tolerance + rate_tolerance
+    scale, _ = row_rate_scale(np.array([s.stripes.frequency_hz for s in readable]), nominal, rate_tolerance, share)
+    alone = len(readable) < 2  # one spot alone cannot tell the row rate's error from its LED's
+    if alone:
+        scale = 1.0
     named = []
     for spot in spots:
         if spot.status != "unidentified":
@@ -333,22 +418,17 @@ def name_spots(
             named.append(replace(spot, status="small", reason=why))
             continue
         frequency = scale * found.frequency_hz
-        nearest_index = int(np.argmin(np.abs(nominal - frequency)))
-        nearest = float(nominal[nearest_index])
-        neighbours = np.diff(nominal)
-        spacing = min(
-            [float(neighbours[nearest_index - 1])] if nearest_index > 0 else [math.inf],
-            default=math.inf,
-        )
-        if nearest_index < len(neighbours):
-            spacing = min(spacing, float(neighbours[nearest_index]))
-        needed = separable_spacing_hz(nearest, found.extent_rows, row_rate_hz, frequency_tolerance)
-        if spacing < needed:
-            why = (f"{found.extent_rows} rows cannot tell {nearest:g} Hz from a neighbour {spacing:g} Hz away "
+        k = int(np.argmin(np.abs(nominal - frequency)))
+        resolution = 0.25 * row_rate_hz / found.extent_rows  # the frequency read from this spot: within this
+        allowed = (0.5 * spacing[k] - resolution) / nominal[k]  # the LED share its neighbours leave
+        tolerance = min(cap, allowed) if frequency_tolerance is None else frequency_tolerance
+        if tolerance < 0 or 0.5 * spacing[k] < tolerance * nominal[k] + resolution:
+            needed = separable_spacing_hz(nominal[k], found.extent_rows, row_rate_hz, max(tolerance, 0.0))
+            why = (f"{found.extent_rows} rows cannot tell {nominal[k]:g} Hz from a neighbour {spacing[k]:g} Hz away "
                    f"(needs {needed:.0f} Hz)")  # fmt: skip
             named.append(replace(spot, status="unresolved", reason=why))
             continue
-        reach = frequency_tolerance * nominal + 0.25 * row_rate_hz / found.extent_rows
+        reach = (tolerance + (rate_tolerance if alone else 0.0)) * nominal + resolution
         within = np.flatnonzero(np.abs(frequency - nominal) <= reach)
         if len(within) == 0:
             named.append(replace(spot, status="no-identifier", reason=f"{frequency:.0f} Hz is no beacon's frequency"))
@@ -357,14 +437,8 @@ def name_spots(
             why = f"{frequency:.0f} Hz could be {' or '.join(f'{nominal[w]:g}' for w in within)} Hz"
             named.append(replace(spot, status="ambiguous", reason=why))
             continue
-        named.append(
-            replace(
-                spot,
-                status="identified",
-                reason=f"{frequency:.0f} Hz at the photo's row rate",
-                beacon_id=identifiers[nearest],
-            )
-        )
+        why = f"{frequency:.0f} Hz at the photo's row rate"
+        named.append(replace(spot, status="identified", reason=why, beacon_id=identifiers[float(nominal[within[0]])]))
     return named, scale
 
 
@@ -409,9 +483,9 @@ def photo_spots(
             abs(float(background[(b0 + b1) // 2, a1] - background[(b0 + b1) // 2, a0])) / max(a1 - a0, 1),
             abs(float(background[b1, (a0 + a1) // 2] - background[b0, (a0 + a1) // 2])) / max(b1 - b0, 1),
         )
-        sigma = centroid_sigma_px(
+        sigma = blob_centroid_sigma_px(
             weights, cols.astype(np.float64), rows.astype(np.float64), noise, found, row_rate_hz,
-            (shading[0] / max(level, 1e-9), shading[1] / max(level, 1e-9)),
+            (shading[0] / max(level, 1e-9), shading[1] / max(level, 1e-9)), (w / 2.0, h / 2.0), readout,
         )  # fmt: skip
         spot = PhotoSpot(box, int(area), centroid, sigma, clipped, found)
         near = _EDGE_PX

@@ -25,9 +25,7 @@ Every field is validated (pydantic); an error names the file and the field path
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
@@ -46,7 +44,7 @@ from optiloc.camera import CameraModel, camera_from_document, load_camera
 from optiloc.errors import FieldError, FileFormatError, InputError
 from optiloc.geometry import angle_between, global_to_body, unit_vectors
 from optiloc.ids import Plan, plan_frequencies, plan_from_codes
-from optiloc.photo import separable_spacing_hz
+from optiloc.photo import check_separable, stripe_identifiers
 
 __all__ = [
     "DEFAULT_SCENE",
@@ -562,27 +560,15 @@ def stripe_frequencies(
     frequency need it (:func:`optiloc.photo.separable_spacing_hz`)."""
     if row_rate_hz is None:
         raise InputError("camera: row_rate_hz is needed for stripe identification (rows read per second)")
+    if not 0 <= tolerance < 0.5:
+        raise InputError(f"stripes: LEDs {100 * tolerance:g} % off their frequencies cannot be told apart")
     extent = 2.0 * psf_sigma_px * math.sqrt(2.0 * math.log(10.0))
-    frequencies = [min_stripes * row_rate_hz / extent]
+    # in stripes across the spot: the next s with (s - previous) rate / extent >= 2 (tolerance s rate /
+    # extent + rate / (4 extent)), and at least a stripe more (exactly min_stripes + k for exact LEDs)
+    stripes = [float(min_stripes)]
     for _ in range(count - 1):
-        # the next f with f - previous >= 2 (tolerance f + rate / (4 extent)), and at least one stripe more
-        separable = (frequencies[-1] + 0.5 * row_rate_hz / extent) / (1.0 - 2.0 * tolerance)
-        frequencies.append(max(frequencies[-1] + row_rate_hz / extent, separable))
-    return frequencies
-
-
-def _check_separable(frequencies: list[float], camera: CameraModel, extent_rows: float, tolerance: float) -> None:
-    """Refuse identifier frequencies closer than the rolling-shutter decoder separates at a spot
-    ``extent_rows`` long with LEDs ``tolerance`` off (:func:`optiloc.photo.separable_spacing_hz`)."""
-    assert camera.row_rate_hz is not None  # a stripe scene has one (checked before)
-    ordered = sorted(frequencies)
-    for low, high in itertools.pairwise(ordered):
-        needed = separable_spacing_hz(high, extent_rows, camera.row_rate_hz, tolerance)
-        if high - low < needed:
-            raise InputError(
-                f"stripes: {low:g} and {high:g} Hz are closer than a spot {extent_rows:.0f} rows long tells apart "
-                f"with LEDs {100 * tolerance:g} % off (needs {needed:.0f} Hz)"
-            )
+        stripes.append(max(stripes[-1] + 1.0, (stripes[-1] + 0.5) / (1.0 - 2.0 * tolerance)))
+    return [s * row_rate_hz / extent for s in stripes]
 
 
 def _spot_extent_rows(camera: CameraModel, beacons: BeaconMap, led: Led, sensor: Sensor, position: FloatArray) -> float:
@@ -596,14 +582,6 @@ def _spot_extent_rows(camera: CameraModel, beacons: BeaconMap, led: Led, sensor:
         distance = float(np.median(np.linalg.norm(beacons.positions - position, axis=1)))
         extent = max(extent, focal * led.diameter_m / distance)
     return extent
-
-
-def _single_frequency(code: Mapping[str, Any], beacon_id: str) -> float:
-    """The one frequency of a stripe-identified beacon's code [Hz]."""
-    values = [f for channel in code.values() for f in channel]
-    if len(values) != 1 or set(code) - {"luma"}:
-        raise InputError(f"stripes: beacon {beacon_id} needs one luma frequency ({{luma: [f]}}), got {code}")
-    return float(values[0])
 
 
 def _true_camera(camera: CameraModel, error: CalibrationError) -> CameraModel:
@@ -665,14 +643,22 @@ def _build(document: Any, path: Path, base: Path) -> Scene:
     plan: Plan | None = None
     try:
         if ids.method == "stripes":
-            tolerance = ids.frequency_error_fraction
+            assert camera.row_rate_hz is not None  # a stripe scene has a rolling shutter, checked above
             if beacons.codes:  # given: one frequency each, as a real installation's drivers are set
-                frequencies = [_single_frequency(beacons.codes.get(b, {}), b) for b in beacons.ids]
+                identifiers = stripe_identifiers(beacons)
+                frequencies = [f for f, _ in sorted(identifiers.items(), key=lambda item: beacons.row_of[item[1]])]
                 extent = _spot_extent_rows(
                     camera, beacons, parsed.led, parsed.sensor, np.array(parsed.trajectory[0].position_m)
                 )
-                _check_separable(frequencies, camera, extent, tolerance + ids.frequency_error_hz / min(frequencies))
+                tolerance = ids.frequency_error_fraction + ids.frequency_error_hz / min(frequencies)
+                check_separable(frequencies, extent, camera.row_rate_hz, tolerance)
             else:
+                lowest = (
+                    ids.min_stripes
+                    * camera.row_rate_hz
+                    / (2.0 * parsed.sensor.psf_sigma_px * math.sqrt(2.0 * math.log(10.0)))
+                )
+                tolerance = ids.frequency_error_fraction + ids.frequency_error_hz / lowest
                 frequencies = stripe_frequencies(
                     len(beacons), camera.row_rate_hz, parsed.sensor.psf_sigma_px, ids.min_stripes, tolerance
                 )

@@ -255,13 +255,13 @@ class VideoReader:
             raise VideoError(self.source, "", f"cannot open the video: {_message(error)}") from None
         if not self._container.streams.video:
             self._container.close()
-            raise VideoError(self.path, "", "the file has no video stream")
+            raise VideoError(self.source, "", "the file has no video stream")
         stream = self._container.streams.video[0]
         stream.thread_type = "AUTO"  # frame and slice threads: decoding is the pipeline's largest cost
         rate = fps if fps is not None else float(stream.average_rate or stream.guessed_rate or 0)
         if not rate:
             self._container.close()
-            raise VideoError(self.path, "", "the video does not say its frame rate; give one")
+            raise VideoError(self.source, "", "the video does not say its frame rate; give one")
         context = stream.codec_context
         try:
             _check_size(self.path, context.width, context.height)
@@ -356,7 +356,7 @@ class VideoReader:
                 for frame in self._container.decode(self._stream):
                     if (frame.width, frame.height) != (self.info.width, self.info.height):
                         raise VideoError(
-                            self.path, f"frame {index}",
+                            self.source, f"frame {index}",
                             f"{frame.width}x{frame.height}, but the stream began at {self.info.width}x"
                             f"{self.info.height}: the size changes mid-stream",
                         )  # fmt: skip
@@ -365,7 +365,7 @@ class VideoReader:
                     time = index / rate if stamp is None else round(stamp * rate) / rate
                     if time <= previous:
                         raise VideoError(
-                            self.path, f"frame {index}",
+                            self.source, f"frame {index}",
                             f"at {time:g} s, not after the frame before ({previous:g} s): the frame rate "
                             f"rises above the {rate:g} fps the stream announced (give the real one with --fps)",
                         )  # fmt: skip
@@ -382,14 +382,14 @@ class VideoReader:
         except av.FFmpegError as error:
             # an MP4 or MOV keeps its index at the end: a pipe, read once, cannot reach it
             hint = "; a pipe needs a stream format (Matroska, NUT, MPEG-TS), not MP4" if self.path == STDIN else ""
-            raise VideoError(self.path, f"frame {index}", f"cannot decode: {_message(error)}{hint}") from None
+            raise VideoError(self.source, f"frame {index}", f"cannot decode: {_message(error)}{hint}") from None
         finally:
             av.logging.set_level(level)
         expected = self.info.frames
         # a duration-derived count is only approximate: allow 2 frames or 50 ms of shortfall
         if expected is not None and index < expected - max(2, round(0.05 * rate)):
             raise VideoError(
-                self.path, f"frame {index}",
+                self.source, f"frame {index}",
                 f"the stream ends here but the container announces {expected} frames: the file is truncated",
             )  # fmt: skip
 

@@ -133,6 +133,8 @@ def camera_spots(
         raise InputError(f"--poses must be 1 to 10000, got {poses}")
     if not (math.isfinite(sigma_px) and 0 <= sigma_px <= 100) or not (math.isfinite(tilt_deg) and 0 <= tilt_deg <= 90):
         raise InputError("--sigma-px must be 0 to 100 px and --tilt-deg 0 to 90 deg")
+    if seed < 0:
+        raise InputError(f"--seed must be 0 or more, got {seed}")
     rng = np.random.default_rng(seed)
     low, high = beacon_map.positions.min(axis=0), beacon_map.positions.max(axis=0)
     rows = []

@@ -190,6 +190,8 @@ def simulate(
         raise InputError(f"--sigma-deg must be 0 to 90 deg, got {sigma_deg:g}")
     if not 1 <= epochs <= 100_000:
         raise InputError(f"--epochs must be 1 to 100000, got {epochs}")
+    if seed < 0:
+        raise InputError(f"--seed must be 0 or more, got {seed}")
     rng = np.random.default_rng(seed)
     field = FieldOfView(math.radians(fov_deg / 2.0))
     sigma = math.radians(sigma_deg)

@@ -358,9 +358,11 @@ def locate(
         raise InputError(f"{video}: shorter than one {plan.window_s:g} s window ({plan.frames} frames): no fix")
     damaged = sum(1 for row in rows if "damaged" in row["note"])
     if damaged and not as_json:
-        stderr.print(f"optiloc: warning: {video}: {damaged} window(s) hold frames the decoder reported damaged")
+        stderr.print(f"optiloc: warning: {video}: {damaged} window(s) hold frames the decoder reported damaged",
+                     soft_wrap=True)  # fmt: skip
     if dropped and not as_json:
-        stderr.print(f"optiloc: warning: {video}: {dropped} frame(s) missing from the frame grid (dropped or late)")
+        stderr.print(f"optiloc: warning: {video}: {dropped} frame(s) missing from the frame grid (dropped or late)",
+                     soft_wrap=True)  # fmt: skip
     if all(row["spots"] == 0 for row in rows):
         if not streaming:
             _report_fixes(rows, video, entry.name, as_json, dropped=dropped)
@@ -417,7 +419,8 @@ def locate_image(
         float | None,
         typer.Option(
             "--frequency-tolerance",
-            help="Largest share an LED's frequency is off its nominal one; default the scene's drivers, or 0.03.",
+            help="Largest share an LED's frequency is off its nominal one; default the scene's drivers, or as "
+            "far as the beacons' spacing allows (at most 0.03).",
         ),
     ] = None,
     led_diameter_m: Annotated[
@@ -439,8 +442,8 @@ def locate_image(
     from optiloc.solve import method
 
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
-    if frequency_tolerance is None:
-        frequency_tolerance = loaded.frequency_tolerance if loaded is not None else 0.03
+    if frequency_tolerance is None and loaded is not None:
+        frequency_tolerance = loaded.frequency_tolerance
     entry = method(method_name)
     if entry.needs_orientation:
         raise InputError(
