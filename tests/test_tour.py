@@ -2,7 +2,7 @@
 
 The tour's shell blocks are cut into commands (a backslash continues a line; a here-document belongs
 to the command that opens it). A command reads the files it names (arguments with a file suffix) and
-writes those after ``-o``, ``--output``, ``--plot``, ``--csv``, ``--truth`` or ``>`` (a Python
+writes those after ``-o``, ``--output``, ``--plot``, ``--csv``, ``--truth``, ``--imu`` or ``>`` (a Python
 here-document: the file its ``save_*`` call names). Every file read must have been written by an
 earlier command, no two commands may write the same file, and every command must exit 0.
 """
@@ -22,7 +22,7 @@ import pytest
 README = Path(__file__).resolve().parents[1] / "README.md"
 TOUR_HEADING = "## A tour of the command line"
 FILE_SUFFIXES = {".yaml", ".yml", ".json", ".csv", ".mkv", ".mp4", ".mov", ".avi", ".png", ".pdf", ".svg"}
-OUTPUT_OPTIONS = {"-o", "--output", "--plot", "--csv", "--truth", ">"}
+OUTPUT_OPTIONS = {"-o", "--output", "--plot", "--csv", "--truth", "--imu", ">"}
 HEREDOC = re.compile(r"<<(-?)\s*(['\"]?)(\w+)\2")
 SAVED = re.compile(r"save_\w+\(.*[\"']([\w.-]+)[\"']\)\s*$")
 
