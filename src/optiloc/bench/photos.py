@@ -200,8 +200,10 @@ def _bench_photo(repeats: int) -> list[BenchRow]:
         ratios = np.array([r for t in trials for r in t.centroid_ratios])
         if len(ratios):
             fit = float(np.sqrt(np.mean(ratios**2)))
+            middle, high = float(np.median(ratios)), float(np.percentile(ratios, 95))
             rows.append(BenchRow.better_when_lower(
-                f"{name}: RMS centroid error / modelled sigma, {len(ratios)} blobs", fit, "", 1.0, "a fitting sigma",
+                f"{name}: RMS centroid error / modelled sigma, {len(ratios)} blobs (median {middle:.2f}, "
+                f"p95 {high:.2f})", fit, "", 1.0, "a fitting sigma",
             ))  # fmt: skip
         scale_error = [abs(t.scale - t.true_scale) for t in trials if t.named >= 2]
         if scale_error:
