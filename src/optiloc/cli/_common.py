@@ -113,6 +113,13 @@ def fov_option(fov_deg: float | None, min_polar_deg: float) -> FieldOfView | Non
     return FieldOfView.from_degrees(fov_deg, min_polar_deg)
 
 
+def check_seed(seed: int) -> int:
+    """A ``--seed`` as numpy's generators take it: 0 or more (:class:`InputError` otherwise)."""
+    if seed < 0:
+        raise InputError(f"--seed must be 0 or more, got {seed}")
+    return seed
+
+
 def sigma_option(sigma_deg: float) -> float:
     if not math.isfinite(sigma_deg) or sigma_deg <= 0.0:
         raise InputError(f"--sigma-deg must be a positive number of degrees, got {sigma_deg:g}")

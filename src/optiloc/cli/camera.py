@@ -12,7 +12,7 @@ from rich.table import Table
 
 from optiloc.beacons import load_beacons
 from optiloc.camera import angular_sigma, calibrate, load_camera, load_observations, save_camera
-from optiloc.cli._common import JsonOption, PlotOption, emit, print_written, save_plot, stdout
+from optiloc.cli._common import JsonOption, PlotOption, check_seed, emit, print_written, save_plot, stdout
 from optiloc.errors import FieldError, FileFormatError, InputError
 
 __all__ = ["camera_app"]
@@ -133,8 +133,7 @@ def camera_spots(
         raise InputError(f"--poses must be 1 to 10000, got {poses}")
     if not (math.isfinite(sigma_px) and 0 <= sigma_px <= 100) or not (math.isfinite(tilt_deg) and 0 <= tilt_deg <= 90):
         raise InputError("--sigma-px must be 0 to 100 px and --tilt-deg 0 to 90 deg")
-    if seed < 0:
-        raise InputError(f"--seed must be 0 or more, got {seed}")
+    check_seed(seed)
     rng = np.random.default_rng(seed)
     low, high = beacon_map.positions.min(axis=0), beacon_map.positions.max(axis=0)
     rows = []

@@ -14,7 +14,7 @@ import typer
 from rich.table import Table
 
 from optiloc._files import jsonable, parse_document, provenance, read_text, write_text
-from optiloc.cli._common import JsonOption, PlotOption, cm, emit, progress_bar, save_plot, stdout
+from optiloc.cli._common import JsonOption, PlotOption, check_seed, cm, emit, progress_bar, save_plot, stdout
 from optiloc.errors import FileFormatError, InputError
 
 __all__ = ["design", "report"]
@@ -217,8 +217,7 @@ def _is_design_file(source: str) -> bool:
 def _check_run(trials: int, seed: int) -> None:
     if trials < 0:
         raise InputError(f"--trials must be 0 or more, got {trials}")
-    if seed < 0:
-        raise InputError(f"--seed must be 0 or more, got {seed}")
+    check_seed(seed)
 
 
 def _run(problem: Any, trials: int, seed: int, bar: bool) -> tuple[Any, Any, float]:

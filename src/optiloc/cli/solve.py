@@ -20,6 +20,7 @@ from optiloc.cli._common import (
     LayoutName,
     PlotOption,
     SigmaOption,
+    check_seed,
     cm,
     emit,
     parse_bounds,
@@ -190,8 +191,7 @@ def simulate(
         raise InputError(f"--sigma-deg must be 0 to 90 deg, got {sigma_deg:g}")
     if not 1 <= epochs <= 100_000:
         raise InputError(f"--epochs must be 1 to 100000, got {epochs}")
-    if seed < 0:
-        raise InputError(f"--seed must be 0 or more, got {seed}")
+    check_seed(seed)
     rng = np.random.default_rng(seed)
     field = FieldOfView(math.radians(fov_deg / 2.0))
     sigma = math.radians(sigma_deg)
