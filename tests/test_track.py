@@ -1,0 +1,150 @@
+"""The tracking filter: its factors, the causal filter with and without an IMU, gating, coasting, smoothing."""
+
+import math
+
+import gtsam
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from optiloc.bearings import Bearings
+from optiloc.errors import InputError
+from optiloc.geometry import tangent_basis
+from optiloc.imu import simulate_imu
+from optiloc.track import PoseTracker, TrackSettings, TrackStatus, smooth
+from optiloc.track.factors import bearing_errors
+from optiloc.track.simulate import frame_bearings
+
+SIGMA = math.radians(1.0)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    from optiloc.scene import _embedded
+
+    return _embedded("walk")
+
+
+@pytest.fixture(scope="module")
+def walk_start(walk):
+    """The walk's first 2 s (480 frames): 9-14 beacons in view, the receiver at rest, then walking."""
+    return frame_bearings(walk, SIGMA, seed=1, frames=480)
+
+
+def _errors(states, poses, start=0):
+    """Position error [m], orientation error [rad] and position NEES of the states from frame ``start`` on."""
+    truth = poses.positions_m[start:]
+    position = np.array([np.linalg.norm(s.position_m - p) for s, p in zip(states, truth, strict=True)])
+    turned = np.array([(s.rotation.inv() * poses.rotations[start + k]).magnitude() for k, s in enumerate(states)])
+    nees = np.array([(s.position_m - p) @ np.linalg.solve(s.covariance[:3, :3], s.position_m - p)
+                     for s, p in zip(states, truth, strict=True)])  # fmt: skip
+    return position, turned, nees
+
+
+def test_the_bearing_factor_jacobian_is_the_derivative_of_its_error():
+    rng = np.random.default_rng(3)
+    pose = gtsam.Pose3(gtsam.Rot3.RzRyRx(0.1, -0.2, 0.7), np.array([1.0, 2.0, 1.1]))
+    beacons = np.column_stack([rng.uniform(0, 3, (5, 2)), np.full(5, 2.8)])
+    e1, e2 = tangent_basis(rng.normal(size=(5, 3)) + np.array([0.0, 0.0, 3.0]))
+    axes = np.stack([e1, e2], axis=1)
+    errors, jacobian = bearing_errors(pose, beacons, axes, jacobian=True)
+    assert jacobian is not None
+    numeric = np.empty_like(jacobian)
+    for k in range(6):
+        step = np.zeros(6)
+        step[k] = 1e-6
+        numeric[:, k] = (bearing_errors(pose.retract(step), beacons, axes)[0]
+                         - bearing_errors(pose.retract(-step), beacons, axes)[0]) / 2e-6  # fmt: skip
+    np.testing.assert_allclose(jacobian, numeric, atol=1e-7)
+    assert errors.shape == (10,)
+
+
+def test_the_filter_beats_single_epoch_fixes_and_its_covariance_is_honest(walk, walk_start):
+    from optiloc.solve import pose
+
+    poses, bearings = walk_start
+    tracker = PoseTracker(walk.beacons)
+    states = [tracker.update(b) for b in bearings]
+    assert states[0].status is TrackStatus.REINITIALISED
+    assert tracker.counts[TrackStatus.TRACKING] == len(states) - 1
+    position, turned, nees = _errors(states, poses)
+    every_8th = zip(bearings[::8], poses.positions_m[::8], strict=True)
+    single = [np.linalg.norm(pose(b, walk.beacons).position_m - p) for b, p in every_8th]
+    assert position.mean() * 2 < np.mean(single)
+    assert np.degrees(turned.mean()) < 1.0
+    # NEES of a 3D position: mean 3 for an honest covariance; a 2x over- or under-statement fails
+    assert 1.5 < nees.mean() < 6.0
+
+
+def test_an_imu_makes_the_track_finer_and_the_smoother_finer_still(walk, walk_start):
+    poses, bearings = walk_start
+    causal = PoseTracker(walk.beacons)
+    without = [causal.update(b) for b in bearings]
+    tracker = PoseTracker(walk.beacons, imu=simulate_imu(walk), imu_spec=walk.imu, keep_graph=True)
+    states = [tracker.update(b) for b in bearings]
+    position, turned, nees = _errors(states, poses)
+    assert position.mean() < 0.6 * _errors(without, poses)[0].mean()
+    assert np.degrees(turned.mean()) < 0.5
+    assert 1.5 < nees.mean() < 6.0
+    smoothed = smooth(tracker, states)
+    assert _errors(smoothed, poses)[0].mean() < 0.7 * position.mean()
+    assert [s.status for s in smoothed] == [s.status for s in states]
+
+
+def test_a_reflection_is_gated_out_and_counted(walk, walk_start):
+    poses, bearings = walk_start
+    tracker = PoseTracker(walk.beacons)
+    wrong = Rotation.from_rotvec([0.0, 0.15, 0.0])  # a ghost 8.6 deg from its beacon, from frame 100 on
+    states = []
+    for k, b in enumerate(bearings):
+        if k >= 100:
+            directions = b.directions.copy()
+            directions[0] = wrong.apply(directions[0])
+            b = Bearings(b.ids, directions, b.sigma_rad, b.time_s)
+        states.append(tracker.update(b))
+    ghosts = [s.rejected_ids for s in states[100:]]
+    assert sum(bearings[100 + k].ids[0] in rejected for k, rejected in enumerate(ghosts)) >= 0.99 * len(ghosts)
+    assert tracker.rejected >= len(ghosts)
+    assert _errors(states[100:], poses, 100)[0].mean() < 0.05
+
+
+def test_an_outage_is_coasted_with_a_growing_covariance_and_the_track_recovers(walk, walk_start):
+    poses, bearings = walk_start
+    tracker = PoseTracker(walk.beacons)
+    dark = range(200, 260)  # a quarter second with nothing in view
+    states = [tracker.update(Bearings([], np.zeros((0, 3)), SIGMA, b.time_s) if k in dark else b)
+              for k, b in enumerate(bearings)]  # fmt: skip
+    assert all(states[k].status is TrackStatus.COASTING for k in dark)
+    spread = [np.trace(states[k].covariance[:3, :3]) for k in dark]
+    assert all(np.diff(spread) > 0)
+    position = _errors(states, poses)[0]
+    assert position[dark[-1]] < 3 * math.sqrt(spread[-1])
+    assert position[300:].mean() < 0.03
+
+
+def test_a_diverged_filter_restarts_from_a_single_epoch_pose(walk, walk_start):
+    bearings = walk_start[1]
+    tracker = PoseTracker(walk.beacons)
+    states = [tracker.update(b) for b in bearings[:100]]
+    # the receiver turns 29 deg between two frames: the next frames' bearings contradict the prediction
+    moved = [Bearings(b.ids, Rotation.from_rotvec([0, 0, 0.5]).apply(b.directions.copy()), b.sigma_rad, b.time_s)
+             for b in bearings[100:140]]  # fmt: skip
+    after = [tracker.update(b) for b in moved]
+    assert TrackStatus.REINITIALISED in {s.status for s in after[: tracker.settings.diverged_frames + 1]}
+    assert tracker.counts[TrackStatus.REINITIALISED] == 2
+    assert after[-1].status is TrackStatus.TRACKING
+    assert states[-1].has_pose
+
+
+def test_frames_before_the_first_fix_wait_and_bad_input_is_refused(walk):
+    tracker = PoseTracker(walk.beacons)
+    state = tracker.update(Bearings(["W01", "W02"], [[0, 0.1, 1], [0.1, 0, 1]], SIGMA, 0.0))
+    assert state.status is TrackStatus.WAITING and not state.has_pose and np.isnan(state.position_m).all()
+    with pytest.raises(InputError, match="does not follow"):
+        tracker.update(Bearings(["W01"], [[0, 0, 1]], SIGMA, 0.0))
+    with pytest.raises(InputError, match="gate_probability"):
+        TrackSettings(gate_probability=0.0)
+    with pytest.raises(InputError, match="accel_density"):
+        TrackSettings(accel_density=math.inf)
+    with pytest.raises(InputError, match="keep_graph"):
+        smooth(tracker, [state])
