@@ -22,7 +22,7 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,7 +52,10 @@ from optiloc.solve import METHODS, Fix, FixStatus, method
 from optiloc.solve.fix import no_fix
 from optiloc.video import open_video
 
-__all__ = ["DEFAULT_SIGMA_FLOOR_DEG", "Located", "PhotoReport", "locate_image", "locate_video"]
+if TYPE_CHECKING:  # for annotations only: GTSAM loads with the tracker, not with every locate
+    from optiloc.track import PoseTracker, TrackState
+
+__all__ = ["DEFAULT_SIGMA_FLOOR_DEG", "Located", "PhotoReport", "locate_image", "locate_video", "track_video"]
 
 DEFAULT_SIGMA_FLOOR_DEG = 0.05
 """Smallest angular error a bearing is credited with [deg]: what a camera's calibration can hold to
@@ -125,6 +128,14 @@ def _rad_per_px(camera: CameraModel, pixels: FloatArray) -> FloatArray:
     return np.asarray(np.maximum(spans[0], spans[1]))
 
 
+def _bearings(ids: list[str], pixels: FloatArray, pixel_sigma: FloatArray, time_s: float, camera: CameraModel,
+              sigma_floor_rad: float) -> Bearings:  # fmt: skip
+    """Spots' centroids [px] as bearings: each sigma the calibration floor and the centroid's scatter,
+    independent errors added in quadrature."""
+    sigma = np.hypot(sigma_floor_rad, pixel_sigma * _rad_per_px(camera, pixels))
+    return Bearings(ids, camera.unproject(pixels), sigma, time_s)
+
+
 def _solve(
     ids: list[str], pixels: FloatArray, pixel_sigma: FloatArray, time_s: float, beacons: BeaconMap,
     camera: CameraModel, method_name: str, sigma_floor_rad: float, orientation: Orientation,
@@ -135,10 +146,7 @@ def _solve(
     known = [k for k, i in enumerate(ids) if i in beacons.ids]
     if len(known) < entry.min_beacons:
         return no_fix(FixStatus.TOO_FEW_BEACONS, method_name, tuple(ids[k] for k in known), time_s, (), unknown)
-    directions = camera.unproject(pixels)
-    # independent errors (calibration floor, centroid scatter) add in quadrature
-    sigma = np.hypot(sigma_floor_rad, pixel_sigma * _rad_per_px(camera, pixels))
-    bearings = Bearings(ids, directions, sigma, time_s)
+    bearings = _bearings(ids, pixels, pixel_sigma, time_s, camera, sigma_floor_rad)
     arguments = dict(options)
     if entry.needs_orientation:
         arguments["orientation"] = orientation(time_s) if callable(orientation) else orientation
@@ -146,6 +154,51 @@ def _solve(
     elif entry.name != "adoa-grid" and prior_m is not None and "prior_m" not in arguments:
         arguments["prior_m"] = prior_m
     return entry.single(bearings, beacons, **arguments)
+
+
+@dataclass(frozen=True)
+class _Hop:
+    """A window of the video as it completes, and the frames of it a frame-rate consumer emits now."""
+
+    window: WindowSeries
+    frames: range
+    """Its first hop of frames; for the ``flush`` the frames after that."""
+    flush: bool
+    """The last window again at the end of the video: its frames past the first hop."""
+    dropped: int
+
+
+def _hops(path: str | Path, camera: CameraModel, plan: Plan, hop_s: float | None, settings: ExtractSettings | None,
+          fps: float | None, on_frame: Callable[[int, int | None], None] | None) -> Iterator[_Hop]:  # fmt: skip
+    """The video's windows as they complete (:func:`locate_video`'s checks and errors)."""
+    if hop_s is not None and not (math.isfinite(hop_s) and 0 < hop_s <= plan.window_s):
+        raise InputError(f"hop_s must be in (0, {plan.window_s:g}] s (the window), got {hop_s!r}")
+    with open_video(path, fps) as reader:
+        info = reader.info
+        if (info.width, info.height) != (camera.width_px, camera.height_px):
+            raise InputError(
+                f"{path}: the video is {info.width}x{info.height} pixels but the camera is "
+                f"{camera.width_px}x{camera.height_px}; use the camera file of the camera that filmed it"
+            )
+        if abs(info.fps - plan.fps) > 1e-3 * plan.fps:
+            raise InputError(
+                f"{path}: the video runs at {info.fps:g} fps but the plan was made for {plan.fps:g} fps; the "
+                "identifiers' aliases depend on it"
+            )
+        hop = max(1, round((hop_s if hop_s is not None else plan.window_s / 2) * info.fps))
+        tracker = Tracker(
+            info.width, info.height, info.fps, plan.colours, plan.frames, hop, settings or ExtractSettings()
+        )
+        last: WindowSeries | None = None
+        for planes in reader.frames(colour=plan.colours != ("luma",)):
+            window = tracker.update(planes)
+            if on_frame is not None:
+                on_frame(tracker.count, info.frames)
+            if window is not None:
+                last = window
+                yield _Hop(window, range(min(hop, len(window.times_s))), False, reader.dropped)
+        if last is not None and len(last.times_s) > hop:
+            yield _Hop(last, range(hop, len(last.times_s)), True, reader.dropped)
 
 
 def locate_video(
@@ -203,55 +256,56 @@ def locate_video(
     entry = method(method_name)
     if rate not in ("window", "frame"):
         raise InputError(f"rate: expected 'window' or 'frame', got {rate!r}")
-    if not (math.isfinite(sigma_floor_deg) and sigma_floor_deg > 0):
-        raise InputError(f"sigma_floor_deg must be a positive angle, got {sigma_floor_deg!r}")
-    if hop_s is not None and not (math.isfinite(hop_s) and 0 < hop_s <= plan.window_s):
-        raise InputError(f"hop_s must be in (0, {plan.window_s:g}] s (the window), got {hop_s!r}")
+    floor = _sigma_floor(sigma_floor_deg)
     table = plan.table(beacons)
-    with open_video(path, fps) as reader:
-        info = reader.info
-        if (info.width, info.height) != (camera.width_px, camera.height_px):
-            raise InputError(
-                f"{path}: the video is {info.width}x{info.height} pixels but the camera is "
-                f"{camera.width_px}x{camera.height_px}; use the camera file of the camera that filmed it"
-            )
-        if abs(info.fps - plan.fps) > 1e-3 * plan.fps:
-            raise InputError(
-                f"{path}: the video runs at {info.fps:g} fps but the plan was made for {plan.fps:g} fps; the "
-                "identifiers' aliases depend on it"
-            )
-        hop = max(1, round((hop_s if hop_s is not None else plan.window_s / 2) * info.fps))
-        tracker = Tracker(
-            info.width, info.height, info.fps, plan.colours, plan.frames, hop, settings or ExtractSettings()
-        )
-        prior: FloatArray | None = None
-        floor, options = math.radians(sigma_floor_deg), solver_options or {}
-        last: WindowSeries | None = None
-        for planes in reader.frames(colour=plan.colours != ("luma",)):
-            window = tracker.update(planes)
-            if on_frame is not None:
-                on_frame(tracker.count, info.frames)
-            if window is None:
-                continue
-            if rate == "frame":
-                last, first_hop = window, range(min(hop, len(window.times_s)))
-                for located in _locate_frames(window, first_hop, plan, table, beacons, camera, entry.name, floor,
-                                              orientation, prior, options, mixing):  # fmt: skip
-                    if located.fix.status.consistent:
-                        prior = located.fix.position_m
-                    yield replace(located, dropped_frames=reader.dropped)
-                continue
+    prior: FloatArray | None = None
+    options = solver_options or {}
+    for hop in _hops(path, camera, plan, hop_s, settings, fps, on_frame):
+        if rate == "window" and hop.flush:
+            continue
+        if rate == "window":
             located = _locate_window(
-                window, plan, table, beacons, camera, entry.name, floor, orientation, prior, options, mixing
+                hop.window, plan, table, beacons, camera, entry.name, floor, orientation, prior, options, mixing
             )
+            frames = [located]
+        else:
+            frames = list(_locate_frames(hop.window, hop.frames, plan, table, beacons, camera, entry.name, floor,
+                                         orientation, prior, options, mixing))  # fmt: skip
+        for located in frames:
             # only a sound fix steers the next choice among candidate poses
             if located.fix.status.consistent:
                 prior = located.fix.position_m
-            yield replace(located, dropped_frames=reader.dropped)
-        if last is not None and len(last.times_s) > hop:  # the last window's frames after its first hop
-            for located in _locate_frames(last, range(hop, len(last.times_s)), plan, table, beacons, camera,
-                                          entry.name, floor, orientation, prior, options, mixing):  # fmt: skip
-                yield replace(located, dropped_frames=reader.dropped)
+            yield replace(located, dropped_frames=hop.dropped)
+
+
+def track_video(
+    path: str | Path,
+    beacons: BeaconMap,
+    camera: CameraModel,
+    plan: Plan,
+    tracker: PoseTracker,
+    *,
+    hop_s: float | None = None,
+    sigma_floor_deg: float = DEFAULT_SIGMA_FLOOR_DEG,
+    settings: ExtractSettings | None = None,
+    fps: float | None = None,
+    mixing: FloatArray | None = None,
+    on_frame: Callable[[int, int | None], None] | None = None,
+) -> Iterator[TrackState]:
+    """The tracker's state at every frame of a video: each frame's bearings (ids from its window's
+    decode, as ``locate_video(rate="frame")``) fed to ``tracker`` (:class:`optiloc.track.PoseTracker`),
+    as the windows complete. Parameters and errors as :func:`locate_video`."""
+    floor = _sigma_floor(sigma_floor_deg)
+    table = plan.table(beacons)
+    for hop in _hops(path, camera, plan, hop_s, settings, fps, on_frame):
+        for ids, pixels, pixel_sigma, time in _frame_spots(hop.window, hop.frames, plan, table, camera, mixing):
+            yield tracker.update(_bearings(ids, pixels, pixel_sigma, time, camera, floor))
+
+
+def _sigma_floor(sigma_floor_deg: float) -> float:
+    if not (math.isfinite(sigma_floor_deg) and sigma_floor_deg > 0):
+        raise InputError(f"sigma_floor_deg must be a positive angle, got {sigma_floor_deg!r}")
+    return math.radians(sigma_floor_deg)
 
 
 def _identify(
@@ -269,29 +323,36 @@ def _identify(
     return best, list(decodes)
 
 
+def _frame_spots(
+    window: WindowSeries, columns: range, plan: Plan, table: dict[Any, str], camera: CameraModel,
+    mixing: FloatArray | None,
+) -> Iterator[tuple[list[str], FloatArray, FloatArray, float]]:  # fmt: skip
+    """At each frame ``columns`` of the window: the ids its decode gave the tracks (decided over the
+    whole window, applied back to each of its frames), each lit track's centroid in that frame [px] and
+    its sigma, the scatter about the track's path (:attr:`WindowSeries.frame_sigma_px`), and the time."""
+    best = _identify(window, plan, table, mixing)[0] if window.evenly_spaced and len(window.tracks) else {}
+    for column in columns:
+        lit = [k for k in best.values() if window.frame_weights[k, column] > 0
+               and camera.in_image(window.frame_centroids_px[k, column])]  # fmt: skip
+        ids = [name for name, k in best.items() if k in lit]
+        tracks = [best[name] for name in ids]
+        pixels = window.frame_centroids_px[tracks, column].reshape(-1, 2)
+        yield ids, pixels, window.frame_sigma_px[tracks], float(window.times_s[column])
+
+
 def _locate_frames(
     window: WindowSeries, columns: range, plan: Plan, table: dict[Any, str], beacons: BeaconMap,
     camera: CameraModel, method_name: str, sigma_floor_rad: float, orientation: Orientation,
     prior: FloatArray | None, options: dict[str, Any], mixing: FloatArray | None,
 ) -> Iterator[Located]:  # fmt: skip
-    """A fix at each frame ``columns`` of the window: the ids its decode gave the tracks (decided over
-    the whole window, applied back to each of its frames), each track's centroid in that frame, whose
-    sigma is its scatter about the track's path (:attr:`WindowSeries.frame_sigma_px`)."""
+    """A fix at each frame ``columns`` of the window, from its spots (:func:`_frame_spots`)."""
     start, end = float(window.times_s[0]), float(window.times_s[-1])
-    best = _identify(window, plan, table, mixing)[0] if window.evenly_spaced and len(window.tracks) else {}
-    for column in columns:
-        time = float(window.times_s[column])
-        lit = [k for k in best.values() if window.frame_weights[k, column] > 0
-               and camera.in_image(window.frame_centroids_px[k, column])]  # fmt: skip
-        ids = [name for name, k in best.items() if k in lit]
-        tracks = [best[name] for name in ids]
-        fix = _solve(
-            ids, window.frame_centroids_px[tracks, column].reshape(-1, 2), window.frame_sigma_px[tracks], time,
-            beacons, camera, method_name, sigma_floor_rad, orientation, prior, options,
-        )  # fmt: skip
+    note = "" if window.evenly_spaced else "gap in the frame times: no ids for this window's frames"
+    for ids, pixels, pixel_sigma, time in _frame_spots(window, columns, plan, table, camera, mixing):
+        fix = _solve(ids, pixels, pixel_sigma, time, beacons, camera, method_name, sigma_floor_rad, orientation,
+                     prior, options)  # fmt: skip
         if fix.status.consistent:
             prior = fix.position_m
-        note = "" if window.evenly_spaced else "gap in the frame times: no ids for this window's frames"
         yield Located(fix, start, end, len(window.tracks), tuple(sorted(ids)), len(window.tracks) - len(ids), note)
 
 
@@ -443,7 +504,7 @@ def locate_image(
     spots, scale = name_spots(found, identifiers, row_rate_hz, rate_tolerance=rate_tolerance,
                               frequency_tolerance=frequency_tolerance)  # fmt: skip
     named = [k for k, spot in enumerate(spots) if spot.status == "identified" and camera.in_image(spot.centroid_px)]
-    solver, floor, options = method(method_name).name, math.radians(sigma_floor_deg), solver_options or {}
+    solver, floor, options = method(method_name).name, _sigma_floor(sigma_floor_deg), solver_options or {}
     # until the perspective term is taken out it is an error of the centroid: up to R^2 / (2 f) at 45 deg
     # off the disc's axis (f (r / d)^2 sin cos), about half that RMS over the views of a ceiling
     measured = {k: spots[k] for k in named}

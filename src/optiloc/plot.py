@@ -6,6 +6,7 @@ import math
 from collections.abc import Mapping, Sequence
 from functools import partial
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib as mpl
 import numpy as np
@@ -25,6 +26,9 @@ from optiloc.photodiode import CornerCubeMeasurement, GridResult, MethodComparis
 from optiloc.planning import PAPER_FIG6_OPTIMAL_WINDOW, HeightRatioSweep, RoomMap
 from optiloc.solve.fix import CONSISTENT_STATUSES
 from optiloc.solve.tdoa import distance_differences, tdoa_covariance
+
+if TYPE_CHECKING:  # the tracker's scores: importing them would load GTSAM for every plot
+    from optiloc.track.evaluate import TrackEvaluation
 
 __all__ = [
     "LAYOUT_COLOURS",
@@ -466,6 +470,49 @@ def evaluation_figure(evaluation: Evaluation, beacons_m: NDArray[np.float64] | N
     figure = Figure(figsize=(11.0, 4.8), layout="constrained")
     plot_positions(evaluation, beacons_m, figure.add_subplot(1, 2, 1, projection="3d"))
     plot_error_cdf(evaluation, figure.add_subplot(1, 2, 2))
+    if title:
+        figure.suptitle(title, fontsize=11)
+    return figure
+
+
+def plot_track(
+    evaluation: TrackEvaluation, beacons_m: NDArray[np.float64] | None = None, axes: Sequence[Axes] | None = None
+) -> list[Axes]:
+    """A track over the floor (true path, estimates, outage frames in red; left) and its 3D error
+    against time with the stated 3D sigma ``sqrt(tr C)`` and the outages shaded (right)."""
+    if axes is None:
+        axes = new_figure(2, 5.4, 4.4)[1]
+    plan, timeline = axes[0], axes[1]
+    truth, estimate, outage = evaluation.truth_m, evaluation.estimate_m, evaluation.outage_frames
+    plan.plot(truth[:, 0], truth[:, 1], color="k", lw=1.0, label="true path")
+    plan.scatter(estimate[~outage, 0], estimate[~outage, 1], s=2, color="tab:blue", label="estimate")
+    if outage.any():
+        plan.scatter(estimate[outage, 0], estimate[outage, 1], s=2, color="tab:red", label="< 2 beacons in view")
+    if beacons_m is not None and len(beacons_m):
+        plan.scatter(beacons_m[:, 0], beacons_m[:, 1], marker="*", s=80, color="gold", edgecolors="k", label="beacons")
+    plan.set_aspect("equal", adjustable="datalim")
+    plan.set_xlabel("x [m]")
+    plan.set_ylabel("y [m]")
+    plan.set_title("track over the floor", fontsize=10)
+    plan.legend(fontsize=8, loc="best")
+    times = evaluation.times_s
+    timeline.semilogy(times, np.maximum(evaluation.errors_m, 1e-5) * 1000, lw=0.6, color="tab:blue", label="3D error")
+    timeline.semilogy(times, evaluation.sigma_m * 1000, lw=1.0, color="tab:orange", label="stated 3D sigma")
+    if outage.any():
+        timeline.fill_between(times, 1e-2, 1e4, where=outage, color="tab:red", alpha=0.15, label="< 2 beacons in view")
+    timeline.set_ylim(max(0.1, float(np.min(evaluation.errors_m)) * 500), None)
+    timeline.set_xlabel("time [s]")
+    timeline.set_ylabel("[mm]")
+    timeline.set_title(f"error against time: mean {1000 * evaluation.position.mean_m:.1f} mm", fontsize=10)
+    timeline.grid(alpha=0.3, which="both")
+    timeline.legend(fontsize=8, loc="upper left")
+    return list(axes)
+
+
+def track_figure(evaluation: TrackEvaluation, beacons_m: NDArray[np.float64] | None = None, title: str = "") -> Figure:
+    """:func:`plot_track` on a new figure."""
+    figure, axes = new_figure(2, 5.4, 4.4)
+    plot_track(evaluation, beacons_m, axes)
     if title:
         figure.suptitle(title, fontsize=11)
     return figure

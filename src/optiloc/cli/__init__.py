@@ -25,6 +25,7 @@ from optiloc.cli.photodiode import photodiode_app, tdoa_app
 from optiloc.cli.rss import rss_app
 from optiloc.cli.solve import integrity, montecarlo, solve_app
 from optiloc.cli.sweep import sweep
+from optiloc.cli.track import track
 from optiloc.cli.video import evaluate, locate, locate_image, render, scene_app
 from optiloc.errors import OptilocError, shorten
 
@@ -57,6 +58,7 @@ app.command("render")(render)
 app.command("locate")(locate)
 app.command("locate-image")(locate_image)
 app.command("evaluate")(evaluate)
+app.command("track")(track)
 app.add_typer(tdoa_app, name="tdoa")
 app.add_typer(photodiode_app, name="photodiode")
 app.add_typer(rss_app, name="rss")

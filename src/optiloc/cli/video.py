@@ -210,6 +210,25 @@ def _inputs(scene: str | None, beacons: Path | None, camera: Path | None) -> tup
     return None, load_beacons(beacons), load_camera(camera)
 
 
+def _plan(loaded: Any, beacon_map: Any, source: str | Path, fps: float | None, window_s: float | None) -> Any:
+    """The decoder's plan: the scene's, else one from the beacons' codes at the video's frame rate."""
+    from optiloc.ids import plan_from_codes
+    from optiloc.video import open_video
+
+    if loaded is not None and window_s is None and loaded.plan is not None:
+        return loaded.plan
+    if source == STDIN:  # read once: its rate is not probed ahead
+        if fps is None:
+            raise InputError("standard input is read once: give its frame rate (--fps) or a --scene with its plan")
+        rate = fps
+    else:
+        with open_video(source, fps) as reader:
+            rate = reader.info.fps
+    window = window_s if window_s is not None else (loaded.identification.window_s if loaded else 0.5)
+    waveform: Literal["sine", "square"] = loaded.identification.waveform if loaded else "sine"
+    return plan_from_codes(beacon_map, rate, window_s=window, waveform=waveform)
+
+
 def _mixing(text: str | None, scene: Any, colours: int) -> Any:
     """The colour mixing of --crosstalk, else the scene sensor's (its first ``colours`` rows and columns)."""
     import numpy as np
@@ -288,12 +307,11 @@ def locate(
 
     Fixes are written to --output as they come; if reading fails part-way, the fixes before are kept.
     """
-    from optiloc.ids import plan_from_codes
     from optiloc.locate import locate_video
     from optiloc.records import FixesWriter, fix_row
     from optiloc.solve import method
     from optiloc.solve.fix import apply_alert_limit, check_alert_limit
-    from optiloc.video import open_video, video_source
+    from optiloc.video import video_source
 
     source = video_source(video)
     check_alert_limit(alert_limit_m)  # before the work, not after it
@@ -306,19 +324,7 @@ def locate(
     entry = method(method_name)
     if loaded is not None and loaded.identification.method == "stripes":
         raise InputError(f"scene {loaded.name} identifies beacons by stripes in one photo: use optiloc locate-image")
-    if loaded is not None and window_s is None and loaded.plan is not None:
-        plan = loaded.plan
-    else:
-        if source == STDIN:  # read once: its rate is not probed ahead
-            if fps is None:
-                raise InputError("standard input is read once: give its frame rate (--fps) or a --scene with its plan")
-            rate = fps
-        else:
-            with open_video(source, fps) as reader:
-                rate = reader.info.fps
-        window = window_s if window_s is not None else (loaded.identification.window_s if loaded else 0.5)
-        waveform: Literal["sine", "square"] = loaded.identification.waveform if loaded else "sine"
-        plan = plan_from_codes(beacon_map, rate, window_s=window, waveform=waveform)
+    plan = _plan(loaded, beacon_map, source, fps, window_s)
     hop = hop_s if hop_s is not None else (loaded.hop_s if loaded is not None and window_s is None else None)
     if crosstalk is not None and plan.colours == ("luma",):
         raise InputError("--crosstalk is for colour codes; these beacons' codes are on the luma")
@@ -493,15 +499,24 @@ def locate_image(
 
 
 def evaluate(
-    fixes: Annotated[Path, typer.Argument(help="Fixes CSV from 'optiloc locate -o'.")],
+    fixes: Annotated[
+        Path, typer.Argument(help="Fixes CSV from 'optiloc locate -o', or a track CSV from 'optiloc track -o'.")
+    ],
     truth: Annotated[Path, typer.Argument(help="Ground truth CSV from 'optiloc render --truth'.")],
     plot: PlotOption = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Error statistics of fixes against the truth, per static position and for motion, with a plot."""
+    """Error statistics of fixes against the truth, per static position and for motion, with a plot.
+
+    A track (a pose at every frame) is scored for position and orientation, in outages (fewer than two
+    beacons in view) and for consistency (NEES against its chi-square 95 % band)."""
     from optiloc.evaluate import evaluate_fixes
     from optiloc.records import load_fixes, load_truth
+    from optiloc.track.records import is_track_file
 
+    if is_track_file(fixes):
+        _evaluate_track(fixes, truth, plot, as_json)
+        return
     result = evaluate_fixes(load_fixes(fixes), load_truth(truth))
 
     def draw() -> Any:
@@ -551,6 +566,44 @@ def evaluate(
         )
         stdout.print("windows: " + ", ".join(f"{k} {v}" for k, v in sorted(result.windows.items()))
                      + "; statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(result.statuses.items())))  # fmt: skip
+        print_written(document)
+
+    emit(as_json, document, render_text)
+
+
+def _evaluate_track(track_path: Path, truth_path: Path, plot: Path | None, as_json: bool) -> None:
+    from optiloc.records import load_truth
+    from optiloc.track.evaluate import evaluate_track
+    from optiloc.track.records import load_track
+
+    result = evaluate_track(load_track(track_path), load_truth(truth_path))
+
+    def draw() -> Any:
+        from optiloc.plot import track_figure
+
+        return track_figure(result, title=f"{track_path.name} against {truth_path.name}")
+
+    document = {**result.as_dict(), "plot": save_plot(plot, draw)}
+
+    def render_text() -> None:
+        table = Table(title=f"{track_path.name} against {truth_path.name}: {result.frames} frames")
+        for column in ("frames", "count", "mean", "median", "p95", "max", "RMS", "predicted RMS"):
+            table.add_column(column, justify="right")
+        for label, stats in (("all with a pose", result.position), ("outages (< 2 beacons)", result.outage)):
+            table.add_row(label, str(stats.count), _mm(stats.mean_m), _mm(stats.median_m), _mm(stats.p95_m),
+                          _mm(stats.max_m), _mm(stats.rms_m), _mm(stats.predicted_m))  # fmt: skip
+        table.caption = "3D position error [mm]"
+        stdout.print(table)
+        o = result.orientation_deg
+        stdout.print(f"orientation error [deg]: mean {o['mean']:.3f}, median {o['median']:.3f}, p95 {o['p95']:.3f}, "
+                     f"max {o['max']:.3f}")  # fmt: skip
+        stdout.print(f"NEES: position mean {result.nees_position:.2f} (3 expected), "
+                     f"{100 * result.inside_band_position:.1f}% of frames inside the 95% band; pose mean "
+                     f"{result.nees_pose:.2f} (6), {100 * result.inside_band_pose:.1f}% inside")  # fmt: skip
+        if math.isfinite(result.outage_sigma_ratio):
+            stdout.print(f"outages: error / stated sigma RMS {result.outage_sigma_ratio:.2f} (1 when honest)")
+        stdout.print("statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(result.statuses.items()))
+                     + f"; {result.rejected} bearing(s) rejected")  # fmt: skip
         print_written(document)
 
     emit(as_json, document, render_text)
