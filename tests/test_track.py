@@ -76,11 +76,29 @@ def test_the_filter_beats_single_epoch_fixes_and_its_covariance_is_honest(walk, 
     assert 1.5 < nees.mean() < 6.0
 
 
+def test_the_two_estimators_agree(walk, walk_start):
+    bearings = walk_start[1]
+    imu = simulate_imu(walk)
+    ekf = PoseTracker(walk.beacons, imu=imu, imu_spec=walk.imu)
+    graph = PoseTracker(walk.beacons, imu=imu, imu_spec=walk.imu, estimator="graph")
+    first = [ekf.update(b) for b in bearings[:240]]
+    second = [graph.update(b) for b in bearings[:240]]
+    apart = [np.linalg.norm(a.position_m - b.position_m) for a, b in zip(first, second, strict=True)]
+    assert np.median(apart) < 1e-3  # a millimetre: the same models, two solvers
+    spread = [
+        math.sqrt(np.trace(a.covariance[:3, :3]) / np.trace(b.covariance[:3, :3]))
+        for a, b in zip(first, second, strict=True)
+    ]
+    assert 0.8 < np.median(spread) < 1.25
+    with pytest.raises(InputError, match="estimator"):
+        PoseTracker(walk.beacons, estimator="ukf")  # type: ignore[arg-type]
+
+
 def test_an_imu_makes_the_track_finer_and_the_smoother_finer_still(walk, walk_start):
     poses, bearings = walk_start
     causal = PoseTracker(walk.beacons)
     without = [causal.update(b) for b in bearings]
-    tracker = PoseTracker(walk.beacons, imu=simulate_imu(walk), imu_spec=walk.imu, keep_graph=True)
+    tracker = PoseTracker(walk.beacons, imu=simulate_imu(walk), imu_spec=walk.imu, keep_history=True)
     states = [tracker.update(b) for b in bearings]
     position, turned, nees = _errors(states, poses)
     assert position.mean() < 0.6 * _errors(without, poses)[0].mean()
@@ -146,5 +164,5 @@ def test_frames_before_the_first_fix_wait_and_bad_input_is_refused(walk):
         TrackSettings(gate_probability=0.0)
     with pytest.raises(InputError, match="accel_density"):
         TrackSettings(accel_density=math.inf)
-    with pytest.raises(InputError, match="keep_graph"):
+    with pytest.raises(InputError, match="keep_history"):
         smooth(tracker, [state])

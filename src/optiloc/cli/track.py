@@ -51,6 +51,9 @@ def track(
     gate: Annotated[
         float, typer.Option("--gate", help="A bearing less likely than this at the predicted pose is rejected.")
     ] = 1e-3,
+    estimator: Annotated[
+        str, typer.Option("--estimator", help="ekf (error-state Kalman filter) or graph (GTSAM's iSAM2).")
+    ] = "ekf",
     fps: Annotated[
         float | None, typer.Option("--fps", help="Frame rate of an image folder without video.json.")
     ] = None,
@@ -83,7 +86,8 @@ def track(
         read = load_imu(imu)
         samples = ImuSamples(read.times_s - imu_offset_s, read.gyro_rad_s, read.accel_m_s2)
     spec = loaded.imu if loaded is not None else None
-    tracker = PoseTracker(beacon_map, settings, imu=samples, imu_spec=spec, keep_graph=smooth_track)
+    tracker = PoseTracker(beacon_map, settings, imu=samples, imu_spec=spec, estimator=estimator,  # type: ignore[arg-type]
+                          keep_history=smooth_track)  # fmt: skip
     plan = _plan(loaded, beacon_map, source, fps, None)
     mixing = _mixing(None, loaded, len(plan.colours)) if plan.colours != ("luma",) else None
     writer = TrackWriter(output, form, frame_id) if output is not None and not smooth_track else None

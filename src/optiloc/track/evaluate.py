@@ -2,10 +2,11 @@
 
 Consistency is the normalised estimation error squared (NEES, Bar-Shalom et al. section 5.4): for an
 honest covariance the position NEES ``e^T C^-1 e`` follows a chi-square law with 3 degrees of freedom
-(6 for the pose, with the rotation error ``log(R R_true^T)`` about the global axes, of the same sign as the position error ``p - p_true``). The share of frames
-whose NEES lies inside that law's central 95 % band is 95 % for an honest filter; far less means the
-covariance is too small (or, with most frames under the band, too large). Frames in a row are
-correlated, so the mean NEES over a run wanders more than independent draws would.
+(6 for the pose, with the rotation error ``log(R R_true^T)`` about the global axes, of the same sign as
+the position error ``p - p_true``). The share of frames whose NEES lies inside that law's central 95 %
+band is 95 % for an honest filter; far less means the covariance is too small (or, with most frames
+under the band, too large). Frames in a row are correlated, so the mean NEES over a run wanders more
+than independent draws would.
 
 An *outage* frame is one where the truth has fewer than two beacons in view.
 """
@@ -25,8 +26,8 @@ from scipy.stats import chi2
 from optiloc.errors import InputError
 from optiloc.evaluate import ErrorStats, error_stats
 from optiloc.records import Truth
-from optiloc.track.filter import TrackState
 from optiloc.track.records import Track
+from optiloc.track.state import TrackState
 
 __all__ = ["TrackEvaluation", "evaluate_track", "score_track", "track_of_states"]
 

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from optiloc.geometry import tangent_basis
+from optiloc.track.motion import velocity_covariance
 
 __all__ = ["bearing_errors", "bearing_factor", "velocity_factor"]
 
@@ -87,12 +88,10 @@ def velocity_factor(pose_keys: tuple[int, int], velocity_keys: tuple[int, int], 
 
     Notes
     -----
-    Its covariance is ``q [[dt^3/3, dt^2/2], [dt^2/2, dt]]`` per axis (the discretised continuous
-    white-noise acceleration model).
+    Its covariance is :func:`optiloc.track.motion.velocity_covariance`.
     """
     dt = step_s
-    block = accel_density * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
-    noise = gtsam.noiseModel.Gaussian.Covariance(np.kron(block, np.eye(3)))
+    noise = gtsam.noiseModel.Gaussian.Covariance(velocity_covariance(step_s, accel_density))
     on_velocity = np.vstack([-dt * np.eye(3), -np.eye(3)]), np.vstack([np.zeros((3, 3)), np.eye(3)])
 
     def error(factor: Any, values: Any, jacobians: list[Any] | None) -> FloatArray:

@@ -28,7 +28,7 @@ from scipy.spatial.transform import Rotation
 
 from optiloc._files import STDIN, CsvStream, csv_stream
 from optiloc.errors import FileFormatError, InputError, OutputError
-from optiloc.track.filter import TrackState
+from optiloc.track.state import TrackState
 
 __all__ = ["TRACK_COLUMNS", "TRACK_FORMATS", "Track", "TrackWriter", "load_track", "ros_message", "track_row"]
 

@@ -1,0 +1,78 @@
+"""The tracker's motion models, shared by its two estimators (:mod:`optiloc.track.ekf`,
+:mod:`optiloc.track.graph`) and the smoother: constant velocity, and an IMU's samples between frames.
+
+Constant velocity: white-noise acceleration of spectral density ``q`` [(m/s^2)^2/Hz] moves position
+and velocity over a step ``dt`` with the covariance ``q [[dt^3/3, dt^2/2], [dt^2/2, dt]]`` per axis
+(Bar-Shalom, Li and Kirubarajan, section 6.2.2); the orientation random-walks with ``turn_density``
+[rad^2/s] per axis.
+
+The IMU: its samples are read between two times in pieces, cut at the sample times, each piece at the
+rates interpolated linearly at its middle (so a frame between two samples gets a share of each).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from optiloc.imu import ImuSamples
+from optiloc.scene import Imu
+
+__all__ = ["CONSUMER_IMU", "ImuModel", "mounting", "velocity_covariance"]
+
+FloatArray = NDArray[np.float64]
+
+CONSUMER_IMU = Imu(gyro_noise_density=1.7e-4, accel_noise_density=2.0e-3, gyro_bias_walk=2.0e-5,
+                   accel_bias_walk=3.0e-3)  # fmt: skip
+"""Noise densities of a consumer MEMS IMU (the ``walk`` scene's), for a log that comes without its own."""
+
+
+def velocity_covariance(step_s: float, accel_density: float) -> FloatArray:
+    """``(6, 6)`` covariance of the position and velocity change [m, m/s] over ``step_s`` under
+    white-noise acceleration (module notes), ordered ``(x, y, z, vx, vy, vz)``."""
+    dt = step_s
+    block = accel_density * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+    return np.asarray(np.kron(block, np.eye(3)))
+
+
+def mounting(spec: Imu) -> FloatArray:
+    """``(3, 3)`` rotation of the IMU's axes into the camera's (``misalignment_deg``, roll-pitch-yaw)."""
+    return np.asarray(Rotation.from_euler("xyz", spec.misalignment_deg, degrees=True).as_matrix())
+
+
+@dataclass(frozen=True)
+class ImuModel:
+    """An IMU's samples and its noise model.
+
+    Attributes
+    ----------
+    samples : ImuSamples
+        On the frames' clock.
+    spec : Imu
+        Noise densities, bias walks, gravity and mounting.
+    """
+
+    samples: ImuSamples
+    spec: Imu
+
+    @property
+    def mounting(self) -> FloatArray:
+        return mounting(self.spec)
+
+    def covers(self, start: float, end: float) -> bool:
+        times = self.samples.times_s
+        return bool(times[0] <= start and end <= times[-1])
+
+    def pieces(self, start: float, end: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Specific forces ``(m, 3)`` [m/s^2], angular rates ``(m, 3)`` [rad/s] (IMU axes) and durations
+        ``(m,)`` [s] of the pieces of ``[start, end]`` (module notes)."""
+        times = self.samples.times_s
+        inside = times[(times > start) & (times < end)]
+        edges = np.concatenate([[start], inside, [end]])
+        middles = 0.5 * (edges[:-1] + edges[1:])
+        accel = np.column_stack([np.interp(middles, times, self.samples.accel_m_s2[:, j]) for j in range(3)])
+        gyro = np.column_stack([np.interp(middles, times, self.samples.gyro_rad_s[:, j]) for j in range(3)])
+        return accel, gyro, np.diff(edges)
