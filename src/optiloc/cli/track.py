@@ -77,6 +77,10 @@ def track(
         raise InputError(f"--imu-offset-s: expected a finite offset [s], got {imu_offset_s!r}")
     if output == STDIN and as_json:
         raise InputError("-o - streams the track on stdout; leave out --json")
+    if not 0 < gate < 1:
+        raise InputError(f"--gate: expected a probability in (0, 1), got {gate!r}")
+    if not (math.isfinite(accel_density) and 0 < accel_density < 1e6):
+        raise InputError(f"--accel-density: expected a positive number [(m/s^2)^2/Hz], got {accel_density!r}")
     settings = TrackSettings(accel_density=accel_density, gate_probability=gate)
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
     if loaded is not None and loaded.identification.method == "stripes":
