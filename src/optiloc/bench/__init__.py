@@ -8,7 +8,7 @@ the TDOA solver (``tdoa``), the video pipeline against decoding alone (``video``
 compared (:mod:`optiloc.bench.history`). Areas register their benchmarks with :func:`benchmark`.
 """
 
-from optiloc.bench import analyses, photos, pipeline, solvers  # noqa: F401  (each registers its benchmarks)
+from optiloc.bench import analyses, photos, pipeline, solvers, tracking  # noqa: F401  (each registers its benchmarks)
 from optiloc.bench.history import compare_runs, load_run, save_run
 from optiloc.bench.registry import BENCHMARKS, BenchRow, Spread, benchmark, median_seconds, run_benchmarks
 

@@ -10,10 +10,10 @@ import numpy as np
 
 from optiloc.bench.registry import BenchRow, benchmark
 
-__all__: list[str] = []
+__all__ = ["render_clip"]
 
 
-def _render_clip(scene: Any, path: Path, frames: int, *, noise: bool = True, period: int | None = None) -> Path:
+def render_clip(scene: Any, path: Path, frames: int, *, noise: bool = True, period: int | None = None) -> Path:
     """Render ``frames`` frames of ``scene`` to an H.264 file (``period``: render that many and repeat
     them, exact for a static noise-free scene whose identifiers all fit the window)."""
     from optiloc.render import Renderer
@@ -53,7 +53,7 @@ def _bench_video(repeats: int) -> list[BenchRow]:
     plan = scene.temporal_plan
     frames = round(6.0 * scene.fps)
     with tempfile.TemporaryDirectory() as folder:
-        clip = _render_clip(scene, Path(folder) / "bench.mp4", frames)
+        clip = render_clip(scene, Path(folder) / "bench.mp4", frames)
 
         def run() -> int:
             return len(list(locate_video(clip, scene.beacons, scene.camera, plan, hop_s=scene.hop_s)))
@@ -104,7 +104,7 @@ def _bench_memory(repeats: int) -> list[BenchRow]:
     peaks = {}
     with tempfile.TemporaryDirectory() as folder:
         for seconds in (10, 60):
-            clip = _render_clip(scene, Path(folder) / f"{seconds}s.mp4", round(seconds * scene.fps), noise=False,
+            clip = render_clip(scene, Path(folder) / f"{seconds}s.mp4", round(seconds * scene.fps), noise=False,
                                 period=period)  # fmt: skip
             result = subprocess.run(
                 [sys.executable, "-c", _CHILD, str(clip)], capture_output=True, text=True, check=True
