@@ -132,6 +132,8 @@ def _bearings(ids: list[str], pixels: FloatArray, pixel_sigma: FloatArray, time_
               sigma_floor_rad: float) -> Bearings:  # fmt: skip
     """Spots' centroids [px] as bearings: each sigma the calibration floor and the centroid's scatter,
     independent errors added in quadrature."""
+    if len(ids) == 0:
+        return Bearings([], np.zeros((0, 3)), np.zeros(0), time_s)
     sigma = np.hypot(sigma_floor_rad, pixel_sigma * _rad_per_px(camera, pixels))
     return Bearings(ids, camera.unproject(pixels), sigma, time_s)
 
@@ -141,12 +143,18 @@ def _solve(
     camera: CameraModel, method_name: str, sigma_floor_rad: float, orientation: Orientation,
     prior_m: FloatArray | None, options: dict[str, Any],
 ) -> Fix:  # fmt: skip
+    bearings = _bearings(ids, pixels, pixel_sigma, time_s, camera, sigma_floor_rad)
+    return _solve_bearings(bearings, beacons, method_name, orientation, prior_m, options)
+
+
+def _solve_bearings(bearings: Bearings, beacons: BeaconMap, method_name: str, orientation: Orientation,
+                    prior_m: FloatArray | None, options: dict[str, Any]) -> Fix:  # fmt: skip
     entry = METHODS[method_name]
+    ids, time_s = bearings.ids, bearings.time_s
     unknown = tuple(i for i in ids if i not in beacons.ids)
     known = [k for k, i in enumerate(ids) if i in beacons.ids]
     if len(known) < entry.min_beacons:
         return no_fix(FixStatus.TOO_FEW_BEACONS, method_name, tuple(ids[k] for k in known), time_s, (), unknown)
-    bearings = _bearings(ids, pixels, pixel_sigma, time_s, camera, sigma_floor_rad)
     arguments = dict(options)
     if entry.needs_orientation:
         arguments["orientation"] = orientation(time_s) if callable(orientation) else orientation
@@ -298,8 +306,8 @@ def track_video(
     floor = _sigma_floor(sigma_floor_deg)
     table = plan.table(beacons)
     for hop in _hops(path, camera, plan, hop_s, settings, fps, on_frame):
-        for ids, pixels, pixel_sigma, time in _frame_spots(hop.window, hop.frames, plan, table, camera, mixing):
-            yield tracker.update(_bearings(ids, pixels, pixel_sigma, time, camera, floor))
+        for bearings in _frame_bearings(hop.window, hop.frames, plan, table, camera, floor, mixing):
+            yield tracker.update(bearings)
 
 
 def _sigma_floor(sigma_floor_deg: float) -> float:
@@ -323,21 +331,29 @@ def _identify(
     return best, list(decodes)
 
 
-def _frame_spots(
+def _frame_bearings(
     window: WindowSeries, columns: range, plan: Plan, table: dict[Any, str], camera: CameraModel,
-    mixing: FloatArray | None,
-) -> Iterator[tuple[list[str], FloatArray, FloatArray, float]]:  # fmt: skip
-    """At each frame ``columns`` of the window: the ids its decode gave the tracks (decided over the
-    whole window, applied back to each of its frames), each lit track's centroid in that frame [px] and
-    its sigma, the scatter about the track's path (:attr:`WindowSeries.frame_sigma_px`), and the time."""
+    sigma_floor_rad: float, mixing: FloatArray | None,
+) -> Iterator[Bearings]:  # fmt: skip
+    """The bearings at each frame ``columns`` of the window: the ids its decode gave the tracks (decided
+    over the whole window, applied back to each of its frames), each lit track's centroid in that
+    frame, and its sigma: the scatter about the track's path (:attr:`WindowSeries.frame_sigma_px`)
+    through the angle a pixel spans at the track's centre (it changes little over a window), with the
+    floor. All the window's centroids are unprojected at once."""
     best = _identify(window, plan, table, mixing)[0] if window.evenly_spaced and len(window.tracks) else {}
-    for column in columns:
-        lit = [k for k in best.values() if window.frame_weights[k, column] > 0
-               and camera.in_image(window.frame_centroids_px[k, column])]  # fmt: skip
-        ids = [name for name, k in best.items() if k in lit]
-        tracks = [best[name] for name in ids]
-        pixels = window.frame_centroids_px[tracks, column].reshape(-1, 2)
-        yield ids, pixels, window.frame_sigma_px[tracks], float(window.times_s[column])
+    names, tracks = list(best), list(best.values())
+    pixels = window.frame_centroids_px[tracks][:, columns.start : columns.stop].reshape(len(tracks), -1, 2)
+    lit = (window.frame_weights[tracks][:, columns.start : columns.stop] > 0) & camera.in_image(pixels)
+    directions = np.full((*lit.shape, 3), np.nan)
+    sigma = np.zeros(len(tracks))
+    if lit.any():
+        directions[lit] = camera.unproject(pixels[lit])
+        centre = np.clip(window.centroids_px[tracks], 0.0, [camera.width_px - 1, camera.height_px - 1])
+        sigma = np.hypot(sigma_floor_rad, window.frame_sigma_px[tracks] * _rad_per_px(camera, centre))
+    for j, column in enumerate(columns):
+        shown = lit[:, j]
+        yield Bearings([names[k] for k in np.flatnonzero(shown)], directions[shown, j].reshape(-1, 3), sigma[shown],
+                       float(window.times_s[column]))  # fmt: skip
 
 
 def _locate_frames(
@@ -345,14 +361,14 @@ def _locate_frames(
     camera: CameraModel, method_name: str, sigma_floor_rad: float, orientation: Orientation,
     prior: FloatArray | None, options: dict[str, Any], mixing: FloatArray | None,
 ) -> Iterator[Located]:  # fmt: skip
-    """A fix at each frame ``columns`` of the window, from its spots (:func:`_frame_spots`)."""
+    """A fix at each frame ``columns`` of the window, from its bearings (:func:`_frame_bearings`)."""
     start, end = float(window.times_s[0]), float(window.times_s[-1])
     note = "" if window.evenly_spaced else "gap in the frame times: no ids for this window's frames"
-    for ids, pixels, pixel_sigma, time in _frame_spots(window, columns, plan, table, camera, mixing):
-        fix = _solve(ids, pixels, pixel_sigma, time, beacons, camera, method_name, sigma_floor_rad, orientation,
-                     prior, options)  # fmt: skip
+    for bearings in _frame_bearings(window, columns, plan, table, camera, sigma_floor_rad, mixing):
+        fix = _solve_bearings(bearings, beacons, method_name, orientation, prior, options)
         if fix.status.consistent:
             prior = fix.position_m
+        ids = bearings.ids
         yield Located(fix, start, end, len(window.tracks), tuple(sorted(ids)), len(window.tracks) - len(ids), note)
 
 

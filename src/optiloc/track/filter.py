@@ -192,9 +192,11 @@ class PoseTracker:
         if len(directions) == 0:
             return np.zeros(0, dtype=bool), (axes, errors, jacobian)
         h = jacobian.reshape(-1, 2, 6)
-        innovation = h @ covariance @ h.transpose(0, 2, 1) + (sigma**2)[:, None, None] * np.eye(2)
-        e = errors.reshape(-1, 2, 1)
-        distance = (e.transpose(0, 2, 1) @ np.linalg.solve(innovation, e)).reshape(-1)
+        s = h @ covariance @ h.transpose(0, 2, 1)
+        a, c, d = s[:, 0, 0] + sigma**2, s[:, 0, 1], s[:, 1, 1] + sigma**2
+        e = errors.reshape(-1, 2)
+        # e^T S^-1 e of each 2x2 innovation covariance S = [[a, c], [c, d]], in closed form
+        distance = (d * e[:, 0] ** 2 - 2 * c * e[:, 0] * e[:, 1] + a * e[:, 1] ** 2) / (a * d - c * c)
         return np.asarray(distance <= self._gate), (axes, errors, jacobian)
 
 

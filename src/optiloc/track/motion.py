@@ -12,6 +12,7 @@ rates interpolated linearly at its middle (so a frame between two samples gets a
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,12 +31,16 @@ CONSUMER_IMU = Imu(gyro_noise_density=1.7e-4, accel_noise_density=2.0e-3, gyro_b
 """Noise densities of a consumer MEMS IMU (the ``walk`` scene's), for a log that comes without its own."""
 
 
+@functools.lru_cache(maxsize=64)
 def velocity_covariance(step_s: float, accel_density: float) -> FloatArray:
     """``(6, 6)`` covariance of the position and velocity change [m, m/s] over ``step_s`` under
-    white-noise acceleration (module notes), ordered ``(x, y, z, vx, vy, vz)``."""
+    white-noise acceleration (module notes), ordered ``(x, y, z, vx, vy, vz)``; cached (frames come at
+    a few steps), so read-only."""
     dt = step_s
     block = accel_density * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
-    return np.asarray(np.kron(block, np.eye(3)))
+    covariance = np.kron(block, np.eye(3))
+    covariance.flags.writeable = False
+    return covariance
 
 
 def mounting(spec: Imu) -> FloatArray:
