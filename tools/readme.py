@@ -842,6 +842,39 @@ def _phone_photo(runs: Sequence[Run]) -> str:
     )
 
 
+WALK_S = 4
+"""The stretch of the ``walk`` scene README's tracking block renders [s]."""
+
+
+def _walk_track(runs: Sequence[Run]) -> str:
+    static, moving = runs[2].document["static"], runs[2].document["moving"]
+    fixes = static["count"] + moving["count"]
+    single_mean = (static["count"] * static["mean_m"] + moving["count"] * moving["mean_m"]) / fixes
+    scores = {name: runs[k].document for name, k in (("cv", 6), ("imu", 7), ("smooth", 8))}
+    rows = [
+        ("single-epoch `pose` at every frame (`locate --rate frame`)", single_mean, math.nan, math.nan, fixes),
+        *((label, scores[name]["position"]["mean_m"], scores[name]["position"]["p95_m"],
+           scores[name]["orientation_deg"]["mean"], scores[name]["frames"])
+          for label, name in (("filter, constant velocity (`track`)", "cv"), ("filter + IMU (`track --imu`)", "imu"),
+                              ("filter + IMU, smoothed (`track --imu --smooth`)", "smooth"))),
+    ]  # fmt: skip
+    body = table(
+        ("", "mean 3D error", "p95", "orientation error (mean)", "frames"),
+        [(label, f"{mm(mean, 2)} mm", "" if math.isnan(p95) else f"{mm(p95, 2)} mm",
+          "" if math.isnan(angle) else f"{angle:.3f} deg", count) for label, mean, p95, angle, count in rows],
+    )  # fmt: skip
+    imu = scores["imu"]["nees"]
+    return (
+        f"The first {WALK_S} s of `walk` ({runs[0].document['frames']} frames at 240 fps, 1920x1080 H.264, a camera "
+        "carried at up to 1.5 m/s under 15 beacons, 9-14 of them in view):\n\n"
+        + body
+        + f"\n\nWith the IMU the position NEES averages {imu['position_mean']:.2f} (3 for an honest covariance) and "
+        f"{pct(imu['position_inside_95_band'])} % of the frames lie inside its chi-square 95 % band. Single-epoch fixes "
+        f"are scored where `evaluate` scores fixes (consistent ones, in windows that do not straddle two legs of "
+        f"the walk)."
+    )
+
+
 def _bench_video(runs: Sequence[Run]) -> str:
     decode = bench_row(runs, "locate 1920x1080 H.264", "PyAV")
     real_time = bench_row(runs, "locate 1920x1080 H.264", "real time")
@@ -1184,6 +1217,23 @@ BLOCKS: dict[str, Block] = _blocks(
             cli("locate-image {tmp}/phone.jpg --scene phone-photo --sigma-deg 0 --json"),
         ),
         _phone_photo,
+    ),
+    Block(
+        "walk-track",
+        (
+            cli(f"render walk -o {{tmp}}/walk.mp4 --codec h264 --duration-s {WALK_S} --truth {{tmp}}/walk.csv "
+                "--imu {tmp}/imu.csv --json"),
+            cli("locate {tmp}/walk.mp4 --scene walk --method pose --rate frame -o {tmp}/single.csv --json"),
+            cli("evaluate {tmp}/single.csv {tmp}/walk.csv --json"),
+            cli("track {tmp}/walk.mp4 --scene walk -o {tmp}/cv.csv --json"),
+            cli("track {tmp}/walk.mp4 --scene walk --imu {tmp}/imu.csv -o {tmp}/fused.csv --json"),
+            cli("track {tmp}/walk.mp4 --scene walk --imu {tmp}/imu.csv --smooth -o {tmp}/smooth.csv --json"),
+            cli("evaluate {tmp}/cv.csv {tmp}/walk.csv --json"),
+            cli("evaluate {tmp}/fused.csv {tmp}/walk.csv --json"),
+            cli("evaluate {tmp}/smooth.csv {tmp}/walk.csv --json"),
+        ),
+        _walk_track,
+        slow=True,
     ),
     Block("bench-video", (SAVED_BENCH,), _bench_video),
     Block(

@@ -12,7 +12,7 @@ import typer
 from rich.table import Table
 
 from optiloc._files import STDIN
-from optiloc.cli._common import JsonOption, emit, progress_bar, stderr, stdout
+from optiloc.cli._common import JsonOption, emit, progress_bar, sigma_option, stderr, stdout
 from optiloc.cli.video import _inputs, _mixing, _plan
 from optiloc.errors import InputError, OptilocError
 
@@ -44,7 +44,10 @@ def track(
         str, typer.Option("--format", help="csv, json (a line per frame) or ros (ROS 2 pose lines).")
     ] = "csv",
     frame_id: Annotated[str, typer.Option("--frame-id", help="The ros form's header.frame_id.")] = "map",
-    sigma_deg: Annotated[float, typer.Option("--sigma-deg", help="Smallest angular error of a bearing [deg].")] = 0.05,
+    sigma_deg: Annotated[
+        float,
+        typer.Option("--sigma-deg", help="Smallest angular error of a bearing [deg]: the calibration's, systematic."),
+    ] = 0.05,
     accel_density: Annotated[
         float, typer.Option("--accel-density", help="Without an IMU: white-noise acceleration [(m/s^2)^2/Hz].")
     ] = 2.0,
@@ -81,7 +84,9 @@ def track(
         raise InputError(f"--gate: expected a probability in (0, 1), got {gate!r}")
     if not (math.isfinite(accel_density) and 0 < accel_density < 1e6):
         raise InputError(f"--accel-density: expected a positive number [(m/s^2)^2/Hz], got {accel_density!r}")
-    settings = TrackSettings(accel_density=accel_density, gate_probability=gate)
+    floor = sigma_option(sigma_deg)
+    # the floor is what the camera's calibration holds to: the same error at every frame
+    settings = TrackSettings(accel_density=accel_density, gate_probability=gate, systematic_sigma_rad=floor)
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
     if loaded is not None and loaded.identification.method == "stripes":
         raise InputError(f"scene {loaded.name} identifies beacons by stripes in one photo: use optiloc locate-image")

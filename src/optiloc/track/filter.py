@@ -107,6 +107,7 @@ class PoseTracker:
         self._filter: Any = None
         self._state: TrackState | None = None
         self._suspect = 0
+        self._systematic: FloatArray | None = None
         self.history: _History | None = _History() if keep_history else None
         self.counts = {status: 0 for status in TrackStatus}
         self.rejected = 0
@@ -144,6 +145,8 @@ class PoseTracker:
 
     def _step(self, ids: tuple[str, ...], directions: FloatArray, sigma: FloatArray, time: float) -> TrackState:
         predicted, covariance = self._filter.predict(time)
+        if self._systematic is not None:
+            covariance = covariance + self._systematic
         if float(np.trace(covariance[3:, 3:])) > self.settings.lost_sigma_m**2:  # lost: restart, or coast on
             if len(ids) >= 3:
                 restarted = self._start(ids, directions, sigma, time)
@@ -179,7 +182,25 @@ class PoseTracker:
         estimate: Estimate = self._filter.correct(directions, beacons, sigma, linearised)
         if self.history is not None:
             self.history.frames.append(_Frame(time, start, directions, beacons, sigma, estimate))
-        return estimate.state(time, status, used, rejected)
+        if self.settings.systematic_sigma_rad > 0 and len(directions) >= 3:
+            self._systematic = self._consider(estimate, directions, beacons, linearised)
+        return estimate.state(time, status, used, rejected, self._systematic)
+
+    def _consider(self, estimate: Estimate, directions: FloatArray, beacons: FloatArray,
+                  linearised: Linearised | None) -> FloatArray | None:  # fmt: skip
+        """The pose covariance ``(6, 6)`` (GTSAM's order) a systematic error of every bearing gives one
+        epoch of this geometry (None if it does not fix the pose)."""
+        if linearised is None:
+            e1, e2 = tangent_basis(directions)
+            at = gtsam.Pose3(gtsam.Rot3(estimate.rotation), estimate.position_m)
+            jacobian = bearing_errors(at, beacons, np.stack([e1, e2], axis=1), jacobian=True)[1]
+        else:
+            jacobian = linearised[2]
+        assert jacobian is not None
+        information = jacobian.T @ jacobian
+        if np.linalg.cond(information) > 1e12:
+            return self._systematic
+        return np.asarray(np.linalg.inv(information) * self.settings.systematic_sigma_rad**2)
 
     def _gated(self, predicted: Any, covariance: FloatArray, directions: FloatArray, beacons: FloatArray,
                sigma: FloatArray) -> tuple[NDArray[np.bool_], Linearised]:  # fmt: skip

@@ -60,6 +60,11 @@ class TrackSettings:
         States older than this are marginalised out of the causal filter [s].
     diverged_frames : int
         Frames in a row with most bearings gated out before the filter restarts.
+    systematic_sigma_rad : float
+        The part of each bearing's sigma that is systematic [rad] (a camera's calibration: the same
+        error frame after frame, which no filter averages away). Its single-epoch covariance at the
+        frame's geometry is added to the filter's (a consider covariance, Schmidt's): to the states
+        reported and to the gate. 0: the bearings' errors are independent from frame to frame.
     lost_sigma_m : float
         A state whose 3D position standard deviation exceeds this [m] has lost the track (it coasted
         too long): bearings no longer update it (linearised that far off they would mislead it), and
@@ -75,6 +80,7 @@ class TrackSettings:
     gate_probability: float = 1e-3
     lag_s: float = 0.25
     diverged_frames: int = 3
+    systematic_sigma_rad: float = 0.0
     lost_sigma_m: float = 0.25
     initial_speed_m_s: float = 2.0
     initial_accel_bias_m_s2: float = 0.2
@@ -86,6 +92,10 @@ class TrackSettings:
             value = getattr(self, name)
             if not (math.isfinite(value) and 0 < value < 1e6):
                 raise InputError(f"track settings: {name} must be a positive number, got {value!r}")
+        if not (math.isfinite(self.systematic_sigma_rad) and 0 <= self.systematic_sigma_rad < 1):
+            raise InputError(
+                f"track settings: systematic_sigma_rad must be in [0, 1), got {self.systematic_sigma_rad!r}"
+            )
         if not (0 < self.gate_probability < 1):
             raise InputError(f"track settings: gate_probability must be in (0, 1), got {self.gate_probability!r}")
         if not (1 <= self.diverged_frames <= 1000):
@@ -146,8 +156,14 @@ class Estimate:
     covariance: FloatArray
     bias: FloatArray | None = None
 
-    def state(self, time_s: float, status: TrackStatus, used: tuple[str, ...], rejected: tuple[str, ...]) -> TrackState:
+    def state(self, time_s: float, status: TrackStatus, used: tuple[str, ...], rejected: tuple[str, ...],
+              systematic: FloatArray | None = None) -> TrackState:  # fmt: skip
+        """The state reported, with a systematic error's pose covariance ``(6, 6)`` (GTSAM's order, body
+        frame) added to its own, if given."""
         covariance = 0.5 * (self.covariance + self.covariance.T)
+        if systematic is not None:
+            covariance = covariance.copy()
+            covariance[:6, :6] += body_to_state_covariance(self.rotation, systematic)
         # through GTSAM's quaternion: scipy's from_matrix re-orthogonalises, at 8x the cost
         rotation = Rotation.from_quat(gtsam.Rot3(self.rotation).toQuaternion().coeffs())  # type: ignore[attr-defined]
         return TrackState(time_s, status, self.position_m.copy(), rotation, self.velocity_m_s.copy(), covariance,
@@ -164,9 +180,12 @@ def pose_covariance_to_body(rotation: FloatArray, covariance: FloatArray) -> Flo
 
 
 def body_to_state_covariance(rotation: FloatArray, joint: FloatArray) -> FloatArray:
-    """The inverse of :func:`pose_covariance_to_body` for ``(w, v, velocity)`` ``(9, 9)``."""
-    turn = np.zeros((9, 9))
+    """The inverse of :func:`pose_covariance_to_body`: ``(w, v)`` ``(6, 6)`` or ``(w, v, velocity)``
+    ``(9, 9)`` in :class:`TrackState`'s order and frame."""
+    size = len(joint)
+    turn = np.zeros((size, size))
     turn[0:3, 3:6] = rotation  # position: R v
     turn[3:6, 0:3] = rotation  # global small rotation: R w
-    turn[6:9, 6:9] = np.eye(3)
+    if size == 9:
+        turn[6:9, 6:9] = np.eye(3)
     return np.asarray(turn @ joint @ turn.T)
