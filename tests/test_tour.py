@@ -22,7 +22,9 @@ import pytest
 README = Path(__file__).resolve().parents[1] / "README.md"
 TOUR_HEADING = "## A tour of the command line"
 FILE_SUFFIXES = {".yaml", ".yml", ".json", ".csv", ".mkv", ".mp4", ".mov", ".avi", ".png", ".pdf", ".svg"}
-OUTPUT_OPTIONS = {"-o", "--output", "--plot", "--csv", "--truth", "--imu", ">"}
+OUTPUT_OPTIONS = {"-o", "--output", "--plot", "--csv", "--truth", ">"}
+RENDER_OUTPUT_OPTIONS = {"--imu"}
+"""Options that name a file ``optiloc render`` writes and other commands read (``track --imu``)."""
 HEREDOC = re.compile(r"<<(-?)\s*(['\"]?)(\w+)\2")
 SAVED = re.compile(r"save_\w+\(.*[\"']([\w.-]+)[\"']\)\s*$")
 
@@ -52,10 +54,11 @@ def _files(line: str, body: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
     tokens = shlex.split(HEREDOC.sub(" ", line), comments=True)
     reads: list[str] = []
     writes: list[str] = []
+    outputs = OUTPUT_OPTIONS | (RENDER_OUTPUT_OPTIONS if tokens[1:2] == ["render"] else set())
     for before, token in zip(["", *tokens], tokens, strict=False):
         if not _is_file(token):
             continue
-        (writes if before in OUTPUT_OPTIONS else reads).append(token)
+        (writes if before in outputs else reads).append(token)
     for body_line in body.splitlines():
         saved = SAVED.search(body_line)
         if saved and _is_file(saved.group(1)):

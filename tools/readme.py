@@ -852,7 +852,8 @@ def _walk_track(runs: Sequence[Run]) -> str:
     single_mean = (static["count"] * static["mean_m"] + moving["count"] * moving["mean_m"]) / fixes
     scores = {name: runs[k].document for name, k in (("cv", 6), ("imu", 7), ("smooth", 8))}
     rows = [
-        ("single-epoch `pose` at every frame (`locate --rate frame`)", single_mean, math.nan, math.nan, fixes),
+        ("single-epoch `pose` at every frame (`locate --rate frame`, 0.05 deg)", single_mean, math.nan, math.nan,
+         fixes),
         *((label, scores[name]["position"]["mean_m"], scores[name]["position"]["p95_m"],
            scores[name]["orientation_deg"]["mean"], scores[name]["frames"])
           for label, name in (("filter, constant velocity (`track`)", "cv"), ("filter + IMU (`track --imu`)", "imu"),
@@ -869,9 +870,9 @@ def _walk_track(runs: Sequence[Run]) -> str:
         "carried at up to 1.5 m/s under 15 beacons, 9-14 of them in view):\n\n"
         + body
         + f"\n\nWith the IMU the position NEES averages {imu['position_mean']:.2f} (3 for an honest covariance) and "
-        f"{pct(imu['position_inside_95_band'])} % of the frames lie inside its chi-square 95 % band. Single-epoch fixes "
-        f"are scored where `evaluate` scores fixes (consistent ones, in windows that do not straddle two legs of "
-        f"the walk)."
+        f"{pct(imu['position_inside_95_band'])} % of the frames lie inside its chi-square 95 % band. Single-epoch "
+        "fixes are scored where `evaluate` scores fixes (consistent ones, in windows that do not straddle two legs "
+        "of the walk)."
     )
 
 
@@ -1221,15 +1222,20 @@ BLOCKS: dict[str, Block] = _blocks(
     Block(
         "walk-track",
         (
-            cli(f"render walk -o {{tmp}}/walk.mp4 --codec h264 --duration-s {WALK_S} --truth {{tmp}}/walk.csv "
-                "--imu {tmp}/imu.csv --json"),
+            cli(
+                f"render walk -o {{tmp}}/walk.mp4 --codec h264 --duration-s {WALK_S} --truth {{tmp}}/walk.csv "
+                "--imu {tmp}/imu.csv --json"
+            ),
             cli("locate {tmp}/walk.mp4 --scene walk --method pose --rate frame -o {tmp}/single.csv --json"),
             cli("evaluate {tmp}/single.csv {tmp}/walk.csv --json"),
-            cli("track {tmp}/walk.mp4 --scene walk -o {tmp}/cv.csv --json"),
-            cli("track {tmp}/walk.mp4 --scene walk --imu {tmp}/imu.csv -o {tmp}/fused.csv --json"),
-            cli("track {tmp}/walk.mp4 --scene walk --imu {tmp}/imu.csv --smooth -o {tmp}/smooth.csv --json"),
+            cli("track {tmp}/walk.mp4 --scene walk --sigma-deg 0.01 -o {tmp}/cv.csv --json"),
+            cli("track {tmp}/walk.mp4 --scene walk --sigma-deg 0.01 --imu {tmp}/imu.csv -o {tmp}/fused.csv --json"),
+            cli(
+                "track {tmp}/walk.mp4 --scene walk --sigma-deg 0.01 --imu {tmp}/imu.csv --smooth -o {tmp}/smooth.csv "
+                "--json"
+            ),
             cli("evaluate {tmp}/cv.csv {tmp}/walk.csv --json"),
-            cli("evaluate {tmp}/fused.csv {tmp}/walk.csv --json"),
+            cli("evaluate {tmp}/fused.csv {tmp}/walk.csv --plot {tmp}/track.png --json"),
             cli("evaluate {tmp}/smooth.csv {tmp}/walk.csv --json"),
         ),
         _walk_track,

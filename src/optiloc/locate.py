@@ -342,7 +342,11 @@ def _frame_bearings(
     floor. All the window's centroids are unprojected at once."""
     best = _identify(window, plan, table, mixing)[0] if window.evenly_spaced and len(window.tracks) else {}
     names, tracks = list(best), list(best.values())
-    pixels = window.frame_centroids_px[tracks][:, columns.start : columns.stop].reshape(len(tracks), -1, 2)
+    if not tracks:
+        for column in columns:
+            yield Bearings([], np.zeros((0, 3)), np.zeros(0), float(window.times_s[column]))
+        return
+    pixels = window.frame_centroids_px[tracks][:, columns.start : columns.stop]
     lit = (window.frame_weights[tracks][:, columns.start : columns.stop] > 0) & camera.in_image(pixels)
     directions = np.full((*lit.shape, 3), np.nan)
     sigma = np.zeros(len(tracks))
@@ -520,7 +524,7 @@ def locate_image(
     spots, scale = name_spots(found, identifiers, row_rate_hz, rate_tolerance=rate_tolerance,
                               frequency_tolerance=frequency_tolerance)  # fmt: skip
     named = [k for k, spot in enumerate(spots) if spot.status == "identified" and camera.in_image(spot.centroid_px)]
-    solver, floor, options = method(method_name).name, _sigma_floor(sigma_floor_deg), solver_options or {}
+    solver, floor, options = method(method_name).name, math.radians(sigma_floor_deg), solver_options or {}
     # until the perspective term is taken out it is an error of the centroid: up to R^2 / (2 f) at 45 deg
     # off the disc's axis (f (r / d)^2 sin cos), about half that RMS over the views of a ceiling
     measured = {k: spots[k] for k in named}

@@ -124,3 +124,10 @@ def test_simulated_bearings_solve_back_to_their_pose(capsys, tmp_path):
     code, _, err = run(capsys, "solve", "simulate", "--beacons", str(room), "--position", "2.5,1.8", "-o",
                        str(bearings))  # fmt: skip
     assert code == 2 and "--position" in err
+    # the tilt known (the body's up direction, as an accelerometer reads it): the same pose
+    up = ",".join(f"{v:.12f}" for v in Rotation.from_euler("xyz", [5, -3, 40], degrees=True).inv().apply([0, 0, 1]))
+    aided = run_json(capsys, "solve", "--beacons", str(room), "--bearings", str(bearings), "--method", "pose",
+                     "--up", up)  # fmt: skip
+    assert aided[0]["method"] == "pose-gravity" and aided[0]["position_m"] == pytest.approx([2.5, 1.8, 0.9], abs=1e-6)
+    code, _, err = run(capsys, "solve", "--beacons", str(room), "--bearings", str(bearings), "--up", "0,0,1")
+    assert code == 2 and "--up is for --method pose" in err

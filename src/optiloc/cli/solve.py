@@ -85,6 +85,10 @@ def solve(
         float | None,
         typer.Option("--alert-limit", help="Fixes whose protection level exceeds this [m] become 'unavailable'."),
     ] = None,
+    up: Annotated[
+        str | None,
+        typer.Option("--up", help="pose: the body's up direction x,y,z (an accelerometer at rest); the tilt known."),
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Solve one fix per epoch of a bearings file.
@@ -113,12 +117,23 @@ def solve(
             options["step_m"] = grid_step_m
         else:
             options["prior_m"] = None if prior is None else parse_floats(prior, 3, ",", "--prior")
+    single = entry.single
+    if up is not None:
+        if entry.name != "pose":
+            raise InputError(f"--up is for --method pose (the tilt known, yaw and position found), not {entry.name}")
+        from optiloc.solve.gravity import pose_with_gravity
+
+        direction = parse_floats(up, 3, ",", "--up")
+
+        def single(epoch: Any, beacon_map: Any, **_: Any) -> Fix:
+            return pose_with_gravity(epoch, beacon_map, direction)
+
     fixes: list[Fix] = []
     try:
         with progress(not as_json and len(epochs) > 1) as step:
             for number, epoch in enumerate(epochs, start=1):
                 step(f"{entry.name}: epoch {number}/{len(epochs)}")
-                fixes.append(apply_alert_limit(entry.single(epoch, beacon_map, **options), alert_limit_m))
+                fixes.append(apply_alert_limit(single(epoch, beacon_map, **options), alert_limit_m))
     except OptilocError:
         if fixes:  # keep what was computed
             _report(fixes, entry.name, entry.summary, as_json)
