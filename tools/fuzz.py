@@ -81,6 +81,7 @@ COMMANDS: tuple[Command, ...] = tuple(
         ("model.yaml", "rss locate --beacons {leds.csv} --measurements {rss-wide.csv} --model {file} --json"),
         ("leds.csv", "rss locate --beacons {file} --measurements {rss-wide.csv} --json"),
         ("run.json", "bench --from {file} --json"),
+        ("track.csv", "evaluate {file} {truth.csv} --json"),
     )
 )  # fmt: skip
 
@@ -135,7 +136,28 @@ def make_seeds(folder: Path) -> dict[str, Path]:
     paths["run.json"] = folder / "run.json"
     saved = Path(__file__).resolve().parents[1] / "docs" / "bench" / "latest.json"
     paths["run.json"].write_text(saved.read_text())
+    paths.update(_track_seeds(folder))
     return paths
+
+
+def _track_seeds(folder: Path) -> dict[str, Path]:
+    """A track CSV of the walk's first 0.1 s (from its bearings, no video) and that stretch's truth."""
+    import math
+
+    from optiloc.scene import load_scene
+    from optiloc.track import PoseTracker
+    from optiloc.track.records import TrackWriter
+    from optiloc.track.simulate import frame_bearings
+
+    walk = load_scene("walk")
+    tracker = PoseTracker(walk.beacons)
+    with TrackWriter(folder / "track.csv") as writer:
+        for bearings in frame_bearings(walk, math.radians(1.0), frames=24)[1]:
+            writer.write(tracker.update(bearings))
+    with contextlib.redirect_stdout(io.StringIO()):
+        _optiloc(["render", "walk", "-o", str(folder / "walk"), "--codec", "png", "--duration-s", "0.1",
+                  "--truth", str(folder / "truth.csv"), "--json"])  # fmt: skip
+    return {"track.csv": folder / "track.csv", "truth.csv": folder / "truth.csv"}
 
 
 def _optiloc(argv: Sequence[str]) -> int:

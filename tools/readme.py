@@ -842,7 +842,7 @@ def _phone_photo(runs: Sequence[Run]) -> str:
     )
 
 
-WALK_S = 4
+WALK_S = 2
 """The stretch of the ``walk`` scene README's tracking block renders [s]."""
 
 
