@@ -27,6 +27,7 @@ def test_a_track_at_every_frame_and_its_scores(capsys, tmp_path, walk_clip):
     # the walk's camera is ideal: its systematic error (centroiding) is about 0.01 deg, not a calibration's 0.05
     summary = run_json(capsys, "track", str(clip), "--scene", "walk", "--sigma-deg", "0.01", "-o", str(track))
     assert summary["frames"] == 360 and summary["statuses"]["tracking"] >= 355  # a first pose may wait a frame
+    assert 0 < summary["latency_ms"]["median"] <= summary["latency_ms"]["p95"]
     scores = run_json(capsys, "evaluate", str(track), str(truth), "--plot", str(tmp_path / "track.png"))
     assert scores["frames"] == 360 and scores["position"]["mean_m"] < 0.01
     assert scores["orientation_deg"]["mean"] < 0.5

@@ -146,6 +146,8 @@ def _report(states: list[Any], tracker: Any, video: str, output: Path | None, el
         "video": video, "frames": len(states), "statuses": statuses, "rejected_bearings": tracker.rejected,
         "imu": with_imu, "smoothed": smoothed, "median_sigma_m": float(np.median(sigma)) if sigma else math.nan,
         "frames_per_s": len(states) / elapsed if elapsed > 0 else math.nan,
+        "latency_ms": {"median": 1e3 * float(np.median(tracker.latencies_s)),
+                       "p95": 1e3 * float(np.percentile(tracker.latencies_s, 95))},
         "output": str(output) if output is not None else None,
     }  # fmt: skip
     if output == STDIN:
@@ -163,8 +165,10 @@ def _report(states: list[Any], tracker: Any, video: str, output: Path | None, el
         if posed:
             last = posed[-1]
             stdout.print(f"last pose at {last.time_s:.3f} s: {' '.join(f'{v:.4f}' for v in last.position_m)} m")
+        latency = document["latency_ms"]
         stdout.print(f"median 3D sigma {1000 * document['median_sigma_m']:.1f} mm; {tracker.rejected} bearing(s) "
-                     f"rejected by the gate; {document['frames_per_s']:.0f} frames/s")  # fmt: skip
+                     f"rejected by the gate; {document['frames_per_s']:.0f} frames/s; the filter's latency "
+                     f"{latency['median']:.2f} ms median, {latency['p95']:.2f} ms p95 per frame")  # fmt: skip
         if output is not None:
             stdout.print(f"wrote {output}")
 

@@ -23,6 +23,7 @@ have status ``waiting`` and no pose.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from time import perf_counter
 from typing import Any, Literal
 
 import gtsam
@@ -112,10 +113,13 @@ class PoseTracker:
         self.counts = {status: 0 for status in TrackStatus}
         self.rejected = 0
         """Bearings refused by the gate so far."""
+        self.latencies_s: list[float] = []
+        """Each frame's time from its bearings to its state [s]: the causal filter's latency."""
 
     def update(self, bearings: Bearings) -> TrackState:
         """The state at ``bearings.time_s`` given this frame's bearings (those of unknown beacons are
         ignored) and every frame before."""
+        started = perf_counter()
         known = [k for k, name in enumerate(bearings.ids) if name in self.beacons.ids]
         ids = tuple(bearings.ids[k] for k in known)
         directions, sigma = bearings.directions[known], bearings.sigma_rad[known]
@@ -129,6 +133,7 @@ class PoseTracker:
         self._state = state
         self.counts[state.status] += 1
         self.rejected += len(state.rejected_ids)
+        self.latencies_s.append(perf_counter() - started)
         return state
 
     def _start(self, ids: tuple[str, ...], directions: FloatArray, sigma: FloatArray, time: float) -> TrackState:
