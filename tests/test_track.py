@@ -166,3 +166,30 @@ def test_frames_before_the_first_fix_wait_and_bad_input_is_refused(walk):
         TrackSettings(accel_density=math.inf)
     with pytest.raises(InputError, match="keep_history"):
         smooth(tracker, [state])
+
+
+def test_a_systematic_floor_widens_the_covariance_without_losing_the_track(walk, walk_start):
+    bearings = walk_start[1]
+    reference = PoseTracker(walk.beacons)
+    plain = [reference.update(b) for b in bearings[:40]][-1]
+    # a floor large enough that its single-epoch sigma alone passes lost_sigma_m: still tracked
+    settings = TrackSettings(systematic_sigma_rad=math.radians(4.0))
+    tracker = PoseTracker(walk.beacons, settings, keep_history=True)
+    states = [tracker.update(b) for b in bearings[:40]]
+    assert tracker.counts[TrackStatus.REINITIALISED] == 1 and tracker.counts[TrackStatus.TRACKING] == 39
+    assert np.trace(states[-1].covariance[:3, :3]) > 10 * np.trace(plain.covariance[:3, :3])
+    smoothed = smooth(tracker, states)  # the smoother keeps the part no frame removes
+    assert np.trace(smoothed[-1].covariance[:3, :3]) > 0.5 * np.trace(states[-1].covariance[:3, :3])
+
+
+def test_bad_imu_samples_and_settings_are_refused(walk):
+    from optiloc.imu import ImuSamples
+
+    empty = ImuSamples(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
+    nan = ImuSamples(np.arange(3.0), np.full((3, 3), np.nan), np.zeros((3, 3)))
+    backwards = ImuSamples(np.array([0.0, 2.0, 1.0]), np.zeros((3, 3)), np.zeros((3, 3)))
+    for samples, words in ((empty, "two samples"), (nan, "NaN"), (backwards, "increase")):
+        with pytest.raises(InputError, match=words):
+            PoseTracker(walk.beacons, imu=samples)
+    with pytest.raises(InputError, match="lag_s must be a number"):
+        TrackSettings(lag_s="1")  # type: ignore[arg-type]

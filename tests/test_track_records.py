@@ -78,3 +78,34 @@ def test_scores_of_a_consistent_track(run):
     object.__setattr__(shrunk, "covariance", shrunk.covariance / 100)
     assert score_track(shrunk, poses.positions_m, poses.rotations, np.full(240, 9)).inside_band_position < 0.5
     assert states[1].status is TrackStatus.REINITIALISED
+
+
+def test_broken_track_rows_are_refused(tmp_path, run):
+    _, _, states = run
+    path = tmp_path / "track.csv"
+    with TrackWriter(path) as writer:
+        for state in states[:5]:
+            writer.write(state)
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    for column, value, words in (("qw", "0", "unit quaternion"), ("c00", "0", "positive-definite"),
+                                 ("t_s", "nan", "finite")):  # fmt: skip
+        cells = lines[3].split(",")
+        cells[header.index(column)] = value
+        if column in ("qw",):
+            for name in ("qx", "qy", "qz"):
+                cells[header.index(name)] = "0"
+        if column == "c00":
+            for name in [f"c{i}{j}" for i in range(6) for j in range(6)]:
+                cells[header.index(name)] = "0"
+        broken = tmp_path / f"broken_{column}.csv"
+        broken.write_text("\n".join([*lines[:3], ",".join(cells), *lines[4:]]) + "\n")
+        with pytest.raises(FileFormatError, match=words):
+            load_track(broken)
+
+
+def test_a_ros_stamp_never_holds_a_whole_second_of_nanoseconds(run):
+    from dataclasses import replace
+
+    state = replace(run[2][5], time_s=1.9999999999)
+    assert ros_message(state)["header"]["stamp"] == {"sec": 2, "nanosec": 0}

@@ -42,7 +42,8 @@ def _run(scene: Any, bearings: list[Any], estimator: str, imu: Any, keep: bool) 
 
 @benchmark("track")
 def _bench_track(repeats: int) -> list[BenchRow]:
-    """The walk study (module notes)."""
+    """The walk study (module notes): one run of each (``repeats`` is not used: the 7200 frames are
+    their own repeats)."""
     from optiloc.imu import simulate_imu
     from optiloc.scene import load_scene
     from optiloc.solve import pose

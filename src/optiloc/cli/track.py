@@ -62,11 +62,12 @@ def track(
     ] = None,
     as_json: JsonOption = False,
 ) -> None:
-    """Track a moving camera: each frame's bearings update a pose-and-velocity filter (GTSAM).
+    """Track a moving camera: each frame's bearings update a pose-and-velocity filter.
 
-    Without --imu the motion model is constant velocity; with it, the IMU's samples are preintegrated
-    between frames. States are written to --output as they come (causal); with --smooth, after the
-    whole video, each given all frames."""
+    Without --imu the motion model is constant velocity; with it, the IMU's samples between frames move
+    the state (the EKF integrates them; --estimator graph preintegrates them in GTSAM). States are
+    written to --output as they come (causal); with --smooth, after the whole video, each given all
+    frames."""
     from optiloc.imu import ImuSamples, load_imu
     from optiloc.locate import track_video
     from optiloc.track import PoseTracker, TrackSettings, smooth

@@ -88,7 +88,7 @@ def pose_with_gravity(bearings: Bearings, beacons: BeaconMap, up_body: ArrayLike
     grid = np.arange(YAW_STEPS) * (2 * math.pi / YAW_STEPS)
     costs = np.array([cost(float(yaw)) for yaw in grid])
     if not (costs < _NO_FIT).any():
-        return fix_at(0.0)
+        return replace(fix_at(0.0), method="pose-gravity")
     step = 2 * math.pi / YAW_STEPS
     minima = [k for k in range(YAW_STEPS) if costs[k] <= costs[k - 1] and costs[k] <= costs[(k + 1) % YAW_STEPS]]
     refined = []

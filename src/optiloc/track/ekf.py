@@ -31,8 +31,8 @@ __all__ = ["ITERATIONS", "KalmanEstimator"]
 
 FloatArray = NDArray[np.float64]
 ITERATIONS = 3
-"""Most linearisations of one frame's update: another only while the last moved the state by more than
-:data:`RELINEARISE` (as iSAM2 relinearises a variable that moved by more than 0.1)."""
+"""Most linearisations of one frame's update: another only while the last moved the pose by more than
+:data:`RELINEARISE`."""
 RELINEARISE = 1e-2
 """[rad or m]."""
 _EYE3 = np.eye(3)

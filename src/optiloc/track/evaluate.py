@@ -99,6 +99,9 @@ def score_track(
     """Score a track whose frame ``k`` has the true position ``positions_m[k]``, orientation
     ``rotations[k]`` and ``beacons_in_view[k]`` beacons in view."""
     pose = track.has_pose
+    if not (len(positions_m) == len(rotations) == len(beacons_in_view) == len(track)):
+        raise InputError(f"score_track: {len(track)} frames of track but truths of {len(positions_m)}, "
+                         f"{len(rotations)} and {len(beacons_in_view)}")  # fmt: skip
     if not pose.any():
         raise InputError("the track has no frame with a pose: nothing to score")
     estimate, truth = track.positions_m[pose], positions_m[pose]

@@ -7,7 +7,8 @@ the causal estimate: each frame's state given the frames up to it. ``optiloc ben
 measures them side by side (DESIGN.md records the choice).
 
 Before a bearing is used it is gated: its error at the predicted pose against its predicted covariance
-(the state's, grown by the motion model, plus its own) must pass a chi-square test with 2 degrees of
+(the state's, grown by the motion model, with the systematic part's consider covariance, plus its own)
+must pass a chi-square test with 2 degrees of
 freedom at ``gate_probability``; a reflection or a misnamed beacon fails and is listed in
 ``rejected_ids``. A frame with no bearing left is coasted through (status ``coasting``; the covariance
 grows with the motion model). The filter has diverged when, for ``diverged_frames`` frames in a row,
@@ -70,6 +71,8 @@ class _Frame:
     beacons_m: FloatArray
     sigma_rad: FloatArray
     estimate: Estimate
+    systematic: FloatArray | None
+    """The consider covariance reported with the frame (:meth:`PoseTracker._consider`)."""
 
 
 @dataclass
@@ -102,7 +105,7 @@ class PoseTracker:
             raise InputError(f"estimator: expected one of {', '.join(ESTIMATORS)}, got {estimator!r}")
         self.beacons = beacons
         self.settings = settings or TrackSettings()
-        self.imu = ImuModel(imu, imu_spec or CONSUMER_IMU) if imu is not None else None
+        self.imu = ImuModel(_checked(imu), imu_spec or CONSUMER_IMU) if imu is not None else None
         self.estimator = estimator
         self._gate = float(chi2.ppf(1.0 - self.settings.gate_probability, 2))
         self._filter: Any = None
@@ -145,14 +148,14 @@ class PoseTracker:
         kind = ESTIMATORS[self.estimator]
         self._filter = kind(self.settings, self.imu, fix.orientation.as_matrix(), fix.position_m, time)
         self._suspect = 0
+        self._systematic = None
         beacons = self.beacons.positions_of(ids)
         return self._record(time, True, directions, beacons, sigma, TrackStatus.REINITIALISED, ids, ())
 
     def _step(self, ids: tuple[str, ...], directions: FloatArray, sigma: FloatArray, time: float) -> TrackState:
         predicted, covariance = self._filter.predict(time)
-        if self._systematic is not None:
-            covariance = covariance + self._systematic
-        if float(np.trace(covariance[3:, 3:])) > self.settings.lost_sigma_m**2:  # lost: restart, or coast on
+        # lost (the filter's own covariance, not the systematic part that no frame removes): restart or coast
+        if float(np.trace(covariance[3:, 3:])) > self.settings.lost_sigma_m**2:
             if len(ids) >= 3:
                 restarted = self._start(ids, directions, sigma, time)
                 if restarted.has_pose:
@@ -160,6 +163,8 @@ class PoseTracker:
             none = np.zeros((0, 3))
             return self._record(time, False, none, none, np.zeros(0), TrackStatus.COASTING, (), ())
         beacons = self.beacons.positions_of(ids)
+        if self._systematic is not None:
+            covariance = covariance + self._systematic
         passed, linearised = self._gated(predicted, covariance, directions, beacons, sigma)
         used = tuple(name for name, ok in zip(ids, passed, strict=True) if ok)
         rejected = tuple(name for name, ok in zip(ids, passed, strict=True) if not ok)
@@ -185,16 +190,18 @@ class PoseTracker:
                 status: TrackStatus, used: tuple[str, ...], rejected: tuple[str, ...],
                 linearised: Linearised | None = None) -> TrackState:  # fmt: skip
         estimate: Estimate = self._filter.correct(directions, beacons, sigma, linearised)
-        if self.history is not None:
-            self.history.frames.append(_Frame(time, start, directions, beacons, sigma, estimate))
         if self.settings.systematic_sigma_rad > 0 and len(directions) >= 3:
             self._systematic = self._consider(estimate, directions, beacons, linearised)
+        if self.history is not None:
+            self.history.frames.append(_Frame(time, start, directions, beacons, sigma, estimate, self._systematic))
         return estimate.state(time, status, used, rejected, self._systematic)
 
     def _consider(self, estimate: Estimate, directions: FloatArray, beacons: FloatArray,
                   linearised: Linearised | None) -> FloatArray | None:  # fmt: skip
         """The pose covariance ``(6, 6)`` (GTSAM's order) a systematic error of every bearing gives one
-        epoch of this geometry (None if it does not fix the pose)."""
+        epoch of this geometry; with fewer than three bearings, or a geometry that does not fix the
+        pose, the last one is kept (the systematic error of the beacons last seen, carried while
+        coasting)."""
         if linearised is None:
             e1, e2 = tangent_basis(directions)
             at = gtsam.Pose3(gtsam.Rot3(estimate.rotation), estimate.position_m)
@@ -224,6 +231,18 @@ class PoseTracker:
         # e^T S^-1 e of each 2x2 innovation covariance S = [[a, c], [c, d]], in closed form
         distance = (d * e[:, 0] ** 2 - 2 * c * e[:, 0] * e[:, 1] + a * e[:, 1] ** 2) / (a * d - c * c)
         return np.asarray(distance <= self._gate), (axes, errors, jacobian)
+
+
+def _checked(imu: ImuSamples) -> ImuSamples:
+    """IMU samples as the filter needs them (what :func:`optiloc.imu.load_imu` checks of a file)."""
+    times, gyro, accel = (np.asarray(a, dtype=np.float64) for a in (imu.times_s, imu.gyro_rad_s, imu.accel_m_s2))
+    if times.ndim != 1 or len(times) < 2 or gyro.shape != (len(times), 3) or accel.shape != (len(times), 3):
+        raise InputError("imu: expected at least two samples, times (n,) with rates and forces (n, 3)")
+    if not (np.all(np.isfinite(times)) and np.all(np.isfinite(gyro)) and np.all(np.isfinite(accel))):
+        raise InputError("imu: NaN or infinite samples")
+    if np.any(np.diff(times) <= 0):
+        raise InputError("imu: sample times must increase")
+    return ImuSamples(times, gyro, accel)
 
 
 def smooth(tracker: PoseTracker, states: list[TrackState]) -> list[TrackState]:
@@ -274,7 +293,8 @@ def smooth(tracker: PoseTracker, states: list[TrackState]) -> list[TrackState]:
         rotation = pose_k.rotation().matrix()
         estimate = Estimate(rotation, np.array(pose_k.translation()), np.array(result.atVector(v(k))),
                             body_to_state_covariance(rotation, joint))  # fmt: skip
-        smoothed.append(estimate.state(state.time_s, state.status, state.used_ids, state.rejected_ids))
+        systematic = history.frames[k].systematic
+        smoothed.append(estimate.state(state.time_s, state.status, state.used_ids, state.rejected_ids, systematic))
         k += 1
     return smoothed
 

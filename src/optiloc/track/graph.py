@@ -147,6 +147,8 @@ class GraphEstimator:
             grown = measurements.preintMeasCov()  # (15, 15): rotation, position, velocity, biases
             body[:3, :3] += grown[:3, :3]
             body[3:, 3:] += grown[3:6, 3:6]
+            # the velocity's own uncertainty carried over the step, as without the IMU
+            body[3:, 3:] += last.rotation.T @ (last.covariance[6:, 6:] * step**2) @ last.rotation
         else:
             predicted = gtsam.NavState(before.attitude(), last.position_m + last.velocity_m_s * step, last.velocity_m_s)
             body[:3, :3] += self.settings.turn_density * step * np.eye(3)

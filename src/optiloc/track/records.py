@@ -76,11 +76,11 @@ def ros_message(state: TrackState, frame_id: str = "map") -> dict[str, Any]:
     """A state with a pose as the fields of ROS 2 ``geometry_msgs/msg/PoseWithCovarianceStamped``."""
     if state.rotation is None:
         raise InputError(f"frame at {state.time_s:g} s has no pose (status {state.status.value})")
-    seconds = math.floor(state.time_s)
+    seconds, nanoseconds = divmod(round(state.time_s * 1e9), 1_000_000_000)  # never a nanosec of 1e9
     x, y, z = (float(v) for v in state.position_m)
     qx, qy, qz, qw = (float(v) for v in state.rotation.as_quat())
     return {
-        "header": {"stamp": {"sec": seconds, "nanosec": round((state.time_s - seconds) * 1e9)}, "frame_id": frame_id},
+        "header": {"stamp": {"sec": seconds, "nanosec": nanoseconds}, "frame_id": frame_id},
         "pose": {
             "pose": {"position": {"x": x, "y": y, "z": z}, "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}},
             "covariance": [float(v) for v in state.covariance[:6, :6].reshape(-1)],
@@ -229,8 +229,15 @@ def load_track(path: str | Path) -> Track:
         raise FileFormatError(file_path, "", "no frames; expected a header and a row per frame")
     table = np.array(numbers)
     times = table[:, 0]
-    if np.any(np.diff(times) <= 0):
-        raise FileFormatError(file_path, "t_s", "times must increase from row to row")
+    if not np.all(np.isfinite(times)) or np.any(np.diff(times) <= 0):
+        raise FileFormatError(file_path, "t_s", "times must be finite and increase from row to row")
+    posed = np.isfinite(table[:, 1:8]).all(axis=1)
+    for k in np.flatnonzero(posed):
+        covariance = table[k, 17:53].reshape(6, 6)
+        if not 0.5 < float(np.linalg.norm(table[k, 4:8])) < 2.0:
+            raise FileFormatError(file_path, f"row {k + 1}", "qx,qy,qz,qw: expected a unit quaternion")
+        if not np.all(np.isfinite(covariance)) or np.linalg.eigvalsh(0.5 * (covariance + covariance.T))[0] <= 0:
+            raise FileFormatError(file_path, f"row {k + 1}", "c00-c55: expected a positive-definite covariance")
     return Track(
         times_s=times, status=tuple(t[0] for t in texts), positions_m=table[:, 1:4], quaternions=table[:, 4:8],
         velocities_m_s=table[:, 8:11], covariance=table[:, 17:53].reshape(-1, 6, 6),

@@ -38,7 +38,8 @@ class TrackStatus(enum.Enum):
     COASTING = "coasting"
     """No bearing was used (none in view, or every one gated out): the motion model's prediction."""
     REINITIALISED = "reinitialised"
-    """The state restarted from this frame's single-epoch pose (first frame, or the filter diverged)."""
+    """The state restarted from this frame's single-epoch pose: the first frame, a diverged filter, or
+    a lost track (its 3D sigma beyond ``lost_sigma_m``)."""
     WAITING = "waiting"
     """No state yet: no frame so far had a consistent single-epoch pose. No position."""
 
@@ -57,7 +58,7 @@ class TrackSettings:
     gate_probability : float
         A bearing whose error is less likely than this under its predicted covariance is rejected.
     lag_s : float
-        States older than this are marginalised out of the causal filter [s].
+        The ``graph`` estimator's window: states older than this are marginalised out [s].
     diverged_frames : int
         Frames in a row with most bearings gated out before the filter restarts.
     systematic_sigma_rad : float
@@ -87,6 +88,11 @@ class TrackSettings:
     initial_gyro_bias_rad_s: float = 0.02
 
     def __post_init__(self) -> None:
+        for name in ("accel_density", "turn_density", "lag_s", "lost_sigma_m", "initial_speed_m_s",
+                     "initial_accel_bias_m_s2", "initial_gyro_bias_rad_s", "systematic_sigma_rad",
+                     "gate_probability", "diverged_frames"):  # fmt: skip
+            if not isinstance(getattr(self, name), int | float) or isinstance(getattr(self, name), bool):
+                raise InputError(f"track settings: {name} must be a number, got {getattr(self, name)!r}")
         for name in ("accel_density", "turn_density", "lag_s", "lost_sigma_m", "initial_speed_m_s",
                      "initial_accel_bias_m_s2", "initial_gyro_bias_rad_s"):  # fmt: skip
             value = getattr(self, name)
