@@ -193,3 +193,14 @@ def test_bad_imu_samples_and_settings_are_refused(walk):
             PoseTracker(walk.beacons, imu=samples)
     with pytest.raises(InputError, match="lag_s must be a number"):
         TrackSettings(lag_s="1")  # type: ignore[arg-type]
+
+
+def test_with_an_imu_an_ambiguous_first_pose_is_resolved_by_gravity(walk, walk_start):
+    poses, bearings = walk_start
+    first = bearings[0]
+    three = [0, 1, 3]  # this frame's beacons 0, 1 and 3: pose alone is ambiguous, its first choice 1.6 m off
+    epoch = Bearings([first.ids[k] for k in three], first.directions[three], first.sigma_rad[three], first.time_s)
+    assert PoseTracker(walk.beacons).update(epoch).status is TrackStatus.WAITING
+    state = PoseTracker(walk.beacons, imu=simulate_imu(walk), imu_spec=walk.imu).update(epoch)
+    assert state.status is TrackStatus.REINITIALISED
+    assert np.linalg.norm(state.position_m - poses.positions_m[0]) < 0.5  # measured 0.25 m

@@ -14,8 +14,9 @@ freedom at ``gate_probability``; a reflection or a misnamed beacon fails and is 
 grows with the motion model). The filter has diverged when, for ``diverged_frames`` frames in a row,
 at least three bearings were offered and more than half were gated out while a single-epoch pose
 (:func:`optiloc.solve.pose`) of the same bearings is consistent: it restarts from that pose (status
-``reinitialised``). It starts at the first frame whose single-epoch pose is consistent; frames before
-have status ``waiting`` and no pose.
+``reinitialised``). It starts at the first frame whose single-epoch pose is consistent (with an IMU,
+an ambiguous one is resolved by the accelerometer's up direction:
+:func:`optiloc.solve.gravity.pose_with_gravity`); frames before have status ``waiting`` and no pose.
 
 :func:`smooth` gives every frame's state given all frames: the whole run as one GTSAM factor graph
 (the same factors as the ``graph`` estimator's), solved from the causal estimates.
@@ -38,7 +39,8 @@ from optiloc.errors import InputError
 from optiloc.geometry import tangent_basis
 from optiloc.imu import ImuSamples
 from optiloc.scene import Imu
-from optiloc.solve import pose
+from optiloc.solve import FixStatus, pose
+from optiloc.solve.gravity import pose_with_gravity
 from optiloc.track.ekf import KalmanEstimator
 from optiloc.track.factors import bearing_errors, bearing_factor
 from optiloc.track.graph import GraphEstimator, b, imu_params, motion_factors, start_factors, v, x
@@ -142,7 +144,12 @@ class PoseTracker:
     def _start(self, ids: tuple[str, ...], directions: FloatArray, sigma: FloatArray, time: float) -> TrackState:
         if len(ids) < 3:
             return waiting(time)
-        fix = pose(Bearings(ids, directions, sigma, time), self.beacons)
+        bearings = Bearings(ids, directions, sigma, time)
+        fix = pose(bearings, self.beacons)
+        if fix.status is FixStatus.AMBIGUOUS and self.imu is not None and self.imu.covers(time, time):
+            # the accelerometer's reading (the body's up, near rest) fixes the tilt: most such poses resolve
+            aided = pose_with_gravity(bearings, self.beacons, self.imu.mounting @ self.imu.accel_at(time))
+            fix = aided if aided.status.consistent else fix
         if not fix.status.consistent or fix.orientation is None:
             return waiting(time)
         kind = ESTIMATORS[self.estimator]

@@ -71,6 +71,11 @@ class ImuModel:
         times = self.samples.times_s
         return bool(times[0] <= start and end <= times[-1])
 
+    def accel_at(self, time_s: float) -> FloatArray:
+        """The specific force at ``time_s`` [m/s^2] (IMU axes), interpolated between samples."""
+        samples = self.samples
+        return np.array([np.interp(time_s, samples.times_s, samples.accel_m_s2[:, j]) for j in range(3)])
+
     def pieces(self, start: float, end: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Specific forces ``(m, 3)`` [m/s^2], angular rates ``(m, 3)`` [rad/s] (IMU axes) and durations
         ``(m,)`` [s] of the pieces of ``[start, end]`` (module notes)."""
