@@ -22,6 +22,7 @@ __all__ = [
     "MAX_TEXT_BYTES",
     "STDIN",
     "CsvStream",
+    "LineStream",
     "csv_records",
     "csv_stream",
     "finite_number",
@@ -248,8 +249,8 @@ STDIN = Path("-")
 """The path that stands for standard input (a video piped in) or output (fixes streamed out)."""
 
 
-class CsvStream:
-    """A CSV file written a row at a time and flushed, so that the rows written survive whatever
+class LineStream:
+    """A text file written a line at a time and flushed, so that the lines written survive whatever
     happens later (use as a context manager); ``-`` writes to standard output (left open).
 
     Raises
@@ -258,26 +259,23 @@ class CsvStream:
         The path is a folder or cannot be written.
     """
 
-    def __init__(self, path: str | Path, header: Iterable[str]) -> None:
+    def __init__(self, path: str | Path, kind: str = "text", newline: str | None = None) -> None:
         self.path = Path(path)
         self._owned = self.path != STDIN
         if not self._owned:
             self._file: TextIO = sys.stdout
         elif self.path.is_dir():
-            raise OutputError(self.path, "is a folder; expected a CSV file name")
+            raise OutputError(self.path, f"is a folder; expected a {kind} file name")
         else:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
-                # newline="": the csv writer writes its own line ends, which text mode must not translate
-                self._file = self.path.open("w", newline="", encoding="utf-8")
+                self._file = self.path.open("w", newline=newline, encoding="utf-8")
             except OSError as error:
                 raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
-        self._writer = csv.writer(self._file)
-        self._writer.writerow(list(header))
         self.count = 0
 
-    def write_row(self, values: Iterable[object]) -> None:
-        self._writer.writerow(list(values))
+    def write_line(self, text: str) -> None:
+        self._file.write(text + "\n")
         self._file.flush()
         self.count += 1
 
@@ -287,8 +285,32 @@ class CsvStream:
         else:
             self._file.flush()
 
-    def __enter__(self) -> CsvStream:
+    def __enter__(self) -> LineStream:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class CsvStream(LineStream):
+    """A CSV file written a row at a time and flushed (:class:`LineStream`).
+
+    Raises
+    ------
+    OutputError
+        The path is a folder or cannot be written.
+    """
+
+    def __init__(self, path: str | Path, header: Iterable[str]) -> None:
+        # newline="": the csv writer writes its own line ends, which text mode must not translate
+        super().__init__(path, "CSV", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(list(header))
+
+    def write_row(self, values: Iterable[object]) -> None:
+        self._writer.writerow(list(values))
+        self._file.flush()
+        self.count += 1
+
+    def __enter__(self) -> CsvStream:
+        return self

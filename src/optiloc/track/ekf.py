@@ -22,8 +22,7 @@ import gtsam
 import numpy as np
 from numpy.typing import NDArray
 
-from optiloc.geometry import tangent_basis
-from optiloc.track.factors import bearing_errors
+from optiloc.track.factors import bearing_errors, normal_axes
 from optiloc.track.motion import ImuModel, velocity_covariance
 from optiloc.track.state import Estimate, Linearised, TrackSettings
 
@@ -72,7 +71,7 @@ class KalmanEstimator:
         spread = [1.0] * 6 + [settings.initial_speed_m_s**2] * 3
         if imu is not None:
             spread += [settings.initial_accel_bias_m_s2**2] * 3 + [settings.initial_gyro_bias_rad_s**2] * 3
-            self._mounting = imu.mounting
+            self._mounting, self._densities = imu.mounting, imu.densities
             self._gravity = np.array([0.0, 0.0, -imu.spec.gravity_m_s2])
         self._covariance = np.diag(spread)
         self._time = time_s
@@ -104,15 +103,14 @@ class KalmanEstimator:
         noise[:3, :3] = settings.turn_density * step * _EYE3
         noise[3:9, 3:9] = velocity_covariance(step, settings.accel_density)
         if self.imu is not None:
-            spec = self.imu.spec
-            noise[9:12, 9:12] = max(spec.accel_bias_walk, 1e-6) ** 2 * step * _EYE3
-            noise[12:15, 12:15] = max(spec.gyro_bias_walk, 1e-7) ** 2 * step * _EYE3
+            _, _, gyro_walk, accel_walk = self.imu.densities
+            noise[9:12, 9:12] = accel_walk**2 * step * _EYE3
+            noise[12:15, 12:15] = gyro_walk**2 * step * _EYE3
         self._covariance = transition @ self._covariance @ transition.T + noise
 
     def _integrate(self, accel: FloatArray, gyro: FloatArray, dt: float) -> None:
         """One IMU piece (module notes) and its error's transition and noise."""
-        assert self.imu is not None
-        spec, mounting, rotation = self.imu.spec, self._mounting, self._rotation
+        mounting, rotation = self._mounting, self._rotation
         rate = mounting @ (gyro - self._bias[3:])
         force = mounting @ (accel - self._bias[:3])
         step = _exp(rate * dt)
@@ -129,15 +127,15 @@ class KalmanEstimator:
         transition[3:6, 9:12] = -0.5 * rotation @ mounting * dt * dt
         transition[6:9, 0:3] = -turned * dt
         transition[6:9, 9:12] = -rotation @ mounting * dt
-        gyro_var = max(spec.gyro_noise_density, 1e-6) ** 2 * dt
-        accel_var = max(spec.accel_noise_density, 1e-5) ** 2 * dt
+        gyro_density, accel_density, gyro_walk, accel_walk = self._densities
+        gyro_var, accel_var = gyro_density**2 * dt, accel_density**2 * dt
         noise = np.zeros((15, 15))
         noise[0:3, 0:3] = gyro_var * _EYE3
         noise[3:6, 3:6] = accel_var * dt * dt / 3 * _EYE3
         noise[3:6, 6:9] = noise[6:9, 3:6] = accel_var * dt / 2 * _EYE3
         noise[6:9, 6:9] = accel_var * _EYE3
-        noise[9:12, 9:12] = max(spec.accel_bias_walk, 1e-6) ** 2 * dt * _EYE3
-        noise[12:15, 12:15] = max(spec.gyro_bias_walk, 1e-7) ** 2 * dt * _EYE3
+        noise[9:12, 9:12] = accel_walk**2 * dt * _EYE3
+        noise[12:15, 12:15] = gyro_walk**2 * dt * _EYE3
         self._covariance = transition @ self._covariance @ transition.T + noise
 
     # ------------------------------------------------------------------------------ bearings
@@ -152,11 +150,7 @@ class KalmanEstimator:
 
     def _update(self, directions: FloatArray, beacons_m: FloatArray, sigma_rad: FloatArray,
                 linearised: Linearised | None) -> None:  # fmt: skip
-        if linearised is None:
-            e1, e2 = tangent_basis(directions)
-            axes = np.stack([e1, e2], axis=1)
-        else:
-            axes = linearised[0]
+        axes = normal_axes(directions) if linearised is None else linearised[0]
         prior, size = self._covariance, len(self._covariance)
         noise = np.repeat(np.asarray(sigma_rad, dtype=np.float64) ** 2, 2)
         rotation0, position0 = self._rotation, self._position

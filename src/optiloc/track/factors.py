@@ -24,9 +24,16 @@ from numpy.typing import NDArray
 from optiloc.geometry import tangent_basis
 from optiloc.track.motion import velocity_covariance
 
-__all__ = ["bearing_errors", "bearing_factor", "velocity_factor"]
+__all__ = ["bearing_errors", "bearing_factor", "normal_axes", "velocity_factor"]
 
 FloatArray = NDArray[np.float64]
+
+
+def normal_axes(directions: FloatArray) -> FloatArray:
+    """Each bearing's two axes ``(n, 2, 3)`` normal to it (:func:`optiloc.geometry.tangent_basis`): its
+    error is the predicted direction resolved on them."""
+    e1, e2 = tangent_basis(directions)
+    return np.stack([e1, e2], axis=1)
 
 
 def bearing_errors(pose: Any, beacons_m: FloatArray, axes: FloatArray,
@@ -67,8 +74,7 @@ def bearing_errors(pose: Any, beacons_m: FloatArray, axes: FloatArray,
 def bearing_factor(key: int, directions: FloatArray, beacons_m: FloatArray, sigma_rad: FloatArray) -> Any:
     """One frame's bearings ``(n, 3)`` (body frame, unit) to beacons ``(n, 3)`` [m], each of angular
     standard deviation ``sigma_rad`` ``(n,)`` [rad], as one factor on the pose ``key``."""
-    e1, e2 = tangent_basis(directions)
-    axes = np.stack([e1, e2], axis=1)
+    axes = normal_axes(directions)
     beacons = np.array(beacons_m, dtype=np.float64)
     noise = gtsam.noiseModel.Diagonal.Sigmas(np.repeat(np.asarray(sigma_rad, dtype=np.float64), 2))
 

@@ -36,13 +36,12 @@ from scipy.stats import chi2
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
 from optiloc.errors import InputError
-from optiloc.geometry import tangent_basis
 from optiloc.imu import ImuSamples
 from optiloc.scene import Imu
 from optiloc.solve import FixStatus, pose
 from optiloc.solve.gravity import pose_with_gravity
 from optiloc.track.ekf import KalmanEstimator
-from optiloc.track.factors import bearing_errors, bearing_factor
+from optiloc.track.factors import bearing_errors, bearing_factor, normal_axes
 from optiloc.track.graph import GraphEstimator, b, imu_params, motion_factors, start_factors, v, x
 from optiloc.track.motion import CONSUMER_IMU, ImuModel
 from optiloc.track.state import (
@@ -210,9 +209,8 @@ class PoseTracker:
         pose, the last one is kept (the systematic error of the beacons last seen, carried while
         coasting)."""
         if linearised is None:
-            e1, e2 = tangent_basis(directions)
             at = gtsam.Pose3(gtsam.Rot3(estimate.rotation), estimate.position_m)
-            jacobian = bearing_errors(at, beacons, np.stack([e1, e2], axis=1), jacobian=True)[1]
+            jacobian = bearing_errors(at, beacons, normal_axes(directions), jacobian=True)[1]
         else:
             jacobian = linearised[2]
         assert jacobian is not None
@@ -225,8 +223,7 @@ class PoseTracker:
                sigma: FloatArray) -> tuple[NDArray[np.bool_], Linearised]:  # fmt: skip
         """Which bearings pass the chi-square gate at the predicted pose (covariance in GTSAM's order),
         and the bearings linearised there."""
-        e1, e2 = tangent_basis(directions)
-        axes = np.stack([e1, e2], axis=1)
+        axes = normal_axes(directions)
         errors, jacobian = bearing_errors(predicted, beacons, axes, jacobian=True)
         assert jacobian is not None
         if len(directions) == 0:

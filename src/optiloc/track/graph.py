@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from optiloc.scene import Imu
 from optiloc.track.factors import bearing_factor, velocity_factor
-from optiloc.track.motion import ImuModel, mounting
+from optiloc.track.motion import ImuModel, imu_densities, mounting
 from optiloc.track.state import (
     Estimate,
     Linearised,
@@ -55,11 +55,11 @@ def b(k: int) -> int:
 def imu_params(spec: Imu) -> Any:
     """GTSAM's preintegration parameters for an IMU (z up, gravity down, its mounting on the camera)."""
     params = gtsam.PreintegrationCombinedParams.MakeSharedU(spec.gravity_m_s2)
-    # a noiseless log still gets a little: GTSAM needs positive-definite covariances
-    params.setGyroscopeCovariance(max(spec.gyro_noise_density, 1e-6) ** 2 * np.eye(3))
-    params.setAccelerometerCovariance(max(spec.accel_noise_density, 1e-5) ** 2 * np.eye(3))
-    params.setBiasOmegaCovariance(max(spec.gyro_bias_walk, 1e-7) ** 2 * np.eye(3))
-    params.setBiasAccCovariance(max(spec.accel_bias_walk, 1e-6) ** 2 * np.eye(3))
+    gyro, accel, gyro_walk, accel_walk = imu_densities(spec)
+    params.setGyroscopeCovariance(gyro**2 * np.eye(3))
+    params.setAccelerometerCovariance(accel**2 * np.eye(3))
+    params.setBiasOmegaCovariance(gyro_walk**2 * np.eye(3))
+    params.setBiasAccCovariance(accel_walk**2 * np.eye(3))
     params.setIntegrationCovariance(1e-10 * np.eye(3))
     params.setBodyPSensor(gtsam.Pose3(gtsam.Rot3(mounting(spec)), np.zeros(3)))
     return params
@@ -97,8 +97,9 @@ def motion_factors(k: int, start_s: float, end_s: float, settings: TrackSettings
         factors.add(gtsam.CombinedImuFactor(x(k - 1), v(k - 1), x(k), v(k), b(k - 1), b(k), measurements))
         return factors, measurements
     if imu is not None:  # outside the IMU's span: the biases hold, loosely
-        walk = np.r_[np.full(3, imu.spec.accel_bias_walk), np.full(3, imu.spec.gyro_bias_walk)]
-        noise = gtsam.noiseModel.Diagonal.Sigmas(np.maximum(walk, 1e-6) * math.sqrt(step))
+        _, _, gyro_walk, accel_walk = imu.densities
+        walk = np.r_[np.full(3, accel_walk), np.full(3, gyro_walk)]
+        noise = gtsam.noiseModel.Diagonal.Sigmas(walk * math.sqrt(step))
         factors.add(gtsam.BetweenFactorConstantBias(b(k - 1), b(k), gtsam.imuBias.ConstantBias(), noise))
     factors.add(velocity_factor((x(k - 1), x(k)), (v(k - 1), v(k)), step, settings.accel_density))
     turn = math.sqrt(settings.turn_density * step)

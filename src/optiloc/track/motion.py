@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 from optiloc.imu import ImuSamples
 from optiloc.scene import Imu
 
-__all__ = ["CONSUMER_IMU", "ImuModel", "mounting", "velocity_covariance"]
+__all__ = ["CONSUMER_IMU", "ImuModel", "imu_densities", "mounting", "velocity_covariance"]
 
 FloatArray = NDArray[np.float64]
 
@@ -41,6 +41,13 @@ def velocity_covariance(step_s: float, accel_density: float) -> FloatArray:
     covariance = np.kron(block, np.eye(3))
     covariance.flags.writeable = False
     return covariance
+
+
+def imu_densities(spec: Imu) -> tuple[float, float, float, float]:
+    """The gyro's and accelerometer's noise densities and bias walks, each at least a little (1e-6,
+    1e-5, 1e-7, 1e-6): a noiseless log still needs positive-definite covariances in both estimators."""
+    return (max(spec.gyro_noise_density, 1e-6), max(spec.accel_noise_density, 1e-5),
+            max(spec.gyro_bias_walk, 1e-7), max(spec.accel_bias_walk, 1e-6))  # fmt: skip
 
 
 def mounting(spec: Imu) -> FloatArray:
@@ -66,6 +73,11 @@ class ImuModel:
     @property
     def mounting(self) -> FloatArray:
         return mounting(self.spec)
+
+    @property
+    def densities(self) -> tuple[float, float, float, float]:
+        """Gyro and accelerometer noise densities and their bias walks (:func:`imu_densities`)."""
+        return imu_densities(self.spec)
 
     def covers(self, start: float, end: float) -> bool:
         times = self.samples.times_s

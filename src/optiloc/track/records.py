@@ -17,17 +17,16 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from optiloc._files import STDIN, CsvStream, csv_stream
-from optiloc.errors import FileFormatError, InputError, OutputError
+from optiloc._files import CsvStream, LineStream, csv_stream
+from optiloc.errors import FileFormatError, InputError
 from optiloc.track.state import TrackState
 
 __all__ = ["TRACK_COLUMNS", "TRACK_FORMATS", "Track", "TrackWriter", "load_track", "ros_message", "track_row"]
@@ -109,37 +108,23 @@ class TrackWriter:
     def __init__(self, path: str | Path, form: str = "csv", frame_id: str = "map") -> None:
         if form not in TRACK_FORMATS:
             raise InputError(f"--format: expected one of {', '.join(TRACK_FORMATS)}, got {form!r}")
-        self.path, self.form, self.frame_id, self.count = Path(path), form, frame_id, 0
-        self._csv = CsvStream(path, TRACK_COLUMNS) if form == "csv" else None
-        self._file: TextIO | None = None
-        if self._csv is None:
-            if self.path == STDIN:
-                self._file = sys.stdout
-            elif self.path.is_dir():
-                raise OutputError(self.path, "is a folder; expected a file name")
-            else:
-                try:
-                    self.path.parent.mkdir(parents=True, exist_ok=True)
-                    self._file = self.path.open("w", encoding="utf-8")
-                except OSError as error:
-                    raise OutputError(self.path, f"cannot write the file: {error.strerror or error}") from None
+        self.form, self.frame_id = form, frame_id
+        self._stream = CsvStream(path, TRACK_COLUMNS) if form == "csv" else LineStream(path, "JSON lines")
 
     def write(self, state: TrackState) -> None:
-        if self._csv is not None:
-            self._csv.write_row(_cell(v) for v in track_row(state).values())
-        elif self._file is not None:
-            if self.form == "ros" and not state.has_pose:
-                return
+        if isinstance(self._stream, CsvStream):
+            self._stream.write_row(_cell(v) for v in track_row(state).values())
+        elif self.form == "json" or state.has_pose:  # ROS has no message for a frame with no pose
             record = ros_message(state, self.frame_id) if self.form == "ros" else _json_record(state)
-            self._file.write(json.dumps(record) + "\n")
-            self._file.flush()
-        self.count += 1
+            self._stream.write_line(json.dumps(record))
+
+    @property
+    def count(self) -> int:
+        """Rows or lines written."""
+        return self._stream.count
 
     def close(self) -> None:
-        if self._csv is not None:
-            self._csv.close()
-        elif self._file is not None and self.path != STDIN:
-            self._file.close()
+        self._stream.close()
 
     def __enter__(self) -> TrackWriter:
         return self
