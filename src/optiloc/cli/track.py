@@ -156,8 +156,10 @@ def _report(states: list[Any], tracker: Any, video: str, output: Path | None, el
         return
 
     def render_text() -> None:
-        table = Table(title=f"{video}: {len(states)} frames tracked ({'IMU' if with_imu else 'constant velocity'}"
-                            f"{', smoothed' if smoothed else ''})")  # fmt: skip
+        # the heading on a line of its own: as a title it would wrap to the two columns' width
+        stdout.print(f"{video}: {len(states)} frames tracked ({'IMU' if with_imu else 'constant velocity'}"
+                     f"{', smoothed' if smoothed else ''})")  # fmt: skip
+        table = Table()
         for column in ("status", "frames"):
             table.add_column(column, justify="right")
         for name, count in sorted(statuses.items()):
