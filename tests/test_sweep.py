@@ -7,6 +7,7 @@ from typing import Any
 
 import pytest
 
+from optiloc._parallel import separate_cluster
 from optiloc.errors import InputError
 from optiloc.sweep import SWEEP_COLUMNS, evaluate_point, run_sweep, sweep_grid
 from tests.cli._helpers import run, run_json
@@ -44,6 +45,13 @@ def test_a_two_worker_cluster_gives_the_serial_table():
     seen: list[dict[str, Any]] = []
     parallel = run_sweep(points, workers=2, on_row=seen.append)
     assert _same(serial, parallel) and sorted(row["index"] for row in seen) == list(range(8))
+
+
+def test_a_cluster_running_in_its_own_processes_gives_the_serial_table():
+    points = _grid(trials=3)
+    with separate_cluster(1) as address:
+        assert address.startswith("tcp://")
+        assert _same(run_sweep(points), run_sweep(points, scheduler=address))
 
 
 def test_an_interrupted_sweep_has_handed_over_the_rows_it_finished():

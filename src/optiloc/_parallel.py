@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 from optiloc.errors import InputError
 
-__all__ = ["CONNECT_S", "local_cluster", "run_tasks"]
+__all__ = ["CONNECT_S", "local_cluster", "run_tasks", "separate_cluster", "worker_environment"]
 
 Item = TypeVar("Item")
 _LOCAL_WORKERS = {
@@ -22,6 +23,13 @@ CONNECT_S = 5.0
 """Seconds a scheduler address has to answer."""
 
 
+def worker_environment() -> dict[str, str]:
+    """:data:`_LOCAL_WORKERS` as the environment variables that configure Dask's command-line scheduler
+    and workers (``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``, ...)."""
+    return {"DASK_" + key.upper().replace(".", "__").replace("-", "_"): repr(value)
+            for key, value in _LOCAL_WORKERS.items()}  # fmt: skip
+
+
 def local_cluster(workers: int) -> Any:
     """A ``distributed.LocalCluster`` of ``workers`` single-threaded processes configured as
     :data:`_LOCAL_WORKERS` (close it when done)."""
@@ -30,6 +38,43 @@ def local_cluster(workers: int) -> Any:
 
     with dask.config.set(_LOCAL_WORKERS):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
+
+
+@contextmanager
+def separate_cluster(workers: int) -> Iterator[str]:
+    """The address of a Dask cluster running in processes of its own (``dask scheduler`` and ``dask
+    worker --nworkers``, configured as a local cluster's workers: :func:`worker_environment`),
+    stopped on exit."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    from distributed import Client
+
+    environment = {**os.environ, **worker_environment()}
+    with tempfile.TemporaryDirectory() as folder:
+        file = str(Path(folder) / "scheduler.json")
+        commands = (
+            ["distributed.cli.dask_scheduler", "--scheduler-file", file, "--port", "0", "--dashboard-address", ":0"],
+            ["distributed.cli.dask_worker", "--scheduler-file", file, "--nworkers", str(workers), "--nthreads", "1",
+             "--no-dashboard"],
+        )  # fmt: skip
+        processes = [
+            subprocess.Popen([sys.executable, "-m", *command], env=environment, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+            for command in commands
+        ]  # fmt: skip
+        try:
+            with Client(scheduler_file=file, timeout=60) as client:
+                client.wait_for_workers(workers, timeout=60)
+                address = str(client.scheduler.address)
+            yield address
+        finally:
+            for process in reversed(processes):
+                process.terminate()
+                process.wait(timeout=30)
 
 
 def run_tasks(

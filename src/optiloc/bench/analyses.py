@@ -172,11 +172,12 @@ def _bench_rss(repeats: int) -> list[BenchRow]:
 @benchmark("sweep")
 def _bench_sweep(repeats: int) -> list[BenchRow]:
     """A design sweep of 200 points (2 layouts x 5 densities x 2 ceiling heights x 10 fields of view
-    over an 8 x 6 m room, 400 Monte Carlo receivers a point) on a local Dask cluster of two workers,
-    started for it, against the same sweep in one process; the two tables must be identical. The
-    faster of two runs each, alternating, the cluster's start and shutdown included (what ``optiloc
-    sweep --workers 2`` costs), and on a cluster already running (``--scheduler``: the scaling
-    alone)."""
+    over an 8 x 6 m room, 400 Monte Carlo receivers a point) on two Dask workers against the same sweep
+    in one process; the three tables must be identical. Two ways: a local cluster started for the sweep
+    and shut down after it (what ``optiloc sweep --workers 2`` costs), and a cluster already running in
+    processes of its own (``dask scheduler`` and ``dask worker``, as ``--scheduler`` uses: the scaling
+    alone). Three rounds, each running all three in turn (a slow spell of the machine hits all), the
+    fastest of each."""
     import json
     import time
 
@@ -185,8 +186,6 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
     points = sweep_grid(["square", "hexagon"], [0.8, 1.0, 1.2, 1.4, 1.6], [2.6, 3.0],
                         [90, 100, 110, 120, 130, 140, 150, 160, 170, 180], [1.0], area=(0.0, 0.0, 8.0, 6.0),
                         trials=400)  # fmt: skip
-    from optiloc._parallel import local_cluster
-
     seconds: dict[str, list[float]] = {"serial": [], "started": [], "running": []}
     tables: dict[str, str] = {}
 
@@ -196,18 +195,15 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
         seconds[name].append(time.perf_counter() - started)
         tables[name] = json.dumps(rows)  # NaN rows compare equal as JSON text
 
-    run_sweep(points[:2])  # not timed: compilation and caches of this process
-    for _ in range(2):  # alternating: a slow spell of the machine hits both
-        timed("serial")
-        timed("started", workers=2)
-    # a running cluster's scheduler shares this process (and its GIL): no serial run beside it
-    cluster = local_cluster(2)
-    try:
-        run_sweep(points[:4], scheduler=cluster.scheduler_address)  # not timed: the workers' imports, caches
-        for _ in range(2):
-            timed("running", scheduler=cluster.scheduler_address)
-    finally:
-        cluster.close()
+    from optiloc._parallel import separate_cluster
+
+    with separate_cluster(2) as address:
+        run_sweep(points[:2])  # not timed: compilation and caches of this process
+        run_sweep(points[:4], scheduler=address)  # not timed: the running workers' imports and caches
+        for _ in range(3):
+            timed("serial")
+            timed("started", workers=2)
+            timed("running", scheduler=address)
     if len(set(tables.values())) != 1:
         raise RuntimeError("the sweep on Dask gave another table than the serial one")
     serial_s, parallel_s, running_s = (min(seconds[name]) for name in ("serial", "started", "running"))
