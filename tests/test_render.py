@@ -88,3 +88,25 @@ def test_a_rolling_shutter_paints_stripes_of_the_identifier():
         assert decode.frequency_hz == pytest.approx(by_beacon[scene.beacons.ids[b]], rel=0.02)
         checked += 1
     assert checked >= 5
+
+
+def test_a_moving_rolling_shutter_images_each_beacon_from_the_pose_at_its_row():
+    from dataclasses import replace
+
+    walk = load_scene("walk")
+    rolling = replace(walk, sensor=walk.sensor.model_copy(update={"shutter": "rolling"}))
+    index = int(2.0 * walk.fps)  # walking, turning
+    held, skewed = Renderer(walk, noise=False).truth(index), Renderer(rolling, noise=False).truth(index)
+    assert np.allclose(held.position_m, skewed.position_m)  # the truth's pose: the frame's first row's
+    shown = held.drawn & skewed.drawn
+    assert shown.sum() >= 5
+    moved = np.linalg.norm(skewed.pixels_px[shown] - held.pixels_px[shown], axis=1)
+    rows = skewed.pixels_px[shown, 1]
+    assert moved.max() > 1.0 and moved[rows.argmin()] < moved[rows.argmax()]  # later rows moved further
+    camera = rolling.true_camera
+    assert camera.row_rate_hz is not None
+    for b, (u, v) in zip(np.flatnonzero(shown), skewed.pixels_px[shown], strict=True):
+        pose = rolling.trajectory.poses(index / walk.fps + v / camera.row_rate_hz)
+        direction = pose.rotations[0].inv().apply(walk.beacons.positions[b] - pose.positions_m[0])
+        expected = camera.project(direction / np.linalg.norm(direction)).pixels
+        np.testing.assert_allclose([u, v], expected.reshape(2), atol=0.01)  # the row's time fits the row

@@ -1,6 +1,7 @@
 """The tracking filter: its factors, the causal filter with and without an IMU, gating, coasting, smoothing."""
 
 import math
+from dataclasses import replace
 
 import gtsam
 import numpy as np
@@ -28,7 +29,7 @@ def walk():
 @pytest.fixture(scope="module")
 def walk_start(walk):
     """The walk's first 2 s (480 frames): 9-14 beacons in view, the receiver at rest, then walking."""
-    return frame_bearings(walk, SIGMA, seed=1, frames=480)
+    return frame_bearings(walk, SIGMA, seed=1, frames=480)[:2]
 
 
 def _errors(states, poses, start=0):
@@ -204,3 +205,38 @@ def test_with_an_imu_an_ambiguous_first_pose_is_resolved_by_gravity(walk, walk_s
     state = PoseTracker(walk.beacons, imu=simulate_imu(walk), imu_spec=walk.imu).update(epoch)
     assert state.status is TrackStatus.REINITIALISED
     assert np.linalg.norm(state.position_m - poses.positions_m[0]) < 0.5  # measured 0.25 m
+
+
+def test_bearings_taken_after_the_frame_are_carried_to_its_time_exactly_for_constant_rates():
+    from optiloc.track.motion import carried_to_frame
+
+    rng = np.random.default_rng(5)
+    rotation, position = Rotation.from_rotvec([0.1, -0.2, 0.9]), np.array([1.0, 2.0, 1.1])
+    velocity, rate = np.array([1.2, -0.4, 0.1]), np.array([0.3, -0.5, 2.0])  # [m/s], body [rad/s]
+    beacons = np.column_stack([rng.uniform(0, 4, (6, 2)), np.full(6, 2.8)])
+    offsets = rng.uniform(0, 0.004, 6)
+    later = [(rotation * Rotation.from_rotvec(rate * dt), position + velocity * dt) for dt in offsets]
+    taken = np.array([turn.inv().apply(b - p) for (turn, p), b in zip(later, beacons, strict=True)])
+    taken /= np.linalg.norm(taken, axis=1, keepdims=True)
+    directions, aimed = carried_to_frame(taken, beacons, offsets, velocity, rate)
+    expected = rotation.inv().apply(aimed - position)
+    np.testing.assert_allclose(directions, expected / np.linalg.norm(expected, axis=1, keepdims=True), atol=1e-12)
+    assert np.degrees(np.max(np.arccos(np.clip(np.sum(taken * directions, axis=1), -1, 1)))) > 0.1  # it moved them
+
+
+def test_a_rolling_shutter_walk_tracks_as_finely_as_a_global_one_given_its_row_times(walk):
+    rolling = replace(walk, sensor=walk.sensor.model_copy(update={"shutter": "rolling"}))
+    poses, bearings, offsets = frame_bearings(rolling, SIGMA, seed=1, frames=1200)
+    assert 0.003 < max(float(o.max()) for o in offsets if len(o)) <= 1080 / walk.camera.row_rate_hz
+    imu = simulate_imu(rolling)
+    many = np.array([len(b.ids) >= 4 for b in bearings])
+
+    def mean_error(offsets_or_none):
+        tracker = PoseTracker(rolling.beacons, imu=imu, imu_spec=rolling.imu)
+        states = [tracker.update(b, o) for b, o in zip(bearings, offsets_or_none, strict=True)]
+        return _errors(states, poses)[0][many].mean()
+
+    held, carried = mean_error([None] * len(bearings)), mean_error(offsets)
+    assert carried < 0.9 * held  # measured (seeds 1-3): 7.5-8.3 mm held, 6.1-6.8 mm carried, 0.80-0.84 of it
+    with pytest.raises(InputError, match="time offsets"):
+        PoseTracker(rolling.beacons).update(bearings[0], np.zeros(len(bearings[0].ids) + 1))

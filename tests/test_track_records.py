@@ -18,7 +18,7 @@ from optiloc.track.state import waiting
 @pytest.fixture(scope="module")
 def run():
     walk = _embedded("walk")
-    poses, bearings = frame_bearings(walk, math.radians(1.0), seed=4, frames=240)
+    poses, bearings, _ = frame_bearings(walk, math.radians(1.0), seed=4, frames=240)
     tracker = PoseTracker(walk.beacons)
     return poses, bearings, [waiting(-0.01), *(tracker.update(b) for b in bearings)]
 

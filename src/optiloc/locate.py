@@ -299,15 +299,22 @@ def track_video(
     fps: float | None = None,
     mixing: FloatArray | None = None,
     on_frame: Callable[[int, int | None], None] | None = None,
+    rolling_shutter: bool = False,
 ) -> Iterator[TrackState]:
     """The tracker's state at every frame of a video: each frame's bearings (ids from its window's
     decode, as ``locate_video(rate="frame")``) fed to ``tracker`` (:class:`optiloc.track.PoseTracker`),
-    as the windows complete. Parameters and errors as :func:`locate_video`."""
+    as the windows complete. With ``rolling_shutter`` each bearing is taken at its spot's row time
+    after the frame's (the frame's time is its first row's; the camera's ``row_rate_hz`` and
+    ``readout``), and the tracker carries it to the frame's time. Parameters and errors as
+    :func:`locate_video`."""
     floor = _sigma_floor(sigma_floor_deg)
     table = plan.table(beacons)
+    if rolling_shutter and camera.row_rate_hz is None:
+        raise InputError("camera: a rolling shutter's row times need its row_rate_hz")
     for hop in _hops(path, camera, plan, hop_s, settings, fps, on_frame):
-        for bearings in _frame_bearings(hop.window, hop.frames, plan, table, camera, floor, mixing):
-            yield tracker.update(bearings)
+        for bearings, pixels in _frame_bearings(hop.window, hop.frames, plan, table, camera, floor, mixing):
+            lines = pixels[:, 1] if camera.readout == "rows" else pixels[:, 0]
+            yield tracker.update(bearings, camera.row_times_s(lines) if rolling_shutter else None)
 
 
 def _sigma_floor(sigma_floor_deg: float) -> float:
@@ -334,17 +341,17 @@ def _identify(
 def _frame_bearings(
     window: WindowSeries, columns: range, plan: Plan, table: dict[Any, str], camera: CameraModel,
     sigma_floor_rad: float, mixing: FloatArray | None,
-) -> Iterator[Bearings]:  # fmt: skip
-    """The bearings at each frame ``columns`` of the window: the ids its decode gave the tracks (decided
-    over the whole window, applied back to each of its frames), each lit track's centroid in that
-    frame, and its sigma: the scatter about the track's path (:attr:`WindowSeries.frame_sigma_px`)
-    through the angle a pixel spans at the track's centre (it changes little over a window), with the
-    floor. All the window's centroids are unprojected at once."""
+) -> Iterator[tuple[Bearings, FloatArray]]:  # fmt: skip
+    """The bearings at each frame ``columns`` of the window, with their centroids ``(n, 2)`` [px]: the
+    ids its decode gave the tracks (decided over the whole window, applied back to each of its frames),
+    each lit track's centroid in that frame, and its sigma: the scatter about the track's path
+    (:attr:`WindowSeries.frame_sigma_px`) through the angle a pixel spans at the track's centre (it
+    changes little over a window), with the floor. All the window's centroids are unprojected at once."""
     best = _identify(window, plan, table, mixing)[0] if window.evenly_spaced and len(window.tracks) else {}
     names, tracks = list(best), list(best.values())
     if not tracks:
         for column in columns:
-            yield Bearings([], np.zeros((0, 3)), np.zeros(0), float(window.times_s[column]))
+            yield Bearings([], np.zeros((0, 3)), np.zeros(0), float(window.times_s[column])), np.zeros((0, 2))
         return
     pixels = window.frame_centroids_px[tracks][:, columns.start : columns.stop]
     lit = (window.frame_weights[tracks][:, columns.start : columns.stop] > 0) & camera.in_image(pixels)
@@ -356,8 +363,9 @@ def _frame_bearings(
         sigma = np.hypot(sigma_floor_rad, window.frame_sigma_px[tracks] * _rad_per_px(camera, centre))
     for j, column in enumerate(columns):
         shown = lit[:, j]
-        yield Bearings([names[k] for k in np.flatnonzero(shown)], directions[shown, j].reshape(-1, 3), sigma[shown],
-                       float(window.times_s[column]))  # fmt: skip
+        bearings = Bearings([names[k] for k in np.flatnonzero(shown)], directions[shown, j].reshape(-1, 3),
+                            sigma[shown], float(window.times_s[column]))  # fmt: skip
+        yield bearings, pixels[shown, j].reshape(-1, 2)
 
 
 def _locate_frames(
@@ -368,7 +376,7 @@ def _locate_frames(
     """A fix at each frame ``columns`` of the window, from its bearings (:func:`_frame_bearings`)."""
     start, end = float(window.times_s[0]), float(window.times_s[-1])
     note = "" if window.evenly_spaced else "gap in the frame times: no ids for this window's frames"
-    for bearings in _frame_bearings(window, columns, plan, table, camera, sigma_floor_rad, mixing):
+    for bearings, _ in _frame_bearings(window, columns, plan, table, camera, sigma_floor_rad, mixing):
         fix = _solve_bearings(bearings, beacons, method_name, orientation, prior, options)
         if fix.status.consistent:
             prior = fix.position_m

@@ -20,8 +20,11 @@ written and read by :class:`optiloc.records.TruthWriter` and :func:`optiloc.reco
 The truth of a round LED is the projection of its centre (the centroid of its projected outline differs
 from it by a perspective term of order ``f (r / d)^2``: 0.1-1 px for a 7 cm LED 2.5 m away).
 
-Not modelled: motion blur within the exposure, the rolling shutter's geometric skew of a moving
-receiver (the pose is held for the frame), diffuse reflections, a Bayer mosaic and demosaicking.
+A rolling shutter's moving receiver is skewed: each beacon is imaged from the pose at its own row's
+time (:meth:`optiloc.scene.Trajectory.row_timed_poses`); the truth's pose is the frame's (its first
+row's), its pixels where the beacons were imaged. Not modelled: motion blur within the exposure, the
+skew across one spot (each spot is drawn at its centre's time), mirror images' skew (drawn from the
+frame's pose), diffuse reflections, a Bayer mosaic and demosaicking.
 """
 
 from __future__ import annotations
@@ -275,7 +278,7 @@ class Renderer:
         """Projected outlines ``(n, k, 2)`` [px] of round LEDs at ``centres_m`` facing ``normals`` (NaN where
         a point is out of view)."""
         rim = disc_rim(centres_m, normals, self.scene.led.diameter_m / 2.0, _OUTLINE_POINTS)
-        body = global_to_body(rotation, rim - position)
+        body = global_to_body(rotation, rim - np.asarray(position)[..., None, :])
         return self.scene.true_camera.model_pixels(unit_vectors(body))
 
     def truth(self, index: int) -> FrameTruth:
@@ -284,8 +287,13 @@ class Renderer:
         time = index / scene.fps
         poses = scene.trajectory.poses(time)
         position, rotation = poses.positions_m[0], poses.rotations[0]
+        seen_from: tuple[FloatArray, Rotation] = (position, rotation)
+        if scene.sensor.shutter == "rolling" and scene.true_camera.row_rate_hz is not None:
+            # each beacon imaged from the pose at its own row's time: a moving receiver's skew
+            _, rows = scene.trajectory.row_timed_poses(scene.true_camera, time, scene.beacons.positions)
+            seen_from = (rows.positions_m, rows.rotations)
         drawn, pixels, signal, extent = self._view(
-            scene.beacons.positions, np.broadcast_to(DOWN, (len(scene.beacons), 3)), position, rotation
+            scene.beacons.positions, np.broadcast_to(DOWN, (len(scene.beacons), 3)), *seen_from
         )
         margin = 3.0 * scene.sensor.psf_sigma_px + 1.0  # the whole spot on the sensor
         camera = scene.true_camera
@@ -300,7 +308,8 @@ class Renderer:
     def _view(
         self, centres_m: FloatArray, normals: FloatArray, position: FloatArray, rotation: Rotation
     ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray, FloatArray]:
-        """Emitters at ``centres_m`` facing ``normals``, seen from a pose: drawn, pixels (NaN where not),
+        """Emitters at ``centres_m`` facing ``normals``, seen from a pose (or one pose per emitter: ``(n, 3)``
+        positions and ``n`` rotations): drawn, pixels (NaN where not),
         electrons at the drive's mid level, and the extent ``u0, u1, v0, v1`` of each spot's centre (a
         round LED: of its outline)."""
         scene = self.scene

@@ -322,6 +322,10 @@ class _Run:
         return Rotation.from_quat(q), np.asarray(rates)
 
 
+ROW_TIME_ITERATIONS = 2
+"""Fixed-point steps of :meth:`Trajectory.row_timed_poses`."""
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """Waypoints in time: each reached in ``move_s``, then held ``hold_s``.
@@ -461,6 +465,44 @@ class Trajectory:
         turn = (r0.inv() * r1).as_rotvec()  # slerp: the same fraction of the relative rotation, after r0
         rotations = r0 * Rotation.from_rotvec(fraction[:, None] * turn)
         return Poses(times, positions, rotations, np.array(segment)[which], np.array(moving, dtype=bool)[which])
+
+    def row_timed_poses(self, camera: CameraModel, times_s: ArrayLike, points_m: ArrayLike) -> tuple[FloatArray, Poses]:
+        """When a rolling shutter reads each point's image, and the poses then.
+
+        Parameters
+        ----------
+        camera : CameraModel
+            With ``row_rate_hz`` and ``readout``.
+        times_s : array_like, shape (K,)
+            The frames' times [s]: their first row's.
+        points_m : array_like, shape (n, 3)
+            Global points [m] (beacons).
+
+        Returns
+        -------
+        offsets_s : ndarray, shape (K, n)
+            Each point's time after its frame's [s]: its image's row (or column) over the row rate; 0
+            where it is not imaged.
+        poses : Poses
+            At those times, ``K * n`` of them (frame-major).
+
+        Notes
+        -----
+        A point's row depends on the pose at that row's time: a fixed-point iteration from the
+        frame's pose, :data:`ROW_TIME_ITERATIONS` times (a receiver turning 1 rad/s under a 1 ms
+        readout moves its images by about a thousandth of a frame's height).
+        """
+        times = np.atleast_1d(np.asarray(times_s, dtype=np.float64))
+        points = np.asarray(points_m, dtype=np.float64).reshape(-1, 3)
+        offsets = np.zeros((len(times), len(points)))
+        tiled = np.tile(points, (len(times), 1))
+        for _ in range(ROW_TIME_ITERATIONS):
+            poses = self.poses((times[:, None] + offsets).reshape(-1))
+            body = unit_vectors(global_to_body(poses.rotations, tiled - poses.positions_m))
+            pixels = camera.project(body).pixels.reshape(len(times), len(points), 2)
+            lines = pixels[..., 1] if camera.readout == "rows" else pixels[..., 0]
+            offsets = np.where(np.isfinite(lines), camera.row_times_s(np.nan_to_num(lines)), 0.0)
+        return offsets, self.poses((times[:, None] + offsets).reshape(-1))
 
 
 @dataclass(frozen=True)

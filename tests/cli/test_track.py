@@ -82,3 +82,24 @@ def test_track_refuses_what_it_cannot_use(capsys, tmp_path, walk_clip):
     assert code == 2 and ("degrees per second" in err or "rad/s" in err), err
     code, _, err = run(capsys, "track", str(clip), "--scene", "phone-photo")
     assert code == 2 and "locate-image" in err
+
+
+def test_a_rolling_shutter_walk_is_tracked_at_its_rows_times(capsys, tmp_path):
+    scene = tmp_path / "rolling.yaml"
+    scene.write_text("extends: walk\nname: walk-rolling\ndescription: The walk, rolling.\nsensor: {shutter: rolling}\n")
+    clip, truth, imu = tmp_path / "walk.mp4", tmp_path / "truth.csv", tmp_path / "imu.csv"
+    # 1.25 s of walking: its 4.2 ms readout skews the spots by up to 6 mm and 0.5 deg of turn
+    run_json(capsys, "render", str(scene), "-o", str(clip), "--codec", "h264", "--start-s", "1.5",
+             "--duration-s", "1.25", "--truth", str(truth), "--imu", str(imu))  # fmt: skip
+    scores = {}
+    for shutter in ("global", "rolling"):
+        track = tmp_path / f"{shutter}.csv"
+        run_json(capsys, "track", str(clip), "--scene", str(scene), "--imu", str(imu), "--sigma-deg", "0.01",
+                 "--shutter", shutter, "-o", str(track))  # fmt: skip
+        scores[shutter] = run_json(capsys, "evaluate", str(track), str(truth))
+    held, carried = scores["global"], scores["rolling"]
+    # measured: 4.4 mm and NEES 42 (9 % inside its band) held; 1.0 mm and NEES 1.8 (85 %) carried to the frame
+    assert carried["position"]["mean_m"] < 0.5 * held["position"]["mean_m"]
+    assert carried["nees"]["position_inside_95_band"] > 0.7 > 0.3 > held["nees"]["position_inside_95_band"]
+    code, _, error = run(capsys, "track", str(clip), "--scene", str(scene), "--shutter", "sideways")
+    assert code == 2 and "--shutter" in error

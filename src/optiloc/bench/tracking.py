@@ -52,7 +52,7 @@ def _bench_track(repeats: int) -> list[BenchRow]:
     from optiloc.track.simulate import frame_bearings
 
     scene = load_scene("walk")
-    poses, bearings = frame_bearings(scene, math.radians(SIGMA_DEG), seed=1)
+    poses, bearings, _ = frame_bearings(scene, math.radians(SIGMA_DEG), seed=1)
     in_view = np.array([len(b.ids) for b in bearings])
     single = np.full(len(bearings), math.nan)
     for k, epoch in enumerate(bearings):

@@ -60,14 +60,22 @@ def track(
     fps: Annotated[
         float | None, typer.Option("--fps", help="Frame rate of an image folder without video.json.")
     ] = None,
+    shutter: Annotated[
+        str | None,
+        typer.Option(
+            "--shutter",
+            help="global, or rolling: each spot seen at its row's time (the camera's "
+            "row_rate_hz). Default: the scene's, else global.",
+        ),
+    ] = None,
     as_json: JsonOption = False,
 ) -> None:
     """Track a moving camera: each frame's bearings update a pose-and-velocity filter.
 
     Without --imu the motion model is constant velocity; with it, the IMU's samples between frames move
-    the state (the EKF integrates them; --estimator graph preintegrates them in GTSAM). States are
-    written to --output as they come (causal); with --smooth, after the whole video, each given all
-    frames."""
+    the state (the EKF integrates them; --estimator graph preintegrates them in GTSAM). A rolling
+    shutter's spots are each seen at their row's time and carried to the frame's. States are written to
+    --output as they come (causal); with --smooth, after the whole video, each given all frames."""
     from optiloc.imu import ImuSamples, load_imu
     from optiloc.locate import track_video
     from optiloc.track import PoseTracker, TrackSettings, smooth
@@ -89,6 +97,9 @@ def track(
     # the floor is what the camera's calibration holds to: the same error at every frame
     settings = TrackSettings(accel_density=accel_density, gate_probability=gate, systematic_sigma_rad=floor)
     loaded, beacon_map, camera_model = _inputs(scene, beacons, camera)
+    shutter = shutter or (loaded.sensor.shutter if loaded is not None else "global")
+    if shutter not in ("global", "rolling"):
+        raise InputError(f"--shutter: expected global or rolling, got {shutter!r}")
     if loaded is not None and loaded.identification.method == "stripes":
         raise InputError(f"scene {loaded.name} identifies beacons by stripes in one photo: use optiloc locate-image")
     samples = None
@@ -106,7 +117,8 @@ def track(
     try:
         with progress_bar("tracking", not as_json and output != STDIN) as advance:
             for state in track_video(source, beacon_map, camera_model, plan, tracker, sigma_floor_deg=sigma_deg,
-                                     fps=fps, mixing=mixing, on_frame=advance):  # fmt: skip
+                                     fps=fps, mixing=mixing, on_frame=advance,
+                                     rolling_shutter=shutter == "rolling"):  # fmt: skip
                 states.append(state)
                 if writer is not None:
                     writer.write(state)

@@ -76,6 +76,11 @@ class KalmanEstimator:
         self._covariance = np.diag(spread)
         self._time = time_s
 
+    @property
+    def velocity_m_s(self) -> FloatArray:
+        """The velocity (global) [m/s] at the last prediction or correction."""
+        return self._velocity
+
     # ------------------------------------------------------------------------------ motion
 
     def predict(self, time_s: float) -> tuple[Any, FloatArray]:

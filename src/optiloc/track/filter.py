@@ -18,6 +18,13 @@ at least three bearings were offered and more than half were gated out while a s
 an ambiguous one is resolved by the accelerometer's up direction:
 :func:`optiloc.solve.gravity.pose_with_gravity`); frames before have status ``waiting`` and no pose.
 
+A rolling shutter's bearings are taken at their rows' times: given those offsets, each frame's bearings
+are carried to the frame's time (:func:`optiloc.track.motion.carried_to_frame`) by the predicted
+velocity and, with an IMU, its angular rate less the estimated gyro bias. Without one the orientation
+is held over the readout: the constant-velocity model has no angular rate, and the difference of
+consecutive states' orientations, tried, was noisier than none (on 10 s of the walk with a 4.2 ms
+readout, mean error 25.5-26.1 mm against 21.3-21.7 mm holding it, at frames with 4 or more beacons).
+
 :func:`smooth` gives every frame's state given all frames: the whole run as one GTSAM factor graph
 (the same factors as the ``graph`` estimator's), solved from the causal estimates.
 """
@@ -43,7 +50,7 @@ from optiloc.solve.gravity import pose_with_gravity
 from optiloc.track.ekf import KalmanEstimator
 from optiloc.track.factors import bearing_errors, bearing_factor, normal_axes
 from optiloc.track.graph import GraphEstimator, b, imu_params, motion_factors, start_factors, v, x
-from optiloc.track.motion import CONSUMER_IMU, ImuModel
+from optiloc.track.motion import CONSUMER_IMU, ImuModel, carried_to_frame
 from optiloc.track.state import (
     Estimate,
     Linearised,
@@ -119,10 +126,12 @@ class PoseTracker:
         """Bearings refused by the gate so far."""
         self.latencies_s: list[float] = []
         """Each frame's time from its bearings to its state [s]: the causal filter's latency."""
+        self._bias: FloatArray | None = None
 
-    def update(self, bearings: Bearings) -> TrackState:
+    def update(self, bearings: Bearings, offsets_s: FloatArray | None = None) -> TrackState:
         """The state at ``bearings.time_s`` given this frame's bearings (those of unknown beacons are
-        ignored) and every frame before."""
+        ignored) and every frame before; ``offsets_s`` ``(n,)``: each bearing's time after the frame's
+        [s] (a rolling shutter's row times, :meth:`optiloc.camera.CameraModel.row_times_s`; module notes)."""
         started = perf_counter()
         known = [k for k, name in enumerate(bearings.ids) if name in self.beacons.ids]
         ids = tuple(bearings.ids[k] for k in known)
@@ -130,10 +139,11 @@ class PoseTracker:
         time = bearings.time_s
         if self._state is not None and not time > self._state.time_s:
             raise InputError(f"track: frame time {time:g} s does not follow {self._state.time_s:g} s")
+        offsets = _offsets(offsets_s, len(bearings.ids))[known]
         if self._state is None or not self._state.has_pose:
             state = self._start(ids, directions, sigma, time)
         else:
-            state = self._step(ids, directions, sigma, time)
+            state = self._step(ids, directions, sigma, time, offsets)
         self._state = state
         self.counts[state.status] += 1
         self.rejected += len(state.rejected_ids)
@@ -158,7 +168,8 @@ class PoseTracker:
         beacons = self.beacons.positions_of(ids)
         return self._record(time, True, directions, beacons, sigma, TrackStatus.REINITIALISED, ids, ())
 
-    def _step(self, ids: tuple[str, ...], directions: FloatArray, sigma: FloatArray, time: float) -> TrackState:
+    def _step(self, ids: tuple[str, ...], directions: FloatArray, sigma: FloatArray, time: float,
+              offsets: FloatArray) -> TrackState:  # fmt: skip
         predicted, covariance = self._filter.predict(time)
         # lost (the filter's own covariance, not the systematic part that no frame removes): restart or coast
         if float(np.trace(covariance[3:, 3:])) > self.settings.lost_sigma_m**2:
@@ -169,6 +180,9 @@ class PoseTracker:
             none = np.zeros((0, 3))
             return self._record(time, False, none, none, np.zeros(0), TrackStatus.COASTING, (), ())
         beacons = self.beacons.positions_of(ids)
+        if np.any(offsets):
+            directions, beacons = carried_to_frame(directions, beacons, offsets, self._filter.velocity_m_s,
+                                                   self._turn_rate(time))  # fmt: skip
         if self._systematic is not None:
             covariance = covariance + self._systematic
         passed, linearised = self._gated(predicted, covariance, directions, beacons, sigma)
@@ -192,10 +206,19 @@ class PoseTracker:
         return self._record(time, False, directions[passed], beacons[passed], sigma[passed], status, used, rejected,
                             kept)  # fmt: skip
 
+    def _turn_rate(self, time: float) -> FloatArray:
+        """The body's angular rate at ``time`` [rad/s]: the IMU's less its estimated gyro bias, else zero
+        (module notes)."""
+        imu = self.imu
+        if imu is None or self._bias is None or not imu.covers(time, time):
+            return np.zeros(3)
+        return imu.mounting @ (imu.rate_at(time) - self._bias[3:])
+
     def _record(self, time: float, start: bool, directions: FloatArray, beacons: FloatArray, sigma: FloatArray,
                 status: TrackStatus, used: tuple[str, ...], rejected: tuple[str, ...],
                 linearised: Linearised | None = None) -> TrackState:  # fmt: skip
         estimate: Estimate = self._filter.correct(directions, beacons, sigma, linearised)
+        self._bias = estimate.bias
         if self.settings.systematic_sigma_rad > 0 and len(directions) >= 3:
             self._systematic = self._consider(estimate, directions, beacons, linearised)
         if self.history is not None:
@@ -235,6 +258,16 @@ class PoseTracker:
         # e^T S^-1 e of each 2x2 innovation covariance S = [[a, c], [c, d]], in closed form
         distance = (d * e[:, 0] ** 2 - 2 * c * e[:, 0] * e[:, 1] + a * e[:, 1] ** 2) / (a * d - c * c)
         return np.asarray(distance <= self._gate), (axes, errors, jacobian)
+
+
+def _offsets(offsets_s: FloatArray | None, count: int) -> FloatArray:
+    """Bearings' time offsets as the tracker takes them: ``(count,)``, finite, within a second."""
+    if offsets_s is None:
+        return np.zeros(count)
+    offsets = np.asarray(offsets_s, dtype=np.float64)
+    if offsets.shape != (count,) or not np.all(np.abs(offsets) <= 1.0):
+        raise InputError(f"track: expected {count} time offsets within 1 s of the frame's, one per bearing")
+    return offsets
 
 
 def _checked(imu: ImuSamples) -> ImuSamples:

@@ -132,6 +132,12 @@ class GraphEstimator:
         self._pending = start_factors(0, rotation, position_m, settings, imu is not None)
         self._bias = gtsam.imuBias.ConstantBias()
         self._last: Estimate | None = None
+        self._velocity = np.zeros(3)
+
+    @property
+    def velocity_m_s(self) -> FloatArray:
+        """The velocity (global) [m/s] at the last prediction or correction."""
+        return self._velocity
 
     def predict(self, time_s: float) -> tuple[Any, FloatArray]:
         """Step to ``time_s``: the predicted pose (``gtsam.Pose3``) and its covariance ``(6, 6)`` in
@@ -162,6 +168,7 @@ class GraphEstimator:
         if self.imu is not None:
             values.insert(b(k), self._bias)
         self._pending, self._k, self._time = (factors, values), k, time_s
+        self._velocity = np.asarray(predicted.velocity(), dtype=np.float64)
         return predicted.pose(), body
 
     def correct(self, directions: FloatArray, beacons_m: FloatArray, sigma_rad: FloatArray,
@@ -186,4 +193,5 @@ class GraphEstimator:
         rotation = pose.rotation().matrix()
         self._last = Estimate(rotation, np.array(pose.translation()), np.array(smoother.calculateEstimateVector(v(k))),
                               body_to_state_covariance(rotation, joint), bias)  # fmt: skip
+        self._velocity = self._last.velocity_m_s
         return self._last

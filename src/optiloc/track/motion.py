@@ -8,6 +8,10 @@ and velocity over a step ``dt`` with the covariance ``q [[dt^3/3, dt^2/2], [dt^2
 
 The IMU: its samples are read between two times in pieces, cut at the sample times, each piece at the
 rates interpolated linearly at its middle (so a frame between two samples gets a share of each).
+
+A rolling shutter reads a frame's rows one after another: a spot's bearing is taken at its row's time,
+not the frame's. :func:`carried_to_frame` moves such bearings to the frame's time by the motion over
+the offset.
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ from scipy.spatial.transform import Rotation
 from optiloc.imu import ImuSamples
 from optiloc.scene import Imu
 
-__all__ = ["CONSUMER_IMU", "ImuModel", "imu_densities", "mounting", "velocity_covariance"]
+__all__ = ["CONSUMER_IMU", "ImuModel", "carried_to_frame", "imu_densities", "mounting", "velocity_covariance"]
 
 FloatArray = NDArray[np.float64]
 
@@ -85,8 +89,11 @@ class ImuModel:
 
     def accel_at(self, time_s: float) -> FloatArray:
         """The specific force at ``time_s`` [m/s^2] (IMU axes), interpolated between samples."""
-        samples = self.samples
-        return np.array([np.interp(time_s, samples.times_s, samples.accel_m_s2[:, j]) for j in range(3)])
+        return _interpolated(self.samples.times_s, self.samples.accel_m_s2, time_s)
+
+    def rate_at(self, time_s: float) -> FloatArray:
+        """The angular rate at ``time_s`` [rad/s] (IMU axes), interpolated between samples."""
+        return _interpolated(self.samples.times_s, self.samples.gyro_rad_s, time_s)
 
     def pieces(self, start: float, end: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Specific forces ``(m, 3)`` [m/s^2], angular rates ``(m, 3)`` [rad/s] (IMU axes) and durations
@@ -98,3 +105,41 @@ class ImuModel:
         accel = np.column_stack([np.interp(middles, times, self.samples.accel_m_s2[:, j]) for j in range(3)])
         gyro = np.column_stack([np.interp(middles, times, self.samples.gyro_rad_s[:, j]) for j in range(3)])
         return accel, gyro, np.diff(edges)
+
+
+def _interpolated(times: FloatArray, values: FloatArray, time_s: float) -> FloatArray:
+    return np.array([np.interp(time_s, times, values[:, j]) for j in range(3)])
+
+
+def carried_to_frame(directions: FloatArray, beacons_m: FloatArray, offsets_s: FloatArray, velocity_m_s: FloatArray,
+                     rate_rad_s: FloatArray) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """Bearings taken ``offsets_s`` after a frame's time, turned into bearings at the frame's time.
+
+    Parameters
+    ----------
+    directions : ndarray, shape (n, 3)
+        Unit bearings in the body frame, each taken at its own offset.
+    beacons_m : ndarray, shape (n, 3)
+        Their beacons' positions [m].
+    offsets_s : ndarray, shape (n,)
+        Each bearing's time after the frame's [s] (a rolling shutter: its row's readout time).
+    velocity_m_s : ndarray, shape (3,)
+        The camera's velocity (global) [m/s].
+    rate_rad_s : ndarray, shape (3,)
+        Its angular rate (body axes) [rad/s].
+
+    Returns
+    -------
+    directions, beacons_m
+        The bearings in the body's axes at the frame's time, and the points they aim at from there.
+
+    Notes
+    -----
+    Over an offset ``dt`` the pose moves from ``(R, p)`` to ``(R Exp(w dt), p + v dt)`` (constant
+    rates). The bearing ``u`` taken then points along ``R Exp(w dt) u``, which is ``Exp(w dt) u`` in the
+    frame's body axes; and the beacon ``b`` seen from ``p + v dt`` lies where ``b - v dt`` lies from
+    ``p``. Both are exact for constant rates; the error of a rate is scaled by ``dt`` (milliseconds).
+    """
+    offsets = np.asarray(offsets_s, dtype=np.float64)
+    turned = Rotation.from_rotvec(offsets[:, None] * np.asarray(rate_rad_s, dtype=np.float64)).apply(directions)
+    return np.asarray(turned).reshape(-1, 3), beacons_m - offsets[:, None] * np.asarray(velocity_m_s)
