@@ -37,6 +37,15 @@ def test_a_track_csv_reads_back_as_written(tmp_path, run):
     turned = track.rotations() * states[7].rotation.inv()
     assert turned.magnitude()[6] < 1e-8
     assert track.used_ids[3] == states[3].used_ids
+    # the filter's time per frame: measured, positive, and missing only for the waiting frame written by hand
+    assert np.isnan(track.latencies_s[0]) and np.all(track.latencies_s[1:] > 0)
+    np.testing.assert_allclose(track.latencies_s[1:], [s.latency_s for s in states[1:]], rtol=1e-6)
+    # a file of an earlier version, without the latency column, still reads
+    lines = path.read_text().splitlines()
+    cut = lines[0].split(",").index("latency_ms")
+    older = tmp_path / "older.csv"
+    older.write_text("\n".join(",".join(line.split(",")[:cut]) for line in lines) + "\n")
+    assert np.isnan(load_track(older).latencies_s).all() and len(load_track(older)) == len(states)
 
 
 def test_json_and_ros_lines(tmp_path, run):
@@ -73,6 +82,9 @@ def test_scores_of_a_consistent_track(run):
     assert scores.position.mean_m < 0.05 and scores.outage.count == 0
     assert 0.8 < scores.inside_band_position <= 1.0
     assert 1.0 < scores.nees_position < 6.0
+    assert 0 < scores.latency_ms["median"] <= scores.latency_ms["max"]
+    turns = scores.orientation_errors_deg
+    assert len(turns) == 240 and scores.orientation_deg["max"] == turns.max()
     # a track whose covariance is 100 times too small fails the band
     shrunk = track_of_states(states[1:])
     object.__setattr__(shrunk, "covariance", shrunk.covariance / 100)

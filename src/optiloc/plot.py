@@ -478,11 +478,13 @@ def evaluation_figure(evaluation: Evaluation, beacons_m: NDArray[np.float64] | N
 def plot_track(
     evaluation: TrackEvaluation, beacons_m: NDArray[np.float64] | None = None, axes: Sequence[Axes] | None = None
 ) -> list[Axes]:
-    """A track over the floor (true path, estimates, outage frames in red; left) and its 3D error
-    against time with the stated 3D sigma ``sqrt(tr C)`` and the outages shaded (right)."""
+    """A track over the floor (true path, estimates, outage frames in red), its 3D error against time
+    with the stated 3D sigma ``sqrt(tr C)`` and the outages shaded, and the CDFs of the 3D error (with
+    the stated sigma's) and of the orientation error: four axes (:func:`track_figure` lays them out)."""
     if axes is None:
-        axes = new_figure(2, 5.4, 4.4)[1]
-    plan, timeline = axes[0], axes[1]
+        axes = track_figure(evaluation, beacons_m).axes
+        return list(axes)
+    plan, timeline, positions, turns = axes
     truth, estimate, outage = evaluation.truth_m, evaluation.estimate_m, evaluation.outage_frames
     plan.plot(truth[:, 0], truth[:, 1], color="k", lw=1.0, label="true path")
     plan.scatter(estimate[~outage, 0], estimate[~outage, 1], s=2, color="tab:blue", label="estimate")
@@ -506,12 +508,26 @@ def plot_track(
     timeline.set_title(f"error against time: mean {1000 * evaluation.position.mean_m:.1f} mm", fontsize=10)
     timeline.grid(alpha=0.3, which="both")
     timeline.legend(fontsize=8, loc="upper left")
+    share = np.arange(1, len(times) + 1) / len(times)
+    positions.semilogx(np.sort(np.maximum(evaluation.errors_m, 1e-5)) * 1000, share, color="tab:blue", label="3D error")
+    positions.semilogx(np.sort(evaluation.sigma_m) * 1000, share, color="tab:orange", label="stated 3D sigma")
+    positions.set_xlabel("[mm]")
+    positions.set_ylabel("share of frames")
+    positions.set_title(f"position: p95 {1000 * evaluation.position.p95_m:.1f} mm", fontsize=10)
+    positions.grid(alpha=0.3, which="both")
+    positions.legend(fontsize=8, loc="upper left")
+    turns.plot(np.sort(evaluation.orientation_errors_deg), share, color="tab:green")
+    turns.set_xlabel("orientation error [deg]")
+    turns.set_ylabel("share of frames")
+    turns.set_title(f"orientation: p95 {evaluation.orientation_deg['p95']:.3f} deg", fontsize=10)
+    turns.grid(alpha=0.3)
     return list(axes)
 
 
 def track_figure(evaluation: TrackEvaluation, beacons_m: NDArray[np.float64] | None = None, title: str = "") -> Figure:
-    """:func:`plot_track` on a new figure."""
-    figure, axes = new_figure(2, 5.4, 4.4)
+    """:func:`plot_track` on a new figure (two rows of two)."""
+    figure = Figure(figsize=(10.8, 8.4), layout="constrained")
+    axes = [figure.add_subplot(2, 2, k + 1) for k in range(4)]
     plot_track(evaluation, beacons_m, axes)
     if title:
         figure.suptitle(title, fontsize=11)

@@ -33,6 +33,7 @@ def test_a_track_at_every_frame_and_its_scores(capsys, tmp_path, walk_clip):
     assert scores["orientation_deg"]["mean"] < 0.5
     assert 0.5 < scores["nees"]["position_mean"] < 6
     assert (tmp_path / "track.png").stat().st_size > 10_000
+    assert 0 < scores["latency_ms"]["median"] <= scores["latency_ms"]["p95"] <= scores["latency_ms"]["max"]
     fused = tmp_path / "fused.csv"
     run_json(capsys, "track", str(clip), "--scene", "walk", "--sigma-deg", "0.01", "--imu", str(imu), "-o", str(fused))
     with_imu = run_json(capsys, "evaluate", str(fused), str(truth))

@@ -604,6 +604,10 @@ def _evaluate_track(track_path: Path, truth_path: Path, plot: Path | None, as_js
             stdout.print(f"outages: error / stated sigma RMS {result.outage_sigma_ratio:.2f} (1 when honest)")
         stdout.print("statuses: " + ", ".join(f"{k} {v}" for k, v in sorted(result.statuses.items()))
                      + f"; {result.rejected} bearing(s) rejected")  # fmt: skip
+        if result.latency_ms:
+            latency = result.latency_ms
+            stdout.print(f"the causal filter's latency per frame: median {latency['median']:.2f} ms, p95 "
+                         f"{latency['p95']:.2f} ms, max {latency['max']:.2f} ms")  # fmt: skip
         print_written(document)
 
     emit(as_json, document, render_text)

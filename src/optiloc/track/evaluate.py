@@ -55,7 +55,10 @@ class TrackEvaluation:
     statuses : dict
     rejected : int
         Bearings the gate refused.
-    times_s, errors_m, sigma_m, truth_m, estimate_m, outage_frames
+    latency_ms : dict
+        Median, p95 and max of the causal filter's time per frame [ms] (empty when the track does
+        not record it).
+    times_s, errors_m, sigma_m, orientation_errors_deg, truth_m, estimate_m, outage_frames
         Per frame with a pose, for the plot.
     """
 
@@ -76,6 +79,8 @@ class TrackEvaluation:
     truth_m: FloatArray
     estimate_m: FloatArray
     outage_frames: NDArray[np.bool_]
+    orientation_errors_deg: FloatArray
+    latency_ms: dict[str, float]
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -84,7 +89,7 @@ class TrackEvaluation:
             "nees": {"position_mean": self.nees_position, "pose_mean": self.nees_pose,
                      "position_inside_95_band": self.inside_band_position,
                      "pose_inside_95_band": self.inside_band_pose},
-            "statuses": self.statuses, "rejected_bearings": self.rejected,
+            "statuses": self.statuses, "rejected_bearings": self.rejected, "latency_ms": self.latency_ms,
         }  # fmt: skip
 
 
@@ -116,6 +121,10 @@ def score_track(
     spread = np.linalg.norm(sigma, axis=1)
     degrees = np.degrees(np.linalg.norm(turned, axis=1))
     ratio = np.linalg.norm(error[outage], axis=1) / spread[outage]
+    latency = 1e3 * track.latencies_s[np.isfinite(track.latencies_s)]
+    latency_ms = {} if not len(latency) else {
+        "median": float(np.median(latency)), "p95": float(np.percentile(latency, 95)), "max": float(latency.max()),
+    }  # fmt: skip
     return TrackEvaluation(
         position=error_stats(error, sigma), outage=error_stats(error[outage], sigma[outage]),
         orientation_deg={"mean": float(degrees.mean()), "median": float(np.median(degrees)),
@@ -125,7 +134,7 @@ def score_track(
         inside_band_position=_inside(nees3, 3), inside_band_pose=_inside(nees6, 6),
         statuses=dict(Counter(track.status)), rejected=sum(len(r) for r in track.rejected_ids), frames=len(track),
         times_s=track.times_s[pose], errors_m=np.linalg.norm(error, axis=1), sigma_m=spread, truth_m=truth,
-        estimate_m=estimate, outage_frames=outage,
+        estimate_m=estimate, outage_frames=outage, orientation_errors_deg=degrees, latency_ms=latency_ms,
     )  # fmt: skip
 
 
@@ -162,4 +171,5 @@ def track_of_states(states: list[TrackState]) -> Track:
         velocities_m_s=np.array([s.velocity_m_s for s in states]),
         covariance=np.array([s.covariance[:6, :6] for s in states]),
         used_ids=tuple(s.used_ids for s in states), rejected_ids=tuple(s.rejected_ids for s in states),
+        latencies_s=np.array([s.latency_s for s in states]),
     )  # fmt: skip

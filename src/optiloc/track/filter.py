@@ -31,7 +31,7 @@ readout, mean error 25.5-26.1 mm against 21.3-21.7 mm holding it, at frames with
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from time import perf_counter
 from typing import Any, Literal
 
@@ -144,10 +144,11 @@ class PoseTracker:
             state = self._start(ids, directions, sigma, time)
         else:
             state = self._step(ids, directions, sigma, time, offsets)
+        state = replace(state, latency_s=perf_counter() - started)
         self._state = state
         self.counts[state.status] += 1
         self.rejected += len(state.rejected_ids)
-        self.latencies_s.append(perf_counter() - started)
+        self.latencies_s.append(state.latency_s)
         return state
 
     def _start(self, ids: tuple[str, ...], directions: FloatArray, sigma: FloatArray, time: float) -> TrackState:
@@ -219,7 +220,7 @@ class PoseTracker:
                 linearised: Linearised | None = None) -> TrackState:  # fmt: skip
         estimate: Estimate = self._filter.correct(directions, beacons, sigma, linearised)
         self._bias = estimate.bias
-        if self.settings.systematic_sigma_rad > 0 and len(directions) >= 3:
+        if self.settings.systematic_sigma_rad > 0 and len(directions) >= 4:
             self._systematic = self._consider(estimate, directions, beacons, linearised)
         if self.history is not None:
             self.history.frames.append(_Frame(time, start, directions, beacons, sigma, estimate, self._systematic))
@@ -228,9 +229,10 @@ class PoseTracker:
     def _consider(self, estimate: Estimate, directions: FloatArray, beacons: FloatArray,
                   linearised: Linearised | None) -> FloatArray | None:  # fmt: skip
         """The pose covariance ``(6, 6)`` (GTSAM's order) a systematic error of every bearing gives one
-        epoch of this geometry; with fewer than three bearings, or a geometry that does not fix the
-        pose, the last one is kept (the systematic error of the beacons last seen, carried while
-        coasting)."""
+        epoch of this geometry; with fewer than four bearings (three fix a pose exactly, often nearly
+        singular: its covariance, thousands of times a filter's, says nothing of the frames before), or a
+        geometry that does not fix the pose, the last one is kept (the systematic error of the beacons
+        last seen, carried while coasting)."""
         if linearised is None:
             at = gtsam.Pose3(gtsam.Rot3(estimate.rotation), estimate.position_m)
             jacobian = bearing_errors(at, beacons, normal_axes(directions), jacobian=True)[1]

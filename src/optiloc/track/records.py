@@ -36,9 +36,11 @@ _COVARIANCE_COLUMNS = tuple(f"c{i}{j}" for i in range(6) for j in range(6))
 TRACK_COLUMNS = (
     "t_s", "status", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "vx_m_s", "vy_m_s", "vz_m_s",
     "sigma_x_m", "sigma_y_m", "sigma_z_m", "sigma_rx_deg", "sigma_ry_deg", "sigma_rz_deg",
-    *_COVARIANCE_COLUMNS, "used_ids", "rejected_ids",
+    *_COVARIANCE_COLUMNS, "used_ids", "rejected_ids", "latency_ms",
 )  # fmt: skip
-"""Columns of a track CSV, in order."""
+"""Columns of a track CSV, in order (``latency_ms``, the causal filter's time for the frame, may be
+missing: files of earlier versions)."""
+_OPTIONAL = frozenset(("latency_ms",))
 TRACK_FORMATS = ("csv", "json", "ros")
 _TEXT = frozenset(("status", "used_ids", "rejected_ids"))
 
@@ -50,7 +52,7 @@ def track_row(state: TrackState) -> dict[str, Any]:
     values = [
         state.time_s, state.status.value, *state.position_m.tolist(), *quat.tolist(), *state.velocity_m_s.tolist(),
         *sigma[:3].tolist(), *np.degrees(sigma[3:]).tolist(), *state.covariance[:6, :6].reshape(-1).tolist(),
-        " ".join(state.used_ids), " ".join(state.rejected_ids),
+        " ".join(state.used_ids), " ".join(state.rejected_ids), 1e3 * state.latency_s,
     ]  # fmt: skip
     return dict(zip(TRACK_COLUMNS, values, strict=True))
 
@@ -68,6 +70,7 @@ def _json_record(state: TrackState) -> dict[str, Any]:
         "velocity_m_s": numbers(state.velocity_m_s), "covariance": numbers(state.covariance[:6, :6]),
         "velocity_covariance": numbers(state.covariance[6:, 6:]), "used_ids": list(state.used_ids),
         "rejected_ids": list(state.rejected_ids),
+        "latency_ms": None if math.isnan(row["latency_ms"]) else row["latency_ms"],
     }  # fmt: skip
 
 
@@ -148,6 +151,8 @@ class Track:
     covariance : ndarray, shape (k, 6, 6)
         Of ``x, y, z, rx, ry, rz`` (global frame).
     used_ids, rejected_ids : tuple of tuple of str
+    latencies_s : ndarray, shape (k,)
+        The causal filter's time per frame [s]; NaN where not recorded.
     """
 
     times_s: FloatArray
@@ -158,6 +163,7 @@ class Track:
     covariance: FloatArray
     used_ids: tuple[tuple[str, ...], ...]
     rejected_ids: tuple[tuple[str, ...], ...]
+    latencies_s: FloatArray
 
     def __len__(self) -> int:
         return len(self.times_s)
@@ -188,10 +194,10 @@ def load_track(path: str | Path) -> Track:
     file_path = Path(path)
     records = csv_stream(file_path)
     header = next((record for _, record in records if record), [])
-    missing = [c for c in TRACK_COLUMNS if c not in header]
+    missing = [c for c in TRACK_COLUMNS if c not in header and c not in _OPTIONAL]
     if missing:
         raise FileFormatError(file_path, "line 1", f"missing column(s) {', '.join(missing[:4])}; expected a track CSV")
-    index = {name: header.index(name) for name in TRACK_COLUMNS}
+    index = {name: header.index(name) for name in TRACK_COLUMNS if name in header}
     numbers: list[list[float]] = []
     texts: list[tuple[str, str, str]] = []
     for line, record in records:
@@ -203,7 +209,7 @@ def load_track(path: str | Path) -> Track:
         for name in TRACK_COLUMNS:
             if name in _TEXT:
                 continue
-            text = record[index[name]]
+            text = record[index[name]] if name in index else ""
             try:
                 row.append(float(text) if text != "" else math.nan)
             except ValueError:
@@ -227,4 +233,5 @@ def load_track(path: str | Path) -> Track:
         times_s=times, status=tuple(t[0] for t in texts), positions_m=table[:, 1:4], quaternions=table[:, 4:8],
         velocities_m_s=table[:, 8:11], covariance=table[:, 17:53].reshape(-1, 6, 6),
         used_ids=tuple(tuple(t[1].split()) for t in texts), rejected_ids=tuple(tuple(t[2].split()) for t in texts),
+        latencies_s=table[:, 53] / 1e3,
     )  # fmt: skip

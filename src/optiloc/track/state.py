@@ -128,6 +128,9 @@ class TrackState:
         ``PoseWithCovariance`` order.
     used_ids, rejected_ids : tuple of str
         Bearings that updated the state, and those its gate refused.
+    latency_s : float
+        The causal filter's time from the frame's bearings to this state [s] (NaN where not measured:
+        a smoothed state).
     """
 
     time_s: float
@@ -138,6 +141,7 @@ class TrackState:
     covariance: FloatArray
     used_ids: tuple[str, ...] = ()
     rejected_ids: tuple[str, ...] = ()
+    latency_s: float = math.nan
 
     @property
     def has_pose(self) -> bool:
