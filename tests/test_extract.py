@@ -109,3 +109,31 @@ def test_close_spots_keep_their_own_tracks():
         sums = window.series[order, :, 0]
         assert np.ptp(sums[0]) < 0.1 * sums[0].mean()  # the steady one's sum does not blink
         assert sums[1][::3].mean() > 5 * np.abs(np.delete(sums[1], np.s_[::3])).mean()
+
+
+def test_spot_sizes_scale_with_the_frame():
+    """Spots 200 px across on a 1080p frame (defocus, a large LED close by) are found and followed whole; a
+    lit panel wider than a quarter of the frame's height is not a spot."""
+    rng = np.random.default_rng(4)
+    centres = [(600.3, 500.7), (1300.6, 420.2)]
+    total = 4e7  # a peak of about 160 values over the background at sigma 40 px: 200 px above threshold
+    clean = _spot_image((1080, 1920), centres, sigma=40.0, total=total)
+    clean[700:1000, 1400:1750] += 60.0  # a window: 350 x 300 px
+    image = clean + rng.normal(0.0, 0.5, clean.shape)
+    spots = find_spots(image)
+    assert len(spots) == 2 and np.all(spots[:, 0] > 20_000)  # areas; the panel (105,000 px) is left out
+    found = sorted(map(tuple, spots[:, 10:12]))
+    assert np.allclose(found, sorted(centres), atol=0.05)
+    # a fixed limit of 5000 px (the old default) keeps only the rims' specks, and neither spot
+    assert np.all(find_spots(image, ExtractSettings(max_area_px=5000))[:, 0] < 10)
+    tracker = Tracker(1920, 1080, 240.0, ("luma",), window=24, hop=24)
+    window = None
+    for frame in range(24):
+        noisy = clean + rng.normal(0.0, 0.5, clean.shape)
+        window = tracker.update(FramePlanes(frame, frame / 240.0, noisy.astype(np.float32))) or window
+    assert window is not None and len(window.tracks) == 2
+    order = np.argsort(window.centroids_px[:, 0])
+    assert np.allclose(window.centroids_px[order], sorted(centres), atol=0.05)
+    # each box holds its spot (0.04 values per electron), less the Gaussian tail its border counts as
+    # background: measured 0.95; a box capped at 60 px (before) held 0.41
+    assert np.all(window.series[order, :, 0].mean(axis=1) > 0.7 * 0.04 * total)

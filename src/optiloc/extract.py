@@ -42,6 +42,10 @@ _VELOCITY_GAIN = 0.1
 by a pixel from frame to frame, its motion (0.5 m/s at 1 m: about 1 px/frame) is steady."""
 _MIN_RADIUS_PX = 3
 """Smallest box half-width, however close two spots are."""
+LARGEST_SPOT_SHARE = 0.25
+"""The widest spot, as a share of the frame's shorter side (1080p: 270 px across): a lens defocused or
+a large LED close by makes spots of 10 to several hundred pixels; a bright patch wider than this is a
+lamp or a window, not a beacon's focal spot."""
 _SUM_SIGMA = 4.0
 """A bright frame's box sum stands this many of its noise standard deviations above its background."""
 _BACKGROUND_RATE = 1.0 / 16.0
@@ -65,7 +69,8 @@ _TRACK_ARRAYS = (
 
 @dataclass(frozen=True)
 class ExtractSettings:
-    """How spots are found and followed.
+    """How spots are found and followed (a blob within a larger one's disc is part of it:
+    :func:`find_spots`).
 
     Attributes
     ----------
@@ -74,7 +79,9 @@ class ExtractSettings:
     min_contrast_dn : float
         ... and at least this many pixel values.
     min_area_px, max_area_px : int
-        Blobs outside this range are not spots (noise; a window, a lamp).
+        Blobs outside this range are not spots (noise; a window, a lamp). ``max_area_px`` ``None`` (the
+        default): the disc :data:`LARGEST_SPOT_SHARE` of the frame's shorter side across
+        (:meth:`largest_spot_px`).
     border_px : int
         Blobs within this many pixels of the image border are rejected (a cut spot biases its centroid).
     detect_every : int
@@ -88,7 +95,7 @@ class ExtractSettings:
     threshold_sigma: float = 8.0
     min_contrast_dn: float = 3.0
     min_area_px: int = 2
-    max_area_px: int = 5000
+    max_area_px: int | None = None
     border_px: int = 3
     detect_every: int = 12
     max_dark_s: float = 0.1
@@ -101,10 +108,16 @@ class ExtractSettings:
                 raise InputError(f"{name}: expected a positive number, got {value!r}")
         for name in ("min_area_px", "max_area_px", "detect_every", "margin_px"):
             value = getattr(self, name)
-            if int(value) != value or value < 1:
+            if value is not None and (int(value) != value or value < 1):
                 raise InputError(f"{name}: expected a positive integer, got {value!r}")
-        if self.max_area_px < self.min_area_px:
+        if self.max_area_px is not None and self.max_area_px < self.min_area_px:
             raise InputError("max_area_px must be at least min_area_px")
+
+    def largest_spot_px(self, width: int, height: int) -> tuple[int, int]:
+        """The largest spot's area [px] and its box's half-width [px] on a ``width`` x ``height`` frame."""
+        across = LARGEST_SPOT_SHARE * min(width, height)
+        area = self.max_area_px or max(self.min_area_px, math.ceil(math.pi / 4.0 * across**2))
+        return area, math.ceil(math.sqrt(area / math.pi)) + self.margin_px
 
 
 def background_level(plane: NDArray[np.generic]) -> tuple[float, float]:
@@ -146,20 +159,25 @@ def find_spots(
     background, noise = background_level(plane) if level is None else level
     threshold = max(settings.threshold_sigma * noise, settings.min_contrast_dn)
     rows, columns = plane.shape
-    visited, stack = scratch or (
-        np.zeros((rows, columns), dtype=np.int32),
-        np.empty((4 * settings.max_area_px, 2), np.int64),
-    )
+    largest = settings.largest_spot_px(columns, rows)[0]
+    visited, stack = scratch or (np.zeros((rows, columns), dtype=np.int32), np.empty((4 * largest, 2), np.int64))
     blobs = _spots.detect(plane, background, threshold, visited, generation, 4096, stack)  # at most 4096 blobs
     if len(blobs) == 0:
         return np.empty((0, 12))
     # column 9 is the border flag: 1 touching the image edge, 2 too large for the fill stack
-    keep = (blobs[:, 0] >= settings.min_area_px) & (blobs[:, 0] <= settings.max_area_px) & (blobs[:, 9] == 0)
+    keep = (blobs[:, 0] >= settings.min_area_px) & (blobs[:, 0] <= largest) & (blobs[:, 9] == 0)
     edge = settings.border_px
     keep &= (blobs[:, 4] >= edge) & (blobs[:, 5] <= columns - 1 - edge) & (blobs[:, 6] >= edge)
     keep &= (blobs[:, 7] <= rows - 1 - edge) & (blobs[:, 1] > 0)  # a positive sum: the centroid divides by it
     chosen = blobs[keep]
-    return np.column_stack([chosen, chosen[:, 2] / chosen[:, 1], chosen[:, 3] / chosen[:, 1]])
+    centres = chosen[:, 2:4] / chosen[:, 1:2]
+    # a large soft spot's rim breaks into specks just above the threshold: a blob within a larger one's
+    # disc (the radius of its area, grown by the box margin) is part of it, not a spot of its own
+    reach = np.sqrt(chosen[:, 0] / math.pi) + settings.margin_px
+    distance = np.linalg.norm(centres[:, None] - centres[None], axis=-1)
+    within = (distance <= reach[None]) & (chosen[None, :, 0] > chosen[:, None, 0])
+    alone = ~within.any(axis=1)
+    return np.column_stack([chosen[alone], centres[alone]])
 
 
 @dataclass(frozen=True)
@@ -262,7 +280,8 @@ class Tracker:
         self.created = 0
         self.detections = 0
         self.level: tuple[float, float] = (0.0, 1.0)
-        self._scratch = (np.zeros((height, width), dtype=np.int32), np.empty((4 * settings.max_area_px, 2), np.int64))
+        largest, self._widest_box = settings.largest_spot_px(width, height)
+        self._scratch = (np.zeros((height, width), dtype=np.int32), np.empty((4 * largest, 2), np.int64))
 
     # ------------------------------------------------------------------------------ per frame
 
@@ -342,7 +361,8 @@ class Tracker:
         slots = np.flatnonzero(self.alive)
         centres = spots[:, 10:12]
         extents = np.maximum(spots[:, 5] - spots[:, 4], spots[:, 7] - spots[:, 6]) / 2.0
-        radii = np.clip(np.ceil(extents) + self.settings.margin_px, _MIN_RADIUS_PX + 1, 60).astype(np.int64)
+        radii = np.clip(np.ceil(extents) + self.settings.margin_px, _MIN_RADIUS_PX + 1, self._widest_box)
+        radii = radii.astype(np.int64)
         new = np.ones(len(spots), dtype=bool)
         if len(slots) and len(spots):
             positions = self.position[slots]  # (k, 2) against the spots (m, 2)
