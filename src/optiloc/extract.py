@@ -206,6 +206,8 @@ class WindowSeries:
         Each track's weight (background-subtracted sum) in each frame; 0 where it was not bright.
     frame_sigma_px : ndarray, shape (k,)
         Standard deviation of one frame's centroid about the track's fitted path [px].
+    spot_radius_px : ndarray, shape (k,)
+        Each track's spot radius when it was found (half its extent) [px]; empty: not known.
     """
 
     start_index: int
@@ -221,6 +223,7 @@ class WindowSeries:
     frame_centroids_px: FloatArray = field(default_factory=lambda: np.empty((0, 0, 2)), repr=False)
     frame_weights: FloatArray = field(default_factory=lambda: np.empty((0, 0)), repr=False)
     frame_sigma_px: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
+    spot_radius_px: FloatArray = field(default_factory=lambda: np.empty(0), repr=False)
 
     @property
     def centre_time_s(self) -> float:
@@ -448,8 +451,9 @@ class Tracker:
         centroid = self.centroid[slots][:, rows]
         fitted, sigma, scatter = _centre_fit(centroid, weight)
         damaged = int(np.count_nonzero(self.damaged[rows]))
+        radius = np.maximum(self.nominal[slots] - self.settings.margin_px, 1).astype(np.float64)
         return WindowSeries(start, end, times, series, fitted, sigma, bright, self.number[slots], damaged,
-                            centroid, weight, scatter)  # fmt: skip
+                            centroid, weight, scatter, radius)  # fmt: skip
 
 
 def _centre_fit(centroid: FloatArray, weight: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -138,6 +138,18 @@ def _bearings(ids: list[str], pixels: FloatArray, pixel_sigma: FloatArray, time_
     return Bearings(ids, camera.unproject(pixels), sigma, time_s)
 
 
+def _with_perspective_px(camera: CameraModel, centres_px: FloatArray, radii_px: FloatArray,
+                         sigma_px: FloatArray) -> FloatArray:  # fmt: skip
+    """Centroid sigmas [px] with the perspective term of round spots ``radii_px`` across at ``centres_px``
+    while it is not taken out: up to ``R^2 / (2 f)`` at 45 deg off the disc's axis (``f (r / d)^2 sin
+    cos``, :func:`optiloc.photo.perspective_offsets`), about half that RMS over the views of a
+    ceiling."""
+    if len(radii_px) != len(sigma_px) or not len(sigma_px):
+        return sigma_px
+    focal = 1.0 / _rad_per_px(camera, np.clip(centres_px, 0.0, [camera.width_px - 1, camera.height_px - 1]))
+    return np.asarray(np.hypot(sigma_px, np.asarray(radii_px) ** 2 / (4.0 * focal)))
+
+
 def _solve(
     ids: list[str], pixels: FloatArray, pixel_sigma: FloatArray, time_s: float, beacons: BeaconMap,
     camera: CameraModel, method_name: str, sigma_floor_rad: float, orientation: Orientation,
@@ -225,6 +237,7 @@ def locate_video(
     mixing: FloatArray | None = None,
     on_frame: Callable[[int, int | None], None] | None = None,
     rate: str = "window",
+    led_diameter_m: float = 0.0,
 ) -> Iterator[Located]:
     """Fixes of a video, one per window (or per frame), as the windows complete.
 
@@ -252,6 +265,11 @@ def locate_video(
         ``window``: a fix per window (its tracks' centroids at its centre); ``frame``: a fix at every
         frame (:func:`_locate_frames`): each window's first hop of frames when it completes, the last
         window all of its frames.
+    led_diameter_m : float
+        The LEDs' diameter [m], 0 if unknown. A round LED's centroid lies off the image of its centre
+        by a perspective term (:func:`optiloc.photo.perspective_offsets`): until it is taken out it
+        widens each bearing's sigma (:func:`_with_perspective_px`); given the diameter, a window's fix
+        takes it out after a first pose and is solved again.
 
     Raises
     ------
@@ -264,6 +282,7 @@ def locate_video(
     entry = method(method_name)
     if rate not in ("window", "frame"):
         raise InputError(f"rate: expected 'window' or 'frame', got {rate!r}")
+    _check_diameter(led_diameter_m)
     floor = _sigma_floor(sigma_floor_deg)
     table = plan.table(beacons)
     prior: FloatArray | None = None
@@ -272,9 +291,8 @@ def locate_video(
         if rate == "window" and hop.flush:
             continue
         if rate == "window":
-            located = _locate_window(
-                hop.window, plan, table, beacons, camera, entry.name, floor, orientation, prior, options, mixing
-            )
+            located = _locate_window(hop.window, plan, table, beacons, camera, entry.name, floor, orientation, prior,
+                                     options, mixing, led_diameter_m)  # fmt: skip
             frames = [located]
         else:
             frames = list(_locate_frames(hop.window, hop.frames, plan, table, beacons, camera, entry.name, floor,
@@ -315,6 +333,11 @@ def track_video(
         for bearings, pixels in _frame_bearings(hop.window, hop.frames, plan, table, camera, floor, mixing):
             lines = pixels[:, 1] if camera.readout == "rows" else pixels[:, 0]
             yield tracker.update(bearings, camera.row_times_s(lines) if rolling_shutter else None)
+
+
+def _check_diameter(led_diameter_m: float) -> None:
+    if not (math.isfinite(led_diameter_m) and 0 <= led_diameter_m <= 2):
+        raise InputError(f"led_diameter_m: expected 0 (unknown) to 2 m, got {led_diameter_m!r}")
 
 
 def _sigma_floor(sigma_floor_deg: float) -> float:
@@ -360,7 +383,9 @@ def _frame_bearings(
     if lit.any():
         directions[lit] = camera.unproject(pixels[lit])
         centre = np.clip(window.centroids_px[tracks], 0.0, [camera.width_px - 1, camera.height_px - 1])
-        sigma = np.hypot(sigma_floor_rad, window.frame_sigma_px[tracks] * _rad_per_px(camera, centre))
+        radii = window.spot_radius_px[tracks] if len(window.spot_radius_px) else np.zeros(0)
+        scatter = _with_perspective_px(camera, centre, radii, window.frame_sigma_px[tracks])
+        sigma = np.hypot(sigma_floor_rad, scatter * _rad_per_px(camera, centre))
     for j, column in enumerate(columns):
         shown = lit[:, j]
         bearings = Bearings([names[k] for k in np.flatnonzero(shown)], directions[shown, j].reshape(-1, 3),
@@ -387,7 +412,7 @@ def _locate_frames(
 def _locate_window(
     window: WindowSeries, plan: Plan, table: dict[Any, str], beacons: BeaconMap, camera: CameraModel,
     method_name: str, sigma_floor_rad: float, orientation: Orientation, prior: FloatArray | None,
-    options: dict[str, Any], mixing: FloatArray | None,
+    options: dict[str, Any], mixing: FloatArray | None, led_diameter_m: float,
 ) -> Located:  # fmt: skip
     time = window.centre_time_s
     start, end = float(window.times_s[0]), float(window.times_s[-1])
@@ -401,10 +426,16 @@ def _locate_window(
     best, decodes = _identify(window, plan, table, mixing)
     on_sensor = [k for k in best.values() if camera.in_image(window.centroids_px[k])]
     ids = [str(decodes[k].beacon_id) for k in on_sensor]
-    fix = _solve(
-        ids, window.centroids_px[on_sensor], window.centroid_sigma_px[on_sensor], time, beacons, camera, method_name,
-        sigma_floor_rad, orientation, prior, options,
-    )  # fmt: skip
+    centroids, sigma = window.centroids_px[on_sensor], window.centroid_sigma_px[on_sensor]
+    radii = window.spot_radius_px[on_sensor] if len(window.spot_radius_px) else np.zeros(0)
+    widened = _with_perspective_px(camera, centroids, radii, sigma)
+    fix = _solve(ids, centroids, widened, time, beacons, camera, method_name, sigma_floor_rad, orientation, prior,
+                 options)  # fmt: skip
+    if led_diameter_m > 0 and fix.status.consistent and fix.orientation is not None and ids:
+        offsets = perspective_offsets(camera, beacons.positions_of(ids), fix.position_m, fix.orientation,
+                                      led_diameter_m)  # fmt: skip
+        fix = _solve(ids, centroids - offsets, sigma, time, beacons, camera, method_name, sigma_floor_rad, orientation,
+                     prior, options)  # fmt: skip
     note = f"{window.damaged} damaged frame(s): the decoder reported errors" if window.damaged else ""
     return Located(
         fix, start, end, len(window.tracks), tuple(sorted(best)), len(decodes) - len(on_sensor), note,
@@ -488,8 +519,7 @@ def locate_image(
     for name, value in (("rate_tolerance", rate_tolerance), ("frequency_tolerance", frequency_tolerance or 0.0)):
         if not (math.isfinite(value) and 0 <= value < 0.5):
             raise InputError(f"{name}: expected a share in [0, 0.5), got {value!r}")
-    if not (math.isfinite(led_diameter_m) and 0 <= led_diameter_m <= 2):
-        raise InputError(f"led_diameter_m: expected 0 (unknown) to 2 m, got {led_diameter_m!r}")
+    _check_diameter(led_diameter_m)
     identifiers = stripe_identifiers(beacons)
     if frequency_tolerance is not None:  # the LEDs' tolerance alone must leave the identifiers apart
         check_separable(identifiers, math.inf, camera.row_rate_hz, frequency_tolerance)
@@ -533,13 +563,14 @@ def locate_image(
                               frequency_tolerance=frequency_tolerance)  # fmt: skip
     named = [k for k, spot in enumerate(spots) if spot.status == "identified" and camera.in_image(spot.centroid_px)]
     solver, floor, options = method(method_name).name, math.radians(sigma_floor_deg), solver_options or {}
-    # until the perspective term is taken out it is an error of the centroid: up to R^2 / (2 f) at 45 deg
-    # off the disc's axis (f (r / d)^2 sin cos), about half that RMS over the views of a ceiling
+    # until the perspective term is taken out it is an error of the centroid
     measured = {k: spots[k] for k in named}
-    for k in named:
-        radius = math.sqrt(spots[k].area_px / math.pi)
-        focal = 1.0 / float(_rad_per_px(camera, spots[k].centroid_px[None])[0])
-        spots[k] = replace(spots[k], sigma_px=math.hypot(spots[k].sigma_px, radius**2 / (4.0 * focal)))
+    if named:
+        radii = np.sqrt(np.array([spots[k].area_px for k in named]) / math.pi)
+        centres = np.array([spots[k].centroid_px for k in named])
+        widened = _with_perspective_px(camera, centres, radii, np.array([spots[k].sigma_px for k in named]))
+        for k, sigma in zip(named, widened, strict=True):
+            spots[k] = replace(spots[k], sigma_px=float(sigma))
     fix, chosen = _solve_choices(spots, named, beacons, camera, solver, floor, options)
     if led_diameter_m > 0 and fix.status.consistent and fix.orientation is not None and named:  # one pose
         centres = beacons.positions[[beacons.row_of[str(spots[k].beacon_id)] for k in named]]

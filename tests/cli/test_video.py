@@ -240,3 +240,31 @@ def test_frames_dropped_from_a_stream_are_counted_and_reported(capsys, tmp_path)
     assert gapped and all("5 frame(s)" in f["note"] and f["status"] == "too_few_beacons" for f in gapped)
     code, _, err = run(capsys, "locate", str(clip), "--scene", scene_file)
     assert code == 0 and "5 frame(s) missing from the frame grid" in err
+
+
+def test_large_round_leds_in_a_video_have_their_perspective_term_modelled_or_taken_out(capsys, tmp_path):
+    scene = tmp_path / "big.yaml"
+    # 12 cm LEDs 0.4-0.8 m from a 640 x 360 fisheye: spots up to 60 px across, whose centroids lie up to 3 px
+    # off the images of the LEDs' centres
+    scene.write_text(
+        "extends: default\nname: big-leds\ndescription: Large LEDs close by.\n"
+        "led: {diameter_m: 0.12, flux_e_per_s: 2.0e+9}\n"
+        "camera: {width_px: 640, height_px: 360, row_rate_hz: 86400,\n"
+        "         camera_matrix: [[213.3, 0.0, 319.5], [0.0, 213.3, 179.5], [0.0, 0.0, 1.0]]}\n"
+    )
+    clip = tmp_path / "big.mkv"
+    run_json(capsys, "render", str(scene), "-o", str(clip), "--duration-s", "0.5")
+    truth = np.array([0.942, 0.535, 0.815])  # the default scene's first pose
+
+    def error_and_sigma(*options):
+        (fix,) = run_json(capsys, "locate", str(clip), "--scene", str(scene), *options)["fixes"]
+        assert fix["status"] == "ok" and fix["spots"] == 6
+        position = np.array([fix["x_m"], fix["y_m"], fix["z_m"]])
+        return np.linalg.norm(position - truth), np.linalg.norm([fix[f"sigma_{a}_m"] for a in "xyz"])
+
+    # the scene's diameter: the term taken out (measured 0.01 mm, sigma 0.6 mm)
+    corrected, sigma = error_and_sigma()
+    assert corrected < 0.5 * sigma
+    # unknown: each bearing's sigma carries it and the fix stays consistent (measured 2.2 mm at 1.2 sigma)
+    modelled, widened = error_and_sigma("--led-diameter-m", "0")
+    assert modelled > 10 * corrected and modelled < 3 * widened

@@ -30,6 +30,20 @@ from optiloc.errors import InputError, OptilocError
 
 __all__ = ["evaluate", "locate", "locate_image", "render", "scene_app"]
 
+LedDiameterOption = Annotated[
+    float | None,
+    typer.Option(
+        "--led-diameter-m",
+        help="Round LEDs this wide: their perspective term is taken out; default the scene's, or 0 (unknown).",
+    ),
+]
+
+
+def _led_diameter(given: float | None, loaded: Any) -> float:
+    """The LEDs' diameter [m]: the option's, else the scene's, else 0 (unknown)."""
+    return given if given is not None else loaded.led.diameter_m if loaded is not None else 0.0
+
+
 scene_app = typer.Typer(rich_markup_mode=None, help="Scene files: the embedded default, and what a scene holds.")
 
 SceneArgument = Annotated[
@@ -301,6 +315,7 @@ def locate(
         float | None,
         typer.Option("--alert-limit", help="Fixes whose protection level exceeds this [m] become 'unavailable'."),
     ] = None,
+    led_diameter_m: LedDiameterOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """Positions from a video: spots, tracks, identification, bearings, one fix per window.
@@ -342,6 +357,7 @@ def locate(
             for located in locate_video(
                 source, beacon_map, camera_model, plan, method_name=entry.name, hop_s=hop, orientation=rotation,
                 sigma_floor_deg=sigma_deg, fps=fps, mixing=mixing, on_frame=advance, rate=fix_rate,
+                led_diameter_m=_led_diameter(led_diameter_m, loaded),
             ):  # fmt: skip
                 if alert_limit_m is not None:
                     located = replace(located, fix=apply_alert_limit(located.fix, alert_limit_m))
@@ -429,13 +445,7 @@ def locate_image(
             "far as the beacons' spacing allows (at most 0.03).",
         ),
     ] = None,
-    led_diameter_m: Annotated[
-        float | None,
-        typer.Option(
-            "--led-diameter-m",
-            help="Round LEDs this wide: their perspective term is taken out; default the scene's, or 0 (unknown).",
-        ),
-    ] = None,
+    led_diameter_m: LedDiameterOption = None,
     as_json: JsonOption = False,
 ) -> None:
     """The pose from one rolling-shutter photo: spots, stripe frequencies, bearings, 6-DoF pose.
@@ -458,7 +468,7 @@ def locate_image(
     located = run(
         photo, beacon_map, camera_model, method_name=entry.name, sigma_floor_deg=sigma_deg,
         rate_tolerance=rate_tolerance, frequency_tolerance=frequency_tolerance,
-        led_diameter_m=led_diameter_m if led_diameter_m is not None else loaded.led.diameter_m if loaded else 0.0,
+        led_diameter_m=_led_diameter(led_diameter_m, loaded),
     )  # fmt: skip
     fix = located.fix
     report = located.photo
