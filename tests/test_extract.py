@@ -124,8 +124,10 @@ def test_spot_sizes_scale_with_the_frame():
     assert len(spots) == 2 and np.all(spots[:, 0] > 20_000)  # areas; the panel (105,000 px) is left out
     found = sorted(map(tuple, spots[:, 10:12]))
     assert np.allclose(found, sorted(centres), atol=0.05)
-    # a fixed limit of 5000 px (the old default) keeps only the rims' specks, and neither spot
-    assert np.all(find_spots(image, ExtractSettings(max_area_px=5000))[:, 0] < 10)
+    assert len(find_spots(image, ExtractSettings(max_area_px=5000))) == 0  # a fixed 5000 px (before): neither
+    # a faint spot 11 px from a bright small one stays a spot of its own: small spots take in no specks
+    pair = _spot_image((360, 640), [(200.0, 180.0)], total=200_000.0) + _spot_image((360, 640), [(211.0, 180.0)])
+    assert len(find_spots(pair + rng.normal(0.0, 0.5, pair.shape) - 16.0)) == 2
     tracker = Tracker(1920, 1080, 240.0, ("luma",), window=24, hop=24)
     window = None
     for frame in range(24):

@@ -110,3 +110,10 @@ def test_a_moving_rolling_shutter_images_each_beacon_from_the_pose_at_its_row():
         direction = pose.rotations[0].inv().apply(walk.beacons.positions[b] - pose.positions_m[0])
         expected = camera.project(direction / np.linalg.norm(direction)).pixels
         np.testing.assert_allclose([u, v], expected.reshape(2), atol=0.01)  # the row's time fits the row
+    # a round LED's outline is drawn from the same pose as its truth (its rim's mean within the perspective term)
+    round_leds = replace(rolling, led=walk.led.model_copy(update={"diameter_m": 0.07}))
+    renderer = Renderer(round_leds, noise=False)
+    truth = renderer.truth(index)
+    for emitter in renderer._emitters(truth):
+        assert emitter.outline_px is not None
+        assert np.linalg.norm(emitter.outline_px.mean(axis=0) - truth.pixels_px[emitter.beacon]) < 0.2  # measured 0.07

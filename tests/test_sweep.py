@@ -2,10 +2,12 @@
 
 import csv
 import math
+import os
 import time
 from typing import Any
 
 import pytest
+from distributed import Client
 
 from optiloc._parallel import separate_cluster
 from optiloc.errors import InputError
@@ -52,6 +54,8 @@ def test_a_cluster_running_in_its_own_processes_gives_the_serial_table():
     with separate_cluster(1) as address:
         assert address.startswith("tcp://")
         assert _same(run_sweep(points), run_sweep(points, scheduler=address))
+        with Client(address) as client:  # its workers configured as a local cluster's: no malloc trim
+            assert set(client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == {None}
 
 
 def test_an_interrupted_sweep_has_handed_over_the_rows_it_finished():

@@ -8,7 +8,7 @@ from typing import Any, TypeVar
 
 from optiloc.errors import InputError
 
-__all__ = ["CONNECT_S", "local_cluster", "run_tasks", "separate_cluster", "worker_environment"]
+__all__ = ["CONNECT_S", "local_cluster", "run_tasks", "separate_cluster"]
 
 Item = TypeVar("Item")
 _LOCAL_WORKERS = {
@@ -23,13 +23,6 @@ CONNECT_S = 5.0
 """Seconds a scheduler address has to answer."""
 
 
-def worker_environment() -> dict[str, str]:
-    """:data:`_LOCAL_WORKERS` as the environment variables that configure Dask's command-line scheduler
-    and workers (``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``, ...)."""
-    return {"DASK_" + key.upper().replace(".", "__").replace("-", "_"): repr(value)
-            for key, value in _LOCAL_WORKERS.items()}  # fmt: skip
-
-
 def local_cluster(workers: int) -> Any:
     """A ``distributed.LocalCluster`` of ``workers`` single-threaded processes configured as
     :data:`_LOCAL_WORKERS` (close it when done)."""
@@ -40,12 +33,18 @@ def local_cluster(workers: int) -> Any:
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
 
 
+_CONFIGURED = (
+    "import sys, dask; from distributed.cli.{module} import main; from optiloc._parallel import _LOCAL_WORKERS; "
+    "dask.config.set(_LOCAL_WORKERS); sys.argv[0] = {name!r}; main()"
+)
+"""A Dask command-line program run with :data:`_LOCAL_WORKERS` set (as :func:`local_cluster` sets it;
+after ``distributed`` is imported, whose defaults would merge back into a dictionary set before)."""
+
+
 @contextmanager
 def separate_cluster(workers: int) -> Iterator[str]:
     """The address of a Dask cluster running in processes of its own (``dask scheduler`` and ``dask
-    worker --nworkers``, configured as a local cluster's workers: :func:`worker_environment`),
-    stopped on exit."""
-    import os
+    worker --nworkers``, configured as :func:`local_cluster`'s workers), stopped on exit."""
     import subprocess
     import sys
     import tempfile
@@ -53,28 +52,33 @@ def separate_cluster(workers: int) -> Iterator[str]:
 
     from distributed import Client
 
-    environment = {**os.environ, **worker_environment()}
     with tempfile.TemporaryDirectory() as folder:
         file = str(Path(folder) / "scheduler.json")
         commands = (
-            ["distributed.cli.dask_scheduler", "--scheduler-file", file, "--port", "0", "--dashboard-address", ":0"],
-            ["distributed.cli.dask_worker", "--scheduler-file", file, "--nworkers", str(workers), "--nthreads", "1",
-             "--no-dashboard"],
-        )  # fmt: skip
-        processes = [
-            subprocess.Popen([sys.executable, "-m", *command], env=environment, stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
-            for command in commands
-        ]  # fmt: skip
+            ("dask_scheduler", "--scheduler-file", file, "--port", "0", "--dashboard-address", ":0"),
+            ("dask_worker", "--scheduler-file", file, "--nworkers", str(workers), "--nthreads", "1", "--no-dashboard"),
+        )
+        processes: list[subprocess.Popen[bytes]] = []
         try:
+            for module, *arguments in commands:
+                program = _CONFIGURED.format(module=module, name=module.replace("_", "-"))
+                processes.append(subprocess.Popen([sys.executable, "-c", program, *arguments],
+                                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))  # fmt: skip
             with Client(scheduler_file=file, timeout=60) as client:
                 client.wait_for_workers(workers, timeout=60)
                 address = str(client.scheduler.address)
             yield address
+            with Client(address, timeout=10) as client:
+                client.shutdown()  # the scheduler and its workers, at once (a signal waits on their timeouts)
         finally:
-            for process in reversed(processes):
+            for process in processes:
                 process.terminate()
-                process.wait(timeout=30)
+            for process in processes:
+                try:
+                    process.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
 
 
 def run_tasks(

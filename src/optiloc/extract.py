@@ -169,15 +169,18 @@ def find_spots(
     edge = settings.border_px
     keep &= (blobs[:, 4] >= edge) & (blobs[:, 5] <= columns - 1 - edge) & (blobs[:, 6] >= edge)
     keep &= (blobs[:, 7] <= rows - 1 - edge) & (blobs[:, 1] > 0)  # a positive sum: the centroid divides by it
-    chosen = blobs[keep]
-    centres = chosen[:, 2:4] / chosen[:, 1:2]
-    # a large soft spot's rim breaks into specks just above the threshold: a blob within a larger one's
-    # disc (the radius of its area, grown by the box margin) is part of it, not a spot of its own
-    reach = np.sqrt(chosen[:, 0] / math.pi) + settings.margin_px
-    distance = np.linalg.norm(centres[:, None] - centres[None], axis=-1)
-    within = (distance <= reach[None]) & (chosen[None, :, 0] > chosen[:, None, 0])
-    alone = ~within.any(axis=1)
-    return np.column_stack([chosen[alone], centres[alone]])
+    # a large soft spot's rim breaks into specks just above the threshold: a blob within a large blob's
+    # disc (the radius of its area, grown by the box margin) is part of it, whether the large one is a
+    # spot or not (a lamp); a small spot (within the disc of twice the margin) takes in nothing, so a faint
+    # neighbour of a bright small spot stays a spot
+    sums = np.where(blobs[:, 1] > 0, blobs[:, 1], 1.0)
+    centres = blobs[:, 2:4] / sums[:, None]
+    large = blobs[:, 0] > math.pi * (2 * settings.margin_px) ** 2
+    if large.any():
+        reach = np.sqrt(blobs[large, 0] / math.pi) + settings.margin_px
+        distance = np.linalg.norm(centres[:, None] - centres[large][None], axis=-1)  # (blobs, large ones)
+        keep &= ~np.any((distance <= reach[None]) & (blobs[:, 0][:, None] < blobs[large, 0][None]), axis=1)
+    return np.column_stack([blobs[keep], centres[keep]])
 
 
 @dataclass(frozen=True)

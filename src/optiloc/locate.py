@@ -140,14 +140,29 @@ def _bearings(ids: list[str], pixels: FloatArray, pixel_sigma: FloatArray, time_
 
 def _with_perspective_px(camera: CameraModel, centres_px: FloatArray, radii_px: FloatArray,
                          sigma_px: FloatArray) -> FloatArray:  # fmt: skip
-    """Centroid sigmas [px] with the perspective term of round spots ``radii_px`` across at ``centres_px``
-    while it is not taken out: up to ``R^2 / (2 f)`` at 45 deg off the disc's axis (``f (r / d)^2 sin
-    cos``, :func:`optiloc.photo.perspective_offsets`), about half that RMS over the views of a
-    ceiling."""
-    if len(radii_px) != len(sigma_px) or not len(sigma_px):
+    """Centroid sigmas [px] with the perspective term of round spots of radius ``radii_px`` [px] at
+    ``centres_px`` while it is not taken out: up to ``R^2 / (2 f)`` at 45 deg off the disc's axis
+    (``f (r / d)^2 sin cos``, :func:`optiloc.photo.perspective_offsets`), about half that RMS over the
+    views of a ceiling. ``radii_px`` empty: not known, no term. A spot's radius includes its blur, so a
+    point LED's spot (a few pixels: a few thousandths of a pixel) or a defocused one is widened too:
+    on the safe side."""
+    if not len(radii_px):
         return sigma_px
     focal = 1.0 / _rad_per_px(camera, np.clip(centres_px, 0.0, [camera.width_px - 1, camera.height_px - 1]))
     return np.asarray(np.hypot(sigma_px, np.asarray(radii_px) ** 2 / (4.0 * focal)))
+
+
+def _perspective_taken_out(
+    fix: Fix, ids: tuple[str, ...], pixels: FloatArray, beacons: BeaconMap, camera: CameraModel, led_diameter_m: float,
+    solve: Callable[[FloatArray], Fix],
+) -> Fix:  # fmt: skip
+    """The fix solved again (``solve(pixels)``) from the centroids ``pixels`` of round LEDs
+    ``led_diameter_m`` across with their perspective term taken out at its pose
+    (:func:`optiloc.photo.perspective_offsets`); the fix as it is without a diameter or a pose."""
+    if led_diameter_m <= 0 or not fix.status.consistent or fix.orientation is None or not ids:
+        return fix
+    offsets = perspective_offsets(camera, beacons.positions_of(ids), fix.position_m, fix.orientation, led_diameter_m)
+    return solve(pixels - offsets)
 
 
 def _solve(
@@ -268,8 +283,8 @@ def locate_video(
     led_diameter_m : float
         The LEDs' diameter [m], 0 if unknown. A round LED's centroid lies off the image of its centre
         by a perspective term (:func:`optiloc.photo.perspective_offsets`): until it is taken out it
-        widens each bearing's sigma (:func:`_with_perspective_px`); given the diameter, a window's fix
-        takes it out after a first pose and is solved again.
+        widens each bearing's sigma (:func:`_with_perspective_px`); given the diameter, each fix (a
+        window's or a frame's) takes it out after a first pose and is solved again.
 
     Raises
     ------
@@ -296,7 +311,7 @@ def locate_video(
             frames = [located]
         else:
             frames = list(_locate_frames(hop.window, hop.frames, plan, table, beacons, camera, entry.name, floor,
-                                         orientation, prior, options, mixing))  # fmt: skip
+                                         orientation, prior, options, mixing, led_diameter_m))  # fmt: skip
         for located in frames:
             # only a sound fix steers the next choice among candidate poses
             if located.fix.status.consistent:
@@ -396,13 +411,20 @@ def _frame_bearings(
 def _locate_frames(
     window: WindowSeries, columns: range, plan: Plan, table: dict[Any, str], beacons: BeaconMap,
     camera: CameraModel, method_name: str, sigma_floor_rad: float, orientation: Orientation,
-    prior: FloatArray | None, options: dict[str, Any], mixing: FloatArray | None,
+    prior: FloatArray | None, options: dict[str, Any], mixing: FloatArray | None, led_diameter_m: float,
 ) -> Iterator[Located]:  # fmt: skip
-    """A fix at each frame ``columns`` of the window, from its bearings (:func:`_frame_bearings`)."""
+    """A fix at each frame ``columns`` of the window, from its bearings (:func:`_frame_bearings`), the
+    perspective term of round LEDs taken out as in a window's (:func:`_perspective_taken_out`)."""
     start, end = float(window.times_s[0]), float(window.times_s[-1])
     note = "" if window.evenly_spaced else "gap in the frame times: no ids for this window's frames"
-    for bearings, _ in _frame_bearings(window, columns, plan, table, camera, sigma_floor_rad, mixing):
+    for bearings, pixels in _frame_bearings(window, columns, plan, table, camera, sigma_floor_rad, mixing):
+
+        def again(corrected: FloatArray, frame: Bearings = bearings, last: FloatArray | None = prior) -> Fix:
+            moved = Bearings(frame.ids, camera.unproject(corrected), frame.sigma_rad, frame.time_s)
+            return _solve_bearings(moved, beacons, method_name, orientation, last, options)
+
         fix = _solve_bearings(bearings, beacons, method_name, orientation, prior, options)
+        fix = _perspective_taken_out(fix, bearings.ids, pixels, beacons, camera, led_diameter_m, again)
         if fix.status.consistent:
             prior = fix.position_m
         ids = bearings.ids
@@ -429,13 +451,13 @@ def _locate_window(
     centroids, sigma = window.centroids_px[on_sensor], window.centroid_sigma_px[on_sensor]
     radii = window.spot_radius_px[on_sensor] if len(window.spot_radius_px) else np.zeros(0)
     widened = _with_perspective_px(camera, centroids, radii, sigma)
-    fix = _solve(ids, centroids, widened, time, beacons, camera, method_name, sigma_floor_rad, orientation, prior,
-                 options)  # fmt: skip
-    if led_diameter_m > 0 and fix.status.consistent and fix.orientation is not None and ids:
-        offsets = perspective_offsets(camera, beacons.positions_of(ids), fix.position_m, fix.orientation,
-                                      led_diameter_m)  # fmt: skip
-        fix = _solve(ids, centroids - offsets, sigma, time, beacons, camera, method_name, sigma_floor_rad, orientation,
-                     prior, options)  # fmt: skip
+
+    def solve(pixels: FloatArray, sigma_px: FloatArray = sigma) -> Fix:
+        return _solve(ids, pixels, sigma_px, time, beacons, camera, method_name, sigma_floor_rad, orientation, prior,
+                      options)  # fmt: skip
+
+    fix = _perspective_taken_out(solve(centroids, widened), tuple(ids), centroids, beacons, camera, led_diameter_m,
+                                 solve)  # fmt: skip
     note = f"{window.damaged} damaged frame(s): the decoder reported errors" if window.damaged else ""
     return Located(
         fix, start, end, len(window.tracks), tuple(sorted(best)), len(decodes) - len(on_sensor), note,

@@ -428,7 +428,10 @@ def name_spots(
                    f"(needs {needed:.0f} Hz)")  # fmt: skip
             named.append(replace(spot, status="unresolved", reason=why))
             continue
-        reach = (tolerance + (rate_tolerance if alone else 0.0)) * nominal + resolution
+        # this LED's own share, and the scale's error: fitted to the other spots, each within its share
+        # (alone: the row rate's tolerance), never beyond half the spacing (no neighbour's frequency)
+        spread = tolerance + (rate_tolerance if alone else tolerance)
+        reach = np.minimum(spread * nominal + resolution, 0.5 * spacing)
         within = np.flatnonzero(np.abs(frequency - nominal) <= reach)
         if len(within) == 0:
             named.append(replace(spot, status="no-identifier", reason=f"{frequency:.0f} Hz is no beacon's frequency"))

@@ -23,8 +23,8 @@ from it by a perspective term of order ``f (r / d)^2``: 0.1-1 px for a 7 cm LED 
 A rolling shutter's moving receiver is skewed: each beacon is imaged from the pose at its own row's
 time (:meth:`optiloc.scene.Trajectory.row_timed_poses`); the truth's pose is the frame's (its first
 row's), its pixels where the beacons were imaged. Not modelled: motion blur within the exposure, the
-skew across one spot (each spot is drawn at its centre's time), mirror images' skew (drawn from the
-frame's pose), diffuse reflections, a Bayer mosaic and demosaicking.
+skew across one spot (each spot is drawn at its centre's time), the skew of mirror images and of
+distractors (drawn from the frame's pose), diffuse reflections, a Bayer mosaic and demosaicking.
 """
 
 from __future__ import annotations
@@ -281,19 +281,25 @@ class Renderer:
         body = global_to_body(rotation, rim - np.asarray(position)[..., None, :])
         return self.scene.true_camera.model_pixels(unit_vectors(body))
 
+    def _viewpoints(self, time_s: float) -> tuple[FloatArray, Rotation]:
+        """Where each beacon is imaged from at a frame: positions ``(n, 3)`` and ``n`` rotations, the
+        frame's pose for all, or with a rolling shutter the pose at each beacon's own row's time (a moving
+        receiver's skew)."""
+        scene, count = self.scene, len(self.scene.beacons)
+        if scene.sensor.shutter == "rolling" and scene.true_camera.row_rate_hz is not None:
+            _, rows = scene.trajectory.row_timed_poses(scene.true_camera, time_s, scene.beacons.positions)
+            return rows.positions_m, rows.rotations
+        poses = scene.trajectory.poses(np.full(count, time_s))
+        return poses.positions_m, poses.rotations
+
     def truth(self, index: int) -> FrameTruth:
         """The ground truth of frame ``index``."""
         scene = self.scene
         time = index / scene.fps
         poses = scene.trajectory.poses(time)
         position, rotation = poses.positions_m[0], poses.rotations[0]
-        seen_from: tuple[FloatArray, Rotation] = (position, rotation)
-        if scene.sensor.shutter == "rolling" and scene.true_camera.row_rate_hz is not None:
-            # each beacon imaged from the pose at its own row's time: a moving receiver's skew
-            _, rows = scene.trajectory.row_timed_poses(scene.true_camera, time, scene.beacons.positions)
-            seen_from = (rows.positions_m, rows.rotations)
         drawn, pixels, signal, extent = self._view(
-            scene.beacons.positions, np.broadcast_to(DOWN, (len(scene.beacons), 3)), *seen_from
+            scene.beacons.positions, np.broadcast_to(DOWN, (len(scene.beacons), 3)), *self._viewpoints(time)
         )
         margin = 3.0 * scene.sensor.psf_sigma_px + 1.0  # the whole spot on the sensor
         camera = scene.true_camera
@@ -339,13 +345,19 @@ class Renderer:
         """The beacons drawn on a frame, then their mirror images."""
         scene, diameter = self.scene, self.scene.led.diameter_m
         position, rotation = truth.position_m, truth.rotation
+        positions, rotations = self._viewpoints(truth.time_s)  # each beacon's, as truth() drew it
 
-        def outline(centre: FloatArray, normal: FloatArray) -> FloatArray | None:
-            return self._outlines(centre[None], normal[None], position, rotation)[0] if diameter > 0 else None
+        def outline(centre: FloatArray, normal: FloatArray, at: tuple[FloatArray, Rotation]) -> FloatArray | None:
+            return self._outlines(centre[None], normal[None], *at)[0] if diameter > 0 else None
 
         down = np.asarray(DOWN, dtype=np.float64)
         out = [
-            _Emitter(int(b), truth.pixels_px[b], float(truth.signal_e[b]), outline(scene.beacons.positions[b], down))
+            _Emitter(
+                int(b),
+                truth.pixels_px[b],
+                float(truth.signal_e[b]),
+                outline(scene.beacons.positions[b], down, (positions[b], rotations[b])),
+            )
             for b in np.flatnonzero(truth.drawn)
         ]
         for beacon, point, normal, reflectance in self.mirrors:
@@ -356,7 +368,8 @@ class Renderer:
             facing = down - 2.0 * np.dot(down, normal) * normal
             drawn, pixels, signal, _ = self._view(image[None], facing[None], position, rotation)
             if drawn[0]:
-                out.append(_Emitter(beacon, pixels[0], reflectance * float(signal[0]), outline(image, facing)))
+                rim = outline(image, facing, (position, rotation))
+                out.append(_Emitter(beacon, pixels[0], reflectance * float(signal[0]), rim))
         return out
 
     def _spot(self, emitter: _Emitter, time_s: float, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> FloatArray:

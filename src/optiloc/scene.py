@@ -482,7 +482,7 @@ class Trajectory:
         -------
         offsets_s : ndarray, shape (K, n)
             Each point's time after its frame's [s]: its image's row (or column) over the row rate; 0
-            where it is not imaged.
+            where it is not imaged (out of the field of view or off the sensor).
         poses : Poses
             At those times, ``K * n`` of them (frame-major).
 
@@ -499,7 +499,8 @@ class Trajectory:
         for _ in range(ROW_TIME_ITERATIONS):
             poses = self.poses((times[:, None] + offsets).reshape(-1))
             body = unit_vectors(global_to_body(poses.rotations, tiled - poses.positions_m))
-            pixels = camera.project(body).pixels.reshape(len(times), len(points), 2)
+            projection = camera.project(body)
+            pixels = np.where(projection.visible[:, None], projection.pixels, np.nan).reshape(len(times), -1, 2)
             lines = pixels[..., 1] if camera.readout == "rows" else pixels[..., 0]
             offsets = np.where(np.isfinite(lines), camera.row_times_s(np.nan_to_num(lines)), 0.0)
         return offsets, self.poses((times[:, None] + offsets).reshape(-1))

@@ -268,3 +268,8 @@ def test_large_round_leds_in_a_video_have_their_perspective_term_modelled_or_tak
     # unknown: each bearing's sigma carries it and the fix stays consistent (measured 2.2 mm at 1.2 sigma)
     modelled, widened = error_and_sigma("--led-diameter-m", "0")
     assert modelled > 10 * corrected and modelled < 3 * widened
+    # a fix at every frame too (measured: median 0.05 mm with the diameter, 2.2 mm without)
+    for options, low, high in (((), 0.0, 0.5e-3), (("--led-diameter-m", "0"), 1e-3, 5e-3)):
+        fixes = run_json(capsys, "locate", str(clip), "--scene", str(scene), "--rate", "frame", *options)["fixes"]
+        errors = [np.linalg.norm([f["x_m"], f["y_m"], f["z_m"]] - truth) for f in fixes if f["status"] == "ok"]
+        assert len(errors) == 120 and low <= np.median(errors) < high

@@ -232,7 +232,7 @@ class PoseTracker:
         epoch of this geometry; with fewer than four bearings (three fix a pose exactly, often nearly
         singular: its covariance, thousands of times a filter's, says nothing of the frames before), or a
         geometry that does not fix the pose, the last one is kept (the systematic error of the beacons
-        last seen, carried while coasting)."""
+        last seen, carried while coasting); a track that never sees four has none."""
         if linearised is None:
             at = gtsam.Pose3(gtsam.Rot3(estimate.rotation), estimate.position_m)
             jacobian = bearing_errors(at, beacons, normal_axes(directions), jacobian=True)[1]
