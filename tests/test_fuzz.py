@@ -75,6 +75,7 @@ FOUND = [  # cases the fuzzer found, each a traceback or a refusal too long or u
     ("rss-wide.csv", "--fingerprints", "all numbers odd", 1402926236),  # a normal of 1e308s: an overflow warning
     ("camera.yaml", "dop map", "odd number", 2873804853),  # a distortion coefficient that overflows: warnings
     ("scene.yaml", "scene show", "odd number", 2574430376),  # a distortion of -1e308: refusal without the file
+    ("photo.jpg", "rolling-photo", "all numbers odd", 550),  # Pillow's "Truncated File Read" warning on EXIF
 ]
 
 

@@ -13,6 +13,7 @@ rows: :func:`optiloc.locate.locate_image` says so in its note).
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -45,16 +46,11 @@ def camera_from_photo(path: str | Path) -> tuple[CameraModel, dict[str, Any]]:
     FileFormatError
         Not an image, or no focal length in its EXIF.
     """
-    from PIL import Image, UnidentifiedImageError
-
     file_path = Path(path)
     try:
-        with Image.open(file_path) as image:
-            width, height = image.size
-            exif = image.getexif()
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as error:
+        (width, height), tags = _size_and_tags(file_path)
+    except _UNREADABLE as error:
         raise FileFormatError(file_path, "", f"not an image that can be read: {str(error)[:200]}") from None
-    tags = {**dict(exif), **dict(exif.get_ifd(EXIF_TAGS["ExifIFD"]))}
 
     def number(name: str) -> float | None:
         value = tags.get(EXIF_TAGS[name])
@@ -90,11 +86,25 @@ def camera_from_photo(path: str | Path) -> tuple[CameraModel, dict[str, Any]]:
 def exif_orientation(path: str | Path) -> tuple[int, str]:
     """A photo's EXIF ``Orientation`` tag and what it asks a viewer to do (``(1, "none")`` without one,
     or for a file that is not an image Pillow reads)."""
-    from PIL import Image, UnidentifiedImageError
-
     try:
-        with Image.open(Path(path)) as image:
-            tag = int(image.getexif().get(EXIF_TAGS["Orientation"], 1))
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, TypeError):
+        tag = int(_size_and_tags(Path(path))[1].get(EXIF_TAGS["Orientation"], 1))
+    except _UNREADABLE:
         return 1, _ROTATIONS[1]
     return tag, _ROTATIONS.get(tag, "unknown")
+
+
+_UNREADABLE = (OSError, SyntaxError, ValueError, TypeError, Warning)
+"""What Pillow raises on a file it cannot read (``UnidentifiedImageError`` is an ``OSError``), with its
+warnings about damaged tags (a truncated read) raised as errors: :func:`_size_and_tags`."""
+
+
+def _size_and_tags(path: Path) -> tuple[tuple[int, int], dict[int, Any]]:
+    """A photo's size and its EXIF tags (the main directory's and the Exif IFD's), Pillow's warnings
+    raised as errors (:data:`_UNREADABLE`)."""
+    from PIL import Image
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with Image.open(path) as image:
+            exif = image.getexif()
+            return image.size, {**dict(exif), **dict(exif.get_ifd(EXIF_TAGS["ExifIFD"]))}
