@@ -594,12 +594,17 @@ def locate_image(
         for k, sigma in zip(named, widened, strict=True):
             spots[k] = replace(spots[k], sigma_px=float(sigma))
     fix, chosen = _solve_choices(spots, named, beacons, camera, solver, floor, options)
-    if led_diameter_m > 0 and fix.status.consistent and fix.orientation is not None and named:  # one pose
-        centres = beacons.positions[[beacons.row_of[str(spots[k].beacon_id)] for k in named]]
-        offsets = perspective_offsets(camera, centres, fix.position_m, fix.orientation, led_diameter_m)
-        for k, offset in zip(named, offsets, strict=True):
-            spots[k] = replace(measured[k], centroid_px=measured[k].centroid_px - offset)
-        fix, chosen = _solve_choices(spots, named, beacons, camera, solver, floor, options)
+
+    def again(corrected: FloatArray) -> Fix:  # the measured spots' centroids, their perspective terms out
+        nonlocal chosen
+        for k, pixel in zip(named, corrected, strict=True):
+            spots[k] = replace(measured[k], centroid_px=pixel)
+        solved, chosen = _solve_choices(spots, named, beacons, camera, solver, floor, options)
+        return solved
+
+    ids_named = tuple(str(spots[k].beacon_id) for k in named)
+    centroids = np.array([measured[k].centroid_px for k in named]).reshape(-1, 2)
+    fix = _perspective_taken_out(fix, ids_named, centroids, beacons, camera, led_diameter_m, again)
     used, rejected = set(fix.used_ids), set(fix.rejected_ids)
     for k in named:
         beacon_id = str(spots[k].beacon_id)
