@@ -152,6 +152,11 @@ def _with_perspective_px(camera: CameraModel, centres_px: FloatArray, radii_px: 
     return np.asarray(np.hypot(sigma_px, np.asarray(radii_px) ** 2 / (4.0 * focal)))
 
 
+def _spot_radii(window: WindowSeries, tracks: list[int] | NDArray[np.intp]) -> FloatArray:
+    """The spot radii [px] of some of a window's tracks; empty when the window does not know them."""
+    return window.spot_radius_px[tracks] if len(window.spot_radius_px) else np.zeros(0)
+
+
 def _perspective_taken_out(
     fix: Fix, ids: tuple[str, ...], pixels: FloatArray, beacons: BeaconMap, camera: CameraModel, led_diameter_m: float,
     solve: Callable[[FloatArray], Fix],
@@ -346,8 +351,7 @@ def track_video(
         raise InputError("camera: a rolling shutter's row times need its row_rate_hz")
     for hop in _hops(path, camera, plan, hop_s, settings, fps, on_frame):
         for bearings, pixels in _frame_bearings(hop.window, hop.frames, plan, table, camera, floor, mixing):
-            lines = pixels[:, 1] if camera.readout == "rows" else pixels[:, 0]
-            yield tracker.update(bearings, camera.row_times_s(lines) if rolling_shutter else None)
+            yield tracker.update(bearings, camera.readout_times_s(pixels) if rolling_shutter else None)
 
 
 def _check_diameter(led_diameter_m: float) -> None:
@@ -398,8 +402,7 @@ def _frame_bearings(
     if lit.any():
         directions[lit] = camera.unproject(pixels[lit])
         centre = np.clip(window.centroids_px[tracks], 0.0, [camera.width_px - 1, camera.height_px - 1])
-        radii = window.spot_radius_px[tracks] if len(window.spot_radius_px) else np.zeros(0)
-        scatter = _with_perspective_px(camera, centre, radii, window.frame_sigma_px[tracks])
+        scatter = _with_perspective_px(camera, centre, _spot_radii(window, tracks), window.frame_sigma_px[tracks])
         sigma = np.hypot(sigma_floor_rad, scatter * _rad_per_px(camera, centre))
     for j, column in enumerate(columns):
         shown = lit[:, j]
@@ -449,8 +452,7 @@ def _locate_window(
     on_sensor = [k for k in best.values() if camera.in_image(window.centroids_px[k])]
     ids = [str(decodes[k].beacon_id) for k in on_sensor]
     centroids, sigma = window.centroids_px[on_sensor], window.centroid_sigma_px[on_sensor]
-    radii = window.spot_radius_px[on_sensor] if len(window.spot_radius_px) else np.zeros(0)
-    widened = _with_perspective_px(camera, centroids, radii, sigma)
+    widened = _with_perspective_px(camera, centroids, _spot_radii(window, on_sensor), sigma)
 
     def solve(pixels: FloatArray, sigma_px: FloatArray = sigma) -> Fix:
         return _solve(ids, pixels, sigma_px, time, beacons, camera, method_name, sigma_floor_rad, orientation, prior,
@@ -587,10 +589,10 @@ def locate_image(
     solver, floor, options = method(method_name).name, math.radians(sigma_floor_deg), solver_options or {}
     # until the perspective term is taken out it is an error of the centroid
     measured = {k: spots[k] for k in named}
+    centroids = np.array([spots[k].centroid_px for k in named]).reshape(-1, 2)
     if named:
         radii = np.sqrt(np.array([spots[k].area_px for k in named]) / math.pi)
-        centres = np.array([spots[k].centroid_px for k in named])
-        widened = _with_perspective_px(camera, centres, radii, np.array([spots[k].sigma_px for k in named]))
+        widened = _with_perspective_px(camera, centroids, radii, np.array([spots[k].sigma_px for k in named]))
         for k, sigma in zip(named, widened, strict=True):
             spots[k] = replace(spots[k], sigma_px=float(sigma))
     fix, chosen = _solve_choices(spots, named, beacons, camera, solver, floor, options)
@@ -603,7 +605,6 @@ def locate_image(
         return solved
 
     ids_named = tuple(str(spots[k].beacon_id) for k in named)
-    centroids = np.array([measured[k].centroid_px for k in named]).reshape(-1, 2)
     fix = _perspective_taken_out(fix, ids_named, centroids, beacons, camera, led_diameter_m, again)
     used, rejected = set(fix.used_ids), set(fix.rejected_ids)
     for k in named:

@@ -501,8 +501,7 @@ class Trajectory:
             body = unit_vectors(global_to_body(poses.rotations, tiled - poses.positions_m))
             projection = camera.project(body)
             pixels = np.where(projection.visible[:, None], projection.pixels, np.nan).reshape(len(times), -1, 2)
-            lines = pixels[..., 1] if camera.readout == "rows" else pixels[..., 0]
-            offsets = np.where(np.isfinite(lines), camera.row_times_s(np.nan_to_num(lines)), 0.0)
+            offsets = np.nan_to_num(camera.readout_times_s(pixels))  # 0 where not imaged
         return offsets, self.poses((times[:, None] + offsets).reshape(-1))
 
 

@@ -345,6 +345,12 @@ class CameraModel:
             raise InputError("camera: no row_rate_hz, so no rolling-shutter timing")
         return np.asarray(np.asarray(rows, dtype=np.float64) / self.row_rate_hz)
 
+    def readout_times_s(self, pixels_px: ArrayLike) -> FloatArray:
+        """Readout time of pixels ``(..., 2)`` (``u, v``) after the first line [s]: their row's, or
+        their column's for ``readout: columns`` (:meth:`row_times_s`)."""
+        pixels = np.asarray(pixels_px, dtype=np.float64)
+        return self.row_times_s(pixels[..., 1] if self.readout == "rows" else pixels[..., 0])
+
     def scaled_to(self, width_px: int, height_px: int) -> CameraModel:
         """This camera for an image ``width_px`` x ``height_px`` that is its sensor scaled by a whole
         factor (a phone's downscaled output, or an upscaled one): focal lengths, principal point,
