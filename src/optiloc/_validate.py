@@ -18,6 +18,7 @@ __all__ = [
     "angular_sigmas",
     "finite",
     "float_array",
+    "kernel_array",
     "positive",
     "positive_sigma",
 ]
@@ -46,6 +47,18 @@ def float_array(values: Any, name: str) -> NDArray[np.float64]:
         return np.asarray(values, dtype=np.float64)
     except (TypeError, ValueError, OverflowError):
         raise InputError(f"{name}: expected numbers, got {type(values).__name__} {str(values)[:60]}") from None
+
+
+def kernel_array(values: Any, shape: tuple[int, ...] | None = None) -> NDArray[np.float64]:
+    """``values`` (broadcast to ``shape``) as a C-contiguous, writeable float array for a compiled
+    kernel, copied only where needed: numba compiles a read-only or strided array as another type,
+    hence once more."""
+    array = np.asarray(values, dtype=np.float64)
+    if shape is not None and array.shape != shape:
+        array = np.broadcast_to(array, shape)
+    if not (array.flags.c_contiguous and array.flags.writeable):
+        array = array.copy()
+    return array
 
 
 def angular_sigmas(values: Any, shape: tuple[int, ...], name: str = "angular sigma") -> NDArray[np.float64]:

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from optiloc._validate import positive_sigma
+from optiloc._validate import kernel_array, positive_sigma
 from optiloc.beacons import BeaconMap
 from optiloc.errors import InputError
 from optiloc.geometry import EVERYWHERE, HEMISPHERE, FieldOfView, as_points, as_vectors, global_to_body, tangent_basis
@@ -247,7 +247,7 @@ def _information_blocks(
     from optiloc._information import information_sums  # numba: loaded when a DOP is computed, not on import
 
     sums, n_used, undefined = information_sums(
-        np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(beacons, dtype=np.float64),
+        kernel_array(points), kernel_array(beacons),
         kind is Convention.AZIMUTH_POLAR, level_hemisphere, axis, widest, narrowest, _SIN2_MIN_POLAR,
     )  # fmt: skip
     return sums, n_used, undefined

@@ -3,8 +3,9 @@ import json
 import numba
 import pytest
 
-from optiloc import __version__
+from optiloc import __version__, warm
 from optiloc.beacons import grid_layout, save_beacons
+from optiloc.warm import TASKS
 from tests.cli._helpers import run, run_json
 
 COMMANDS = [
@@ -186,5 +187,20 @@ def test_output_errors_are_one_line(capsys, tmp_path, args, message):
 @pytest.mark.slow
 def test_compile_reports_each_step(capsys):
     document = run_json(capsys, "compile")
-    assert set(document["seconds"]) == {"one epoch", "batches", "rss"}
+    assert set(document["seconds"]) == {*TASKS, "wall"}
+    assert {"aoa epoch", "pose batch", "adoa-grid batch", "video", "dop", "rss", "integrity"} <= set(TASKS)
     assert all(seconds >= 0.0 for seconds in document["seconds"].values())
+
+
+def test_the_kernel_tasks_run_in_this_process_in_phases(monkeypatch):
+    """One process runs every task once, in the phases' order (the cheap ones, not compiling)."""
+    ran: list[str] = []
+
+    def timed(name: str) -> tuple[str, float]:
+        ran.append(name)
+        return name, 0.0
+
+    monkeypatch.setattr(warm, "_timed", timed)
+    seconds = warm.compile_kernels(processes=1)
+    assert ran == list(TASKS) == [*warm.PHASES[0], *warm.PHASES[1]]
+    assert set(seconds) == {*TASKS, "wall"} and len(set(TASKS)) == len(TASKS)

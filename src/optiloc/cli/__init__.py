@@ -164,14 +164,19 @@ def _dop_demo(out: Path, as_json: bool) -> None:
 
 @app.command("compile")
 def compile_kernels(as_json: JsonOption = False) -> None:
-    """Compile the solvers' kernels now, not on their first use (cached on disk; make runs this)."""
-    from optiloc.solve.warm import compile_kernels as compile_all
+    """Compile every kernel now, not on its first use (cached on disk; make runs this)."""
+    from optiloc.warm import compile_kernels as compile_all
 
     with progress(not as_json) as step:
         seconds = compile_all(step)
 
     def render() -> None:
-        stdout.print("compiled the solver kernels: " + ", ".join(f"{name} {s:.1f} s" for name, s in seconds.items()))
+        tasks = {name: took for name, took in seconds.items() if name != "wall"}
+        longest = max(tasks, key=tasks.__getitem__)
+        stdout.print(
+            f"compiled the kernels in {seconds['wall']:.1f} s: {len(tasks)} tasks, {sum(tasks.values()):.1f} s in all, "
+            f"the longest {longest} ({tasks[longest]:.1f} s)"
+        )
 
     emit(as_json, {"seconds": seconds}, render)
 

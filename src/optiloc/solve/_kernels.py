@@ -1217,6 +1217,9 @@ def refine_many(
     integers = np.zeros((count, 4), dtype=np.int64)
     angles = np.full((count, n if assess else 0), np.nan)
     known = kind == Refinement.AOA or kind == Refinement.PAPER
+    # neither ambiguous nor outside the bounds, as elements of an array (typed bool, as assess_many
+    # passes them): a constant False would compile the verdict a second time, for a literal type
+    unflagged = np.zeros(count, dtype=np.bool_)
     for t in prange(count):
         rotation = r0[t]
         cost = np.nan
@@ -1249,8 +1252,8 @@ def refine_many(
         integers[t, _ITERATIONS], integers[t, _CONVERGED], integers[t, _VALID] = iterations, converged, valid
         if assess:
             _verdict(
-                beacons, m[t], w[t], p, rotation, known, converged, valid, False, False, limits, reals[t], integers[t],
-                angles[t],
+                beacons, m[t], w[t], p, rotation, known, converged, valid, unflagged[t], unflagged[t], limits, reals[t],
+                integers[t], angles[t],
             )  # fmt: skip
     return reals, integers, angles
 

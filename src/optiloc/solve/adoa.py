@@ -15,7 +15,7 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optiloc._validate import MAX_GRID_POINTS
+from optiloc._validate import MAX_GRID_POINTS, kernel_array
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import DEFAULT_SIGMA_RAD, Bearings
 from optiloc.errors import InputError
@@ -175,7 +175,9 @@ class GridCore:
         # angle differences say nothing of the orientation: it is the rotation aligning the bearings
         rotations = np.stack(
             [
-                _kernels.wahba(problem.beacons, problem.measured[t], problem.weights[t], positions[t])
+                _kernels.wahba(
+                    *map(kernel_array, (problem.beacons, problem.measured[t], problem.weights[t], positions[t]))
+                )
                 for t in range(count)
             ]
         )

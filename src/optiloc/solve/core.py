@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 from scipy.special import chdtri
 
-from optiloc._validate import angular_sigmas
+from optiloc._validate import angular_sigmas, kernel_array
 from optiloc.beacons import BeaconMap
 from optiloc.bearings import Bearings
 from optiloc.errors import InputError
@@ -150,17 +150,6 @@ _NO_PAIRS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
 """The pairs argument of the methods that have none (the loop's arguments always have the same types)."""
 
 
-def _contiguous(values: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
-    """``values`` broadcast to ``shape`` as a C-contiguous, writeable float array (a copy only where
-    needed: numba compiles read-only arrays as another type, hence once more)."""
-    array = np.asarray(values, dtype=np.float64)
-    if array.shape != shape:
-        array = np.broadcast_to(array, shape)
-    if not (array.flags.c_contiguous and array.flags.writeable):
-        array = array.copy()
-    return array
-
-
 def refine_epochs(
     kind: _kernels.Refinement,
     beacons: FloatArray,
@@ -185,14 +174,14 @@ def refine_epochs(
     is handed over contiguous and in one layout, so the loop compiles once.
     """
     count = len(measured)
-    positions = np.zeros((count, 3)) if start_positions is None else _contiguous(start_positions, (count, 3))
-    rotations = _contiguous(np.eye(3) if start_rotations is None else start_rotations, (count, 3, 3))
+    positions = np.zeros((count, 3)) if start_positions is None else kernel_array(start_positions, (count, 3))
+    rotations = kernel_array(np.eye(3) if start_rotations is None else start_rotations, (count, 3, 3))
     first, second = pairs if pairs is not None else _NO_PAIRS
     found = _kernels.compiled(_kernels.refine_many, count)(
         int(kind),
-        _contiguous(beacons, beacons.shape),
-        _contiguous(measured, measured.shape),
-        _contiguous(weights, weights.shape),
+        kernel_array(beacons),
+        kernel_array(measured),
+        kernel_array(weights),
         positions,
         rotations,
         refine,
@@ -223,7 +212,7 @@ def assess_solutions(
     (:func:`optiloc.solve._kernels.assess_many`)."""
     count = len(problem)
     packed = _kernels.compiled(_kernels.assess_many, count)(
-        *(_contiguous(a, a.shape) for a in (problem.beacons, problem.measured, problem.weights, positions, rotations)),
+        *(kernel_array(a) for a in (problem.beacons, problem.measured, problem.weights, positions, rotations)),
         known, converged, valid, ambiguous, outside, integrity_table(2 * problem.weights.shape[1], CONSISTENCY_ALPHA),
     )  # fmt: skip
     assessment: _kernels.Assessment = _kernels.unpack(packed[0], packed[1], packed[2], refined=False, assessed=True)

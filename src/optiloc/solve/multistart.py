@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from optiloc._validate import LARGEST_COORDINATE_M
+from optiloc._validate import LARGEST_COORDINATE_M, kernel_array
 from optiloc.errors import InputError
 from optiloc.geometry import angle_between, as_vectors
 from optiloc.solve import _kernels
@@ -335,7 +335,7 @@ def _grid_starts(
         point = points[index]
         # the grid neighbours of a good point are good too: starts kept apart can reach different solutions
         if all(np.linalg.norm(point - kept) > 2.0 * step for kept, _ in starts):
-            starts.append((point, _kernels.wahba(beacons, bearings, weights, point)))
+            starts.append((point, _kernels.wahba(*map(kernel_array, (beacons, bearings, weights, point)))))
         if len(starts) == keep:
             break
     return starts

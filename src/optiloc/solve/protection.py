@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import chdtri, chndtrinc
 
+from optiloc._validate import kernel_array
 from optiloc.solve import _kernels
 
 __all__ = ["MISSED_DETECTION", "exclusion_alternatives", "fault_detectable", "fault_noncentrality", "integrity_table"]
@@ -133,7 +134,9 @@ def exclusion_alternatives(
     dof = 2 * (len(candidates) - size) - (3 if known else 6)
     if size == 0 or size > 2 or dof <= 0:
         return 0
-    residuals, rows = _kernels.whitened_rows(beacons, measured, weights, position, rotation, known)
+    residuals, rows = _kernels.whitened_rows(
+        *map(kernel_array, (beacons, measured, weights, position, rotation)), known
+    )
     r = residuals.reshape(-1)
     jacobian = rows.reshape(len(r), -1)
     try:
@@ -198,7 +201,7 @@ def fault_detectable(
        Commission, Publications on Geodesy, New Series, vol. 2, no. 5, 1968.
     """
     used = np.flatnonzero(weights > 0.0)
-    residuals, rows = _kernels.whitened_rows(beacons, faulty, weights, position, rotation, known)
+    residuals, rows = _kernels.whitened_rows(*map(kernel_array, (beacons, faulty, weights, position, rotation)), known)
     fault = residuals[used].reshape(-1)
     jacobian = rows[used].reshape(len(fault), -1)
     dof = len(fault) - jacobian.shape[1]
