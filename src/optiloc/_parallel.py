@@ -13,12 +13,17 @@ __all__ = ["CONNECT_S", "local_cluster", "run_tasks", "separate_cluster"]
 Item = TypeVar("Item")
 _LOCAL_WORKERS = {
     "distributed.worker.profile.enabled": False,
-    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
-}
-"""A local cluster's workers: without Dask's statistical profiler (it samples every worker's stack each
-10 ms) and without its ``MALLOC_TRIM_THRESHOLD_`` (returning freed memory to the system at once costs
-numpy's many small arrays page faults); measured on a 100-point sweep on 2 cores: 1.58x serial with
-Dask's defaults, 1.71x without them."""
+    "distributed.nanny.pre-spawn-environ": {
+        "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1, "NUMBA_NUM_THREADS": 1,
+    },
+}  # fmt: skip
+"""A local cluster's workers: single-threaded (numba's parallel loops too: their OpenMP threads, idle
+between loops, would spin on the core another worker computes on), without Dask's statistical
+profiler (it samples every worker's stack each 10 ms) and without its ``MALLOC_TRIM_THRESHOLD_``
+(returning freed memory to the system at once costs numpy's many small arrays page faults). Measured
+on 80 design points on 2 cores: each worker spent 7.6-10.4 s of CPU single-threaded against 10.7-10.9 s
+with numba's two threads; on a 100-point sweep, 1.58x serial with Dask's defaults, 1.71x without the
+profiler and the trim threshold."""
 CONNECT_S = 5.0
 """Seconds a scheduler address has to answer."""
 

@@ -173,13 +173,17 @@ def _bench_rss(repeats: int) -> list[BenchRow]:
 def _bench_sweep(repeats: int) -> list[BenchRow]:
     """A design sweep of 200 points (2 layouts x 5 densities x 2 ceiling heights x 10 fields of view
     over an 8 x 6 m room, 400 Monte Carlo receivers a point) on two Dask workers against the same sweep
-    in one process; the three tables must be identical. Two ways: a local cluster started for the sweep
-    and shut down after it (what ``optiloc sweep --workers 2`` costs), and a cluster already running in
-    processes of its own (``dask scheduler`` and ``dask worker``, as ``--scheduler`` uses: the scaling
-    alone). Three rounds, each running all three in turn (a slow spell of the machine hits all), the
+    in one process, single-threaded as each worker is (one worker's work, without Dask; numba's two
+    threads measured no faster on these 400-epoch batches); the three tables must be identical. Two
+    ways: a local cluster started for the sweep and shut down after it (what ``optiloc sweep --workers
+    2`` costs), and a cluster already running in processes of its own (``dask scheduler`` and ``dask
+    worker``, as ``--scheduler`` uses: the scaling alone). Five rounds, each running all three in turn
+    (a slow spell of the machine hits all; this machine's speed wanders by 30 % over minutes), the
     fastest of each."""
     import json
     import time
+
+    import numba
 
     from optiloc.sweep import run_sweep, sweep_grid
 
@@ -190,9 +194,14 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
     tables: dict[str, str] = {}
 
     def timed(name: str, **options: Any) -> None:
-        started = time.perf_counter()
-        rows = run_sweep(points, **options)
-        seconds[name].append(time.perf_counter() - started)
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1 if name == "serial" else threads)
+        try:
+            started = time.perf_counter()
+            rows = run_sweep(points, **options)
+            seconds[name].append(time.perf_counter() - started)
+        finally:
+            numba.set_num_threads(threads)
         tables[name] = json.dumps(rows)  # NaN rows compare equal as JSON text
 
     from optiloc._parallel import separate_cluster
@@ -200,7 +209,7 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
     with separate_cluster(2) as address:
         run_sweep(points[:2])  # not timed: compilation and caches of this process
         run_sweep(points[:4], scheduler=address)  # not timed: the running workers' imports and caches
-        for _ in range(3):
+        for _ in range(5):
             timed("serial")
             timed("started", workers=2)
             timed("running", scheduler=address)
@@ -209,7 +218,7 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
     serial_s, parallel_s, running_s = (min(seconds[name]) for name in ("serial", "started", "running"))
     return [
         BenchRow.rate(f"sweep on 2 Dask workers, {len(points)} design points", len(points) / parallel_s, "points/s",
-                      len(points) / serial_s, "the same sweep in 1 process"),
+                      len(points) / serial_s, "the same sweep in 1 process, 1 thread"),
         BenchRow.rate(f"sweep on a running 2-worker cluster, {len(points)} design points", len(points) / running_s,
-                      "points/s", len(points) / serial_s, "the same sweep in 1 process"),
+                      "points/s", len(points) / serial_s, "the same sweep in 1 process, 1 thread"),
     ]  # fmt: skip
