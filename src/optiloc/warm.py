@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from optiloc.errors import InputError
+
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
 
@@ -141,12 +143,13 @@ def _tasks() -> dict[str, tuple[Callable[..., None], tuple[str, ...]]]:
     return tasks
 
 
-PHASES = (("aoa epoch", "dop", "rss", "integrity"), tuple(name for name in _tasks() if name not in
-          ("aoa epoch", "dop", "rss", "integrity")))  # fmt: skip
+_FIRST = ("aoa epoch", "dop", "rss")
+PHASES = (_FIRST, tuple(name for name in _tasks() if name not in _FIRST))
 """The compilation tasks by name, in two phases run one after the other, each task in the order it
-starts: the first AOA epoch compiles the verdict every solver shares (beside the DOP, RSS and
-integrity kernels, which share nothing); then the two parallel kernels (the solvers' batches and the
-exhaustive search's) compile side by side, the rest loading the verdict from the cache."""
+starts: the first AOA epoch (clean and with a blunder) compiles the verdict and the exclusion every
+solver shares, beside the DOP and RSS kernels, which share nothing with it; then the two parallel
+kernels (the solvers' batches and the exhaustive search's) compile side by side, the rest loading the
+shared kernels from the cache (tasks of one phase that share a kernel may both compile it)."""
 TASKS = PHASES[0] + PHASES[1]
 
 
@@ -162,9 +165,14 @@ def compile_kernels(progress: Callable[[str], None] | None = None, processes: in
 
     ``processes`` (default: up to two, one per core) run the tasks; 1 runs them in this process.
     """
-    processes = processes or min(2, os.cpu_count() or 1)
+    if processes is None:
+        processes = min(2, os.cpu_count() or 1)
+    if processes < 1:
+        raise InputError(f"processes must be at least 1, got {processes}")
     start = time.perf_counter()
     seconds: dict[str, float] = {}
+    if progress is not None:
+        progress(f"compiling the kernels: {len(TASKS)} tasks in {processes} process{'es' if processes > 1 else ''}")
 
     def done(name: str, took: float) -> None:
         seconds[name] = took
@@ -176,8 +184,12 @@ def compile_kernels(progress: Callable[[str], None] | None = None, processes: in
             done(*_timed(name))
     else:  # spawned: numba's threads do not survive a fork
         with ProcessPoolExecutor(processes, mp_context=get_context("spawn")) as pool:
-            for phase in PHASES:
-                for future in as_completed([pool.submit(_timed, name) for name in phase]):
-                    done(*future.result())
+            try:
+                for phase in PHASES:
+                    for future in as_completed([pool.submit(_timed, name) for name in phase]):
+                        done(*future.result())
+            except BaseException:
+                pool.shutdown(cancel_futures=True)  # a failed task (or ^C) stops the queued ones
+                raise
     seconds["wall"] = time.perf_counter() - start
     return seconds

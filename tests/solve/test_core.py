@@ -201,3 +201,23 @@ def test_a_ghost_among_many_bearings_is_rejected_without_the_second_round(solver
     fix = solver(ghosted, beacons)
     assert fix.ok and fix.rejected_ids == (bearings.ids[7],)
     assert np.linalg.norm(fix.position_m - position) < 5 * math.sqrt(np.trace(fix.covariance_m2))
+
+
+def test_a_kernel_gets_one_array_type_whatever_it_was_handed():
+    """Read-only, strided and integer inputs become writeable C-contiguous float arrays (numba would
+    compile each kind once more); a suitable array is handed over as it is, not copied."""
+    from optiloc._validate import kernel_array
+
+    frozen = np.arange(6.0).reshape(2, 3)
+    frozen.flags.writeable = False
+    strided = np.arange(12.0).reshape(2, 6)[:, ::2]
+    for given in (frozen, strided, [[0, 1, 2], [3, 4, 5]]):
+        array = kernel_array(given)
+        assert array.dtype == np.float64 and array.flags.c_contiguous and array.flags.writeable
+        np.testing.assert_array_equal(array, np.asarray(given, dtype=float))
+    ready = np.zeros((2, 3))
+    assert kernel_array(ready) is ready
+    spread = kernel_array(np.eye(3), (4, 3, 3))
+    assert spread.shape == (4, 3, 3) and spread.flags.writeable
+    spread[0, 0, 0] = 5.0  # a copy of the broadcast, not one matrix seen four times
+    assert spread[1, 0, 0] == 1.0

@@ -195,7 +195,8 @@ def _bench_sweep(repeats: int) -> list[BenchRow]:
 
     def timed(name: str, **options: Any) -> None:
         threads = numba.get_num_threads()
-        numba.set_num_threads(1 if name == "serial" else threads)
+        if name == "serial":
+            numba.set_num_threads(1)
         try:
             started = time.perf_counter()
             rows = run_sweep(points, **options)

@@ -173,11 +173,10 @@ class GridCore:
         )
         positions = points[index]
         # angle differences say nothing of the orientation: it is the rotation aligning the bearings
+        beacons = kernel_array(problem.beacons)
         rotations = np.stack(
             [
-                _kernels.wahba(
-                    *map(kernel_array, (problem.beacons, problem.measured[t], problem.weights[t], positions[t]))
-                )
+                _kernels.wahba(beacons, *map(kernel_array, (problem.measured[t], problem.weights[t], positions[t])))
                 for t in range(count)
             ]
         )

@@ -331,11 +331,12 @@ def _grid_starts(
     measured = pair_angles(bearings, first, second)
     cost = np.sum(pair_weights(weights, first, second) * (gamma - measured) ** 2, axis=1)
     starts: list[tuple[FloatArray, FloatArray]] = []
+    beacons, bearings, weights = map(kernel_array, (beacons, bearings, weights))
     for index in np.argsort(cost):
         point = points[index]
         # the grid neighbours of a good point are good too: starts kept apart can reach different solutions
         if all(np.linalg.norm(point - kept) > 2.0 * step for kept, _ in starts):
-            starts.append((point, _kernels.wahba(*map(kernel_array, (beacons, bearings, weights, point)))))
+            starts.append((point, _kernels.wahba(beacons, bearings, weights, kernel_array(point))))
         if len(starts) == keep:
             break
     return starts
