@@ -33,6 +33,7 @@ import functools
 import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -47,7 +48,7 @@ from optiloc.geometry import disc_rim, global_to_body, unit_vectors
 from optiloc.ids import COLOURS
 from optiloc.scene import Distractor, Scene
 
-__all__ = ["Frame", "FrameTruth", "Renderer", "coverage", "exposure_mean"]
+__all__ = ["Frame", "FrameTruth", "Renderer", "coverage", "exposure_mean", "render_clip"]
 
 FloatArray = NDArray[np.float64]
 _PSF_REACH = 4.0
@@ -511,6 +512,21 @@ class Renderer:
         end = self.scene.frame_count if stop is None else min(stop, self.scene.frame_count)
         for index in range(start, end):
             yield self.frame(index)
+
+
+def render_clip(scene: Scene, path: Path, frames: int, *, noise: bool = True, period: int | None = None) -> Path:
+    """Render ``frames`` frames of ``scene`` to an H.264 file at ``path`` (CRF 12) and return the path:
+    the benchmarks' and ``optiloc compile``'s clips. ``period``: render that many and repeat them,
+    exact for a static noise-free scene whose identifiers all fit the window."""
+    from optiloc.video import VideoWriter  # PyAV: loaded when a clip is written, not on import
+
+    renderer = Renderer(scene, noise=noise)
+    camera = scene.true_camera
+    unique = [renderer.frame(k).image for k in range(period)] if period else []
+    with VideoWriter(path, scene.fps, camera.width_px, camera.height_px, codec="h264", crf=12) as writer:
+        for k in range(frames):
+            writer.write(unique[k % period] if period else renderer.frame(k).image)
+    return path
 
 
 def _unit(vector: tuple[float, float, float] | FloatArray) -> FloatArray:

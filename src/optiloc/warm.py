@@ -112,8 +112,8 @@ def _dop() -> None:
 
 def _video() -> None:
     """The default scene rendered (its noise) to one window of H.264 and located (spots and tracks)."""
-    from optiloc.bench.pipeline import render_clip
     from optiloc.locate import locate_video
+    from optiloc.render import render_clip
     from optiloc.scene import default_scene
 
     scene = default_scene()

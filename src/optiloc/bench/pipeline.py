@@ -4,28 +4,13 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from optiloc.bench.registry import BenchRow, benchmark
+from optiloc.render import render_clip
 
-__all__ = ["render_clip"]
-
-
-def render_clip(scene: Any, path: Path, frames: int, *, noise: bool = True, period: int | None = None) -> Path:
-    """Render ``frames`` frames of ``scene`` to an H.264 file (``period``: render that many and repeat
-    them, exact for a static noise-free scene whose identifiers all fit the window)."""
-    from optiloc.render import Renderer
-    from optiloc.video import VideoWriter
-
-    renderer = Renderer(scene, noise=noise)
-    camera = scene.true_camera
-    unique = [renderer.frame(k).image for k in range(period)] if period else []
-    with VideoWriter(path, scene.fps, camera.width_px, camera.height_px, codec="h264", crf=12) as writer:
-        for k in range(frames):
-            writer.write(unique[k % period] if period else renderer.frame(k).image)
-    return path
+__all__: list[str] = []
 
 
 def _decode_only(path: Path) -> float:

@@ -125,8 +125,8 @@ def _filter_rows(label: str, scores: Any, on_fixed_m: float, baseline_m: float, 
 
 def _end_to_end(scene: Any) -> BenchRow:
     """``track_video`` (the command's loop) on :data:`CLIP_S` of the walk rendered to H.264."""
-    from optiloc.bench.pipeline import render_clip
     from optiloc.locate import track_video
+    from optiloc.render import render_clip
     from optiloc.track import PoseTracker
 
     frames = round(CLIP_S * scene.fps)
