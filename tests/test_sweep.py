@@ -49,6 +49,34 @@ def test_a_two_worker_cluster_gives_the_serial_table():
     assert _same(serial, parallel) and sorted(row["index"] for row in seen) == list(range(8))
 
 
+def _loop_threads(_: int) -> int:
+    import numba
+
+    return int(numba.get_num_threads())
+
+
+def test_a_task_runs_its_compiled_loops_on_one_thread_and_this_process_keeps_its_own():
+    """Each Dask task's numba loops use one thread; this process's numba still compiles and runs its
+    parallel loops afterwards (a thread count left in its environment would make numba refuse)."""
+    import numba
+    import numpy as np
+
+    from optiloc._parallel import run_tasks
+
+    threads = numba.get_num_threads()
+    assert run_tasks(_loop_threads, [0, 1, 2], workers=2) == [1, 1, 1]
+    assert numba.get_num_threads() == threads and os.environ.get("NUMBA_NUM_THREADS") is None
+
+    @numba.njit(parallel=True)
+    def total(values):  # compiled now, after the cluster
+        sum_ = 0.0
+        for i in numba.prange(values.shape[0]):
+            sum_ += values[i]
+        return sum_
+
+    assert total(np.ones(1000)) == 1000.0
+
+
 def test_a_cluster_running_in_its_own_processes_gives_the_serial_table():
     points = _grid(trials=3)
     with separate_cluster(1) as address:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TypeVar
@@ -13,17 +14,14 @@ __all__ = ["CONNECT_S", "local_cluster", "run_tasks", "separate_cluster"]
 Item = TypeVar("Item")
 _LOCAL_WORKERS = {
     "distributed.worker.profile.enabled": False,
-    "distributed.nanny.pre-spawn-environ": {
-        "OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1, "NUMBA_NUM_THREADS": 1,
-    },
-}  # fmt: skip
-"""A local cluster's workers: single-threaded (numba's parallel loops too: their OpenMP threads, idle
-between loops, would spin on the core another worker computes on), without Dask's statistical
-profiler (it samples every worker's stack each 10 ms) and without its ``MALLOC_TRIM_THRESHOLD_``
-(returning freed memory to the system at once costs numpy's many small arrays page faults). Measured
-on 80 design points on 2 cores: each worker spent 7.6-10.4 s of CPU single-threaded against 10.7-10.9 s
-with numba's two threads; on a 100-point sweep, 1.58x serial with Dask's defaults, 1.71x without the
-profiler and the trim threshold."""
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+}
+"""A local cluster's workers: single-threaded, without Dask's statistical profiler (it samples every
+worker's stack each 10 ms) and without its ``MALLOC_TRIM_THRESHOLD_`` (returning freed memory to the
+system at once costs numpy's many small arrays page faults); measured on a 100-point sweep on 2 cores:
+1.58x serial with Dask's defaults, 1.71x without them. (Not ``NUMBA_NUM_THREADS``: Dask leaves a
+pre-spawn variable in this process's environment too, where numba, its threads already running,
+refuses it at its next compilation; :func:`_one_thread` limits each task instead.)"""
 CONNECT_S = 5.0
 """Seconds a scheduler address has to answer."""
 
@@ -86,6 +84,16 @@ def separate_cluster(workers: int) -> Iterator[str]:
                     process.wait()
 
 
+def _one_thread(function: Callable[[Item], Any], item: Item) -> Any:
+    """``function(item)`` with numba's parallel loops on one thread: a Dask task shares the cores with
+    the other tasks and workers, on which the idle OpenMP threads of its loops would spin. Measured on
+    80 design points on 2 cores: each worker spent 6.1-7.4 s of CPU so against 7.6-7.8 s with two."""
+    import numba
+
+    numba.set_num_threads(1)  # this thread's: the task's
+    return function(item)
+
+
 def run_tasks(
     function: Callable[[Item], Any],
     items: Sequence[Item],
@@ -115,9 +123,9 @@ def run_tasks(
 
     Notes
     -----
-    Dask's distributed scheduler [1]_: a ``LocalCluster`` of ``workers`` single-threaded processes (the
-    solvers' compiled loops keep their own threads out of the way; :data:`_LOCAL_WORKERS`), or the
-    cluster behind ``scheduler``; each item is one task.
+    Dask's distributed scheduler [1]_: a ``LocalCluster`` of ``workers`` single-threaded processes
+    (:data:`_LOCAL_WORKERS`), or the cluster behind ``scheduler``; each item is one task, whose
+    compiled loops run on one thread (:func:`_one_thread`).
 
     References
     ----------
@@ -155,7 +163,7 @@ def run_tasks(
             raise InputError(f"a local Dask cluster of {workers} workers did not start: {error}") from None
         raise InputError(f"no Dask scheduler answers at {scheduler} within {CONNECT_S:g} s: {error}") from None
     try:
-        futures = client.map(function, list(items), pure=False)
+        futures = client.map(functools.partial(_one_thread, function), list(items), pure=False)
         index_of = {future.key: index for index, future in enumerate(futures)}
         for future in as_completed(futures):
             finished(index_of[future.key], future.result())
