@@ -1,4 +1,4 @@
-"""Every compiled kernel, compiled ahead of its first use (``optiloc compile``).
+"""The compiled kernels a common run uses, compiled ahead of their first use (``optiloc compile``).
 
 numba compiles a kernel the first time it is called and caches the machine code on disk; in a fresh
 environment the first fix would wait half a minute, the first exhaustive ADOA search another, and the
@@ -6,7 +6,8 @@ first DOP map or video a few seconds each. :func:`compile_kernels` pays that onc
 (``make`` runs it): it solves a small problem with every public solver (one epoch, one with a blunder,
 a batch), an RSS epoch, the integrity test, a DOP map and a short video, so that the signatures
 compiled are the ones real calls use. The tasks run in parallel processes (numba compiles in one
-thread), the longest first; their results are the cache on disk.
+thread), in two phases (:data:`PHASES`); their results are the cache on disk. Not covered: the spot
+kernels of 16-bit, float and colour planes (a second or two each, on first use).
 """
 
 from __future__ import annotations
