@@ -173,12 +173,9 @@ class GridCore:
         )
         positions = points[index]
         # angle differences say nothing of the orientation: it is the rotation aligning the bearings
-        beacons = kernel_array(problem.beacons)
+        beacons, measured_body, weights = map(kernel_array, (problem.beacons, problem.measured, problem.weights))
         rotations = np.stack(
-            [
-                _kernels.wahba(beacons, *map(kernel_array, (problem.measured[t], problem.weights[t], positions[t])))
-                for t in range(count)
-            ]
+            [_kernels.wahba(beacons, measured_body[t], weights[t], positions[t]) for t in range(count)]
         )
         # a search has no iterations and cannot fail to converge; it reports no alternative positions
         ones = np.ones(count, dtype=bool)
